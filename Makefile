@@ -1,0 +1,37 @@
+# The two commands of the README: `make demo` and `make test`. Both create .venv when it is
+# missing or older than pyproject.toml (a stamp file), so a second call is fast.
+PYTHON ?= python3
+VENV := .venv
+STAMP := $(VENV)/.installed
+BIN := $(VENV)/bin
+DEMO ?=
+
+export RERUN_ANALYTICS := 0
+
+.PHONY: demo test lint format bench clean-venv
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/rmptree demo $(DEMO)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check rmptree tests examples
+	$(BIN)/ruff format --check rmptree tests examples
+
+format: $(STAMP)
+	$(BIN)/ruff format rmptree tests examples
+	$(BIN)/ruff check --fix rmptree tests examples
+
+bench: $(STAMP)
+	$(BIN)/rmptree bench core
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,103 @@
+"""``rmptree bench``: median timings of the hot path, printed as a table (a benchmark, never a test).
+
+Suites:
+- ``core``: one ``Tree.resolve`` on (a) the RMPflow 2-D example (1 goal, 1 obstacle, 1 damper) and (b) a
+  10-robot formation (a 20-D root, a 2-D node per robot with a GoalAttractor, one node per robot pair (45)
+  with a CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1). The reference numpy RMPflow takes 113 µs and 4.3 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from . import leaves, maps
+from .tree import Tree
+
+
+def point_example() -> tuple[Tree, np.ndarray, np.ndarray]:
+    """The RMPflow paper's 2-D example: goal attractor, one circular obstacle, a damper."""
+    goal = np.array([-2.5, -2.5])
+    tree = Tree(dim=2)
+    tree.root.add(maps.Affine(np.eye(2), -goal)).add(leaves.GoalAttractor())
+    tree.root.add(maps.Distance(center=[0.0, 0.0], radius=1.0)).add(leaves.CollisionAvoidance(epsilon=0.2))
+    tree.root.add(leaves.Damper(w=0.1, eta=1.0))
+    return tree, np.array([2.5, 2.5]), np.array([-1.0, -1.2])
+
+
+def formation(n_robots: int = 10, seed: int = 0) -> tuple[Tree, np.ndarray, np.ndarray]:
+    """n planar robots in one 2n-D root: a goal per robot and collision avoidance for every pair.
+
+    Each pair's distance is the chain y ↦ yᵢ − yⱼ (an Affine 2 × 2n) then ‖·‖/R − 1 (Distance, R = 1).
+    """
+    rng = np.random.default_rng(seed)
+    dim = 2 * n_robots
+    tree = Tree(dim=dim)
+    goals = rng.uniform(-5, 5, size=(n_robots, 2))
+    for i in range(n_robots):
+        robot = tree.root.add(maps.Select([2 * i, 2 * i + 1]), name=f"robot{i}")
+        robot.add(maps.Affine(np.eye(2), -goals[i]), name="goal").add(leaves.GoalAttractor())
+    for i, j in itertools.combinations(range(n_robots), 2):
+        D = np.zeros((2, dim))
+        D[:, 2 * i : 2 * i + 2] = np.eye(2)
+        D[:, 2 * j : 2 * j + 2] = -np.eye(2)
+        pair = tree.root.add(maps.Affine(D), name=f"pair{i}-{j}")
+        pair.add(maps.Distance(center=[0.0, 0.0], radius=1.0)).add(leaves.CollisionAvoidance(epsilon=1e-8))
+    q = rng.uniform(-5, 5, size=dim)
+    qd = rng.normal(size=dim)
+    return tree, q, qd
+
+
+def median_us(fn: Callable[[], object], *, repeat: int = 7, min_time: float = 0.2) -> float:
+    """Median over ``repeat`` batches of the time per call, in µs (each batch runs ≥ ``min_time`` s)."""
+    fn()
+    number = 1
+    while True:
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        if time.perf_counter() - start >= min_time / 4:
+            break
+        number *= 4
+    samples = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        samples.append((time.perf_counter() - start) / number * 1e6)
+    return statistics.median(samples)
+
+
+def bench_core() -> list[tuple[str, float, float, float]]:
+    rows = []
+    for label, build, reference, target in (
+        ("(a) 2-D example: 1 goal, 1 obstacle, damper", point_example, 113.0, 25.0),
+        ("(b) 10-robot formation: 20-D, 10 goals, 45 pairs", formation, 4300.0, 400.0),
+    ):
+        tree, q, qd = build()
+        rows.append((label, median_us(lambda: tree.resolve(q, qd)), reference, target))
+    return rows
+
+
+SUITES = {"core": bench_core}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="rmptree bench", description="Median timings of rmptree's hot path.")
+    parser.add_argument("suite", nargs="?", default="core", choices=sorted(SUITES))
+    args = parser.parse_args(argv)
+    rows = SUITES[args.suite]()
+    print(f"rmptree bench {args.suite}: median time per Tree.resolve")
+    print(f"{'case':<52} {'median µs':>10} {'reference µs':>13} {'target µs':>10}")
+    for label, us, ref, target in rows:
+        print(f"{label:<52} {us:>10.1f} {ref:>13.0f} {target:>10.0f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

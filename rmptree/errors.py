@@ -1,0 +1,43 @@
+"""The exceptions rmptree raises. Every one derives from :class:`RmpTreeError`.
+
+Each error is raised where the bad input enters (a map added to a node, a state passed to a solver, a leaf's
+output), and its message names the node or leaf and what was wrong.
+"""
+
+from __future__ import annotations
+
+
+class RmpTreeError(Exception):
+    """Base of every error rmptree raises."""
+
+
+class ShapeError(RmpTreeError, ValueError):
+    """An array, a map or a state has the wrong shape for where it is used."""
+
+
+class NonFiniteError(RmpTreeError, ValueError):
+    """A NaN or an infinity was given or produced (a state, a map's output, a leaf's metric or force)."""
+
+
+class MetricError(RmpTreeError, ValueError):
+    """A metric that is not symmetric positive semi-definite."""
+
+
+class RankError(RmpTreeError, ValueError):
+    """A matrix formula that needs full rank was given a rank-deficient matrix."""
+
+
+class SingularMetricError(RmpTreeError, ArithmeticError):
+    """The root metric is singular and the solver was asked not to fall back to a pseudoinverse."""
+
+
+class MapCheckError(RmpTreeError, AssertionError):
+    """A map's Jacobian or J̇ẋ disagrees with finite differences (raised by ``MapCheck.raise_if_failed``)."""
+
+
+class NoPotentialError(RmpTreeError, NotImplementedError):
+    """A leaf without a potential was asked for one (the first-order solver needs ψ or ∇ψ)."""
+
+
+class ParameterError(RmpTreeError, ValueError):
+    """A leaf's or map's parameter is out of its valid range (a negative gain, a zero radius, ...)."""

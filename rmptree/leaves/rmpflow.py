@@ -1,0 +1,191 @@
+"""The leaves of RMPflow (Cheng et al. 2018, appendix), with the published parameter names and defaults.
+
+All three are geometric dynamical systems: f = −∇Φ − Bẋ − ξ with the curvature term
+ξ = Ṁẋ − ½∇ₓ(ẋᵀMẋ) of their position-dependent metric.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._validate import positive
+from .base import Leaf
+
+# Gauss-Legendre nodes for the goal attractor's potential (an integral with no closed form).
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(48)
+
+
+class GoalAttractor(Leaf):
+    """Pulls x = y − y_goal to zero with a metric that grows near the goal.
+
+    With r = ‖x‖, β = exp(−r²/2σ²), w = (w_u − w_l)β + w_l, s = tanh(αr):
+
+    - metric M = w·I
+    - potential gradient ∇Φ = gain·w·s·x/r (0 when r ≤ tol); Φ(r) = gain ∫_tol^r w(ρ) tanh(αρ) dρ
+    - damping Bẋ = η·w·ẋ; ∇w = −β(w_u − w_l)x/σ²; ξ = −½(‖ẋ‖²∇w − 2ẋ(ẋᵀ∇w))
+    - force f = −∇Φ − Bẋ − ξ
+
+    Units: x in the node's units (m for a position); gain in force per unit of x.
+    """
+
+    def __init__(self, w_u=10.0, w_l=1.0, sigma=1.0, alpha=1.0, eta=2.0, gain=1.0, tol=0.005, name=None):
+        self.w_u, self.w_l = positive(w_u, "GoalAttractor.w_u"), positive(w_l, "GoalAttractor.w_l")
+        self.sigma, self.alpha = positive(sigma, "GoalAttractor.sigma"), positive(alpha, "GoalAttractor.alpha")
+        self.eta = positive(eta, "GoalAttractor.eta", allow_zero=True)
+        self.gain = positive(gain, "GoalAttractor.gain", allow_zero=True)
+        self.tol = positive(tol, "GoalAttractor.tol", allow_zero=True)
+        self.name = name
+        self._eye: dict[int, np.ndarray] = {}
+
+    def _params(self):
+        return dict(w_u=self.w_u, w_l=self.w_l, sigma=self.sigma, alpha=self.alpha, eta=self.eta,
+                    gain=self.gain, tol=self.tol)
+
+    def _weight(self, r2: float) -> tuple[float, float]:
+        beta = math.exp(-r2 / (2.0 * self.sigma**2))
+        return (self.w_u - self.w_l) * beta + self.w_l, beta
+
+    def _grad_phi_coef(self, r: float, w: float) -> float:
+        # ∇Φ = coef·x; zero inside the tolerance ball, as the reference does.
+        return self.gain * w * math.tanh(self.alpha * r) / r if r > self.tol else 0.0
+
+    def evaluate(self, x, xd):
+        r2 = float(x @ x)
+        r = math.sqrt(r2)
+        w, beta = self._weight(r2)
+        gw = -beta * (self.w_u - self.w_l) / self.sigma**2  # ∇w = gw·x
+        # f = −c·x − ηwẋ − ξ with ξ = −½gw(‖ẋ‖²x − 2(ẋ·x)ẋ), grouped on x and ẋ.
+        cx = -self._grad_phi_coef(r, w) + 0.5 * gw * float(xd @ xd)
+        cxd = -self.eta * w - gw * float(xd @ x)
+        return self._identity(x.shape[0]) * w, cx * x + cxd * xd
+
+    def evaluate_first_order(self, x):
+        r2 = float(x @ x)
+        w, _ = self._weight(r2)
+        return self._identity(x.shape[0]) * w, self._grad_phi_coef(math.sqrt(r2), w) * x
+
+    def gradient(self, x):
+        return self.evaluate_first_order(np.asarray(x, dtype=float))[1]
+
+    def potential(self, x) -> float:
+        r = float(np.linalg.norm(x))
+        if r <= self.tol:
+            return 0.0
+        a, lo = self.alpha, self.tol
+        # w_l part in closed form: ∫ tanh(aρ) dρ = log cosh(aρ)/a.
+        phi = self.w_l * (_log_cosh(a * r) - _log_cosh(a * lo)) / a
+        # Gaussian part by quadrature over where it is not negligible (≤ 12σ past tol).
+        hi = min(r, lo + 12.0 * self.sigma)
+        half = 0.5 * (hi - lo)
+        rho = lo + half * (_GL_NODES + 1.0)
+        gauss = np.exp(-(rho**2) / (2.0 * self.sigma**2)) * np.tanh(a * rho)
+        phi += (self.w_u - self.w_l) * half * float(_GL_WEIGHTS @ gauss)
+        return self.gain * phi
+
+    def _identity(self, n: int) -> np.ndarray:
+        eye = self._eye.get(n)
+        if eye is None:
+            eye = self._eye[n] = np.eye(n)
+        return eye
+
+
+def _log_cosh(z: float) -> float:
+    z = abs(z)
+    return z + math.log1p(math.exp(-2.0 * z)) - math.log(2.0)
+
+
+class CollisionAvoidance(Leaf):
+    """Pushes a distance x (e.g. ``Distance``'s ‖y − c‖/R − 1) away from zero, only while approaching.
+
+    Elementwise on each coordinate of the node (a diagonal metric), so one leaf serves many distances:
+
+    - w = x⁻⁴, ∇w = −4x⁻⁵ for x > 0; w = 1e10, ∇w = 0 for x ≤ 0 (touching or inside)
+    - u = ε + min(0, ẋ)ẋ, g = w·u, ∂u/∂ẋ = 2min(0, ẋ)
+    - metric M = g + ½ẋ·w·∂u/∂ẋ, clipped to [−1e5, 1e5]
+    - ∇Φ = α·w·∇w (Φ = ½αw²), ξ = ½ẋ²·u·∇w, Bẋ = η·g·ẋ
+    - force f = −∇Φ − ξ − Bẋ, clipped to [−1e10, 1e10]
+    """
+
+    def __init__(self, epsilon=0.2, alpha=1e-5, eta=0.0, name=None):
+        self.epsilon = positive(epsilon, "CollisionAvoidance.epsilon", allow_zero=True)
+        self.alpha = positive(alpha, "CollisionAvoidance.alpha", allow_zero=True)
+        self.eta = positive(eta, "CollisionAvoidance.eta", allow_zero=True)
+        self.name = name
+
+    def _params(self):
+        return dict(epsilon=self.epsilon, alpha=self.alpha, eta=self.eta)
+
+    def evaluate(self, x, xd):
+        if x.shape[0] == 1:  # the common scalar case, in plain floats (5x faster than numpy on 1 element)
+            m, f = self._scalar(float(x[0]), float(xd[0]))
+            return np.array([[m]]), np.array([f])
+        inside = x <= 0.0
+        xs = np.where(inside, 1.0, x)
+        w = np.where(inside, 1e10, xs**-4)
+        grad_w = np.where(inside, 0.0, -4.0 * xs**-5)
+        approach = np.minimum(0.0, xd)
+        u = self.epsilon + approach * xd
+        g = w * u
+        m = np.clip(g + xd * w * approach, -1e5, 1e5)
+        f = -self.alpha * w * grad_w - 0.5 * xd * xd * u * grad_w - self.eta * g * xd
+        return np.diag(m), np.clip(f, -1e10, 1e10)
+
+    def _scalar(self, x: float, xd: float) -> tuple[float, float]:
+        if x <= 0.0:
+            w, grad_w = 1e10, 0.0
+        else:
+            w, grad_w = x**-4, -4.0 * x**-5
+        approach = min(0.0, xd)
+        u = self.epsilon + approach * xd
+        g = w * u
+        m = min(max(g + xd * w * approach, -1e5), 1e5)
+        f = -self.alpha * w * grad_w - 0.5 * xd * xd * u * grad_w - self.eta * g * xd
+        return m, min(max(f, -1e10), 1e10)
+
+    def evaluate_first_order(self, x):
+        M, _ = self.evaluate(x, np.zeros_like(x))
+        return M, self.gradient(x)
+
+    def gradient(self, x):
+        x = np.asarray(x, dtype=float)
+        xs = np.where(x <= 0.0, 1.0, x)
+        return np.where(x <= 0.0, 0.0, -4.0 * self.alpha * xs**-9)
+
+    def potential(self, x) -> float:
+        x = np.asarray(x, dtype=float)
+        w = np.where(x <= 0.0, 1e10, np.where(x <= 0.0, 1.0, x) ** -4)
+        return float(0.5 * self.alpha * np.sum(w * w))
+
+
+class Damper(Leaf):
+    """Damps velocity: metric M = w·I, force f = −η·w·ẋ. No potential (∇ψ = 0), so in the first-order solver
+    it only adds w·I to the metric (a regulariser)."""
+
+    def __init__(self, w=1.0, eta=1.0, name=None):
+        self.w = positive(w, "Damper.w", allow_zero=True)
+        self.eta = positive(eta, "Damper.eta", allow_zero=True)
+        self.name = name
+        self._eye: dict[int, np.ndarray] = {}
+
+    def _params(self):
+        return dict(w=self.w, eta=self.eta)
+
+    def _metric(self, n):
+        M = self._eye.get(n)
+        if M is None:
+            M = self._eye[n] = self.w * np.eye(n)
+        return M
+
+    def evaluate(self, x, xd):
+        return self._metric(x.shape[0]), (-self.eta * self.w) * xd
+
+    def evaluate_first_order(self, x):
+        return self._metric(x.shape[0]), np.zeros_like(x)
+
+    def potential(self, x) -> float:
+        return 0.0
+
+    def gradient(self, x):
+        return np.zeros_like(np.asarray(x, dtype=float))

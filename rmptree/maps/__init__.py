@@ -1,0 +1,7 @@
+"""Maps: the edges of a task tree. Each is a smooth φ: Rⁿ → Rᵐ with value, Jacobian and J̇ẋ."""
+
+from .base import Map, registered_maps
+from .distance import Distance
+from .generic import Affine, Compose, Function, Identity, Select, Stack
+
+__all__ = ["Map", "registered_maps", "Identity", "Affine", "Select", "Compose", "Stack", "Distance", "Function"]

@@ -1,0 +1,266 @@
+"""Maps that need no robot: identity, affine, selection, composition, stacking and user callables."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .._validate import matrix, vector
+from ..errors import ParameterError, ShapeError
+from .base import Map
+
+
+class Identity(Map):
+    """y = x. ``dim`` fixes the input dimension (None: that of the parent node)."""
+
+    is_linear = True
+    identity_jacobian = True
+
+    def __init__(self, dim: int | None = None, name: str | None = None):
+        self.input_dim = None if dim is None else int(dim)
+        self.name = name
+        self._eye: dict[int, np.ndarray] = {}
+
+    def output_dim_for(self, n: int) -> int:
+        self._check_input_dim(n)
+        return n
+
+    def _identity(self, n: int) -> np.ndarray:
+        eye = self._eye.get(n)
+        if eye is None:
+            eye = self._eye[n] = np.eye(n)
+        return eye
+
+    def evaluate(self, x, xd):
+        return x, self._identity(x.shape[0]), np.zeros_like(x)
+
+    def __repr__(self) -> str:
+        return "Identity()" if self.input_dim is None else f"Identity({self.input_dim})"
+
+    @classmethod
+    def example(cls, rng):
+        return cls(), 3
+
+
+class Affine(Map):
+    """y = A x + b, with A of shape (m, n) and b of shape (m,) (zero when omitted). J = A, J̇ẋ = 0."""
+
+    is_linear = True
+
+    def __init__(self, A, b=None, name: str | None = None):
+        self.A = matrix(A, "Affine.A")
+        m, n = self.A.shape
+        self.b = np.zeros(m) if b is None else vector(b, "Affine.b", m)
+        self.input_dim, self.output_dim = n, m
+        self.name = name
+        self._zeros = np.zeros(m)
+        # x − goal is the common case: skip the product and let the tree skip the pullback.
+        self.identity_jacobian = m == n and np.array_equal(self.A, np.eye(n))
+
+    def output_dim_for(self, n: int) -> int:
+        self._check_input_dim(n)
+        return self.output_dim
+
+    def evaluate(self, x, xd):
+        if self.identity_jacobian:
+            return x + self.b, self.A, self._zeros
+        return self.A @ x + self.b, self.A, self._zeros
+
+    def __repr__(self) -> str:
+        return f"Affine({self.output_dim}x{self.input_dim})"
+
+    @classmethod
+    def example(cls, rng):
+        return cls(rng.normal(size=(2, 3)), rng.normal(size=2)), 3
+
+
+class Select(Map):
+    """y = x[indices]: a few coordinates of the parent (e.g. one robot's position in a formation)."""
+
+    is_linear = True
+
+    def __init__(self, indices: Sequence[int], name: str | None = None):
+        idx = np.asarray(indices)
+        if idx.ndim != 1 or idx.size == 0 or not np.issubdtype(idx.dtype, np.integer):
+            raise ShapeError(f"Select: indices must be a non-empty list of integers, got {indices!r}")
+        if np.any(idx < 0):
+            raise ShapeError(f"Select: indices must be non-negative, got {indices!r}")
+        self.indices = idx.astype(np.intp)
+        self.name = name
+        self._jac: dict[int, np.ndarray] = {}
+        self._zeros = np.zeros(idx.size)
+
+    def output_dim_for(self, n: int) -> int:
+        if int(self.indices.max()) >= n:
+            raise ShapeError(f"{self!r}: index {int(self.indices.max())} is out of range for an input of dimension {n}")
+        return self.indices.size
+
+    def _jacobian(self, n: int) -> np.ndarray:
+        J = self._jac.get(n)
+        if J is None:
+            J = np.zeros((self.indices.size, n))
+            J[np.arange(self.indices.size), self.indices] = 1.0
+            self._jac[n] = J
+        return J
+
+    def evaluate(self, x, xd):
+        return x[self.indices], self._jacobian(x.shape[0]), self._zeros
+
+    def __repr__(self) -> str:
+        return f"Select({self.indices.tolist()})"
+
+    @classmethod
+    def example(cls, rng):
+        return cls([2, 0]), 4
+
+
+class Compose(Map):
+    """y = outer(inner(x)): a chain of two maps (seed Eq. 9). J = J_outer J_inner,
+    J̇ẋ = J_outer (J̇ẋ)_inner + (J̇ẏ)_outer with ẏ = J_inner ẋ."""
+
+    def __init__(self, outer: Map, inner: Map, name: str | None = None):
+        if not isinstance(outer, Map) or not isinstance(inner, Map):
+            raise ShapeError(f"Compose takes two maps, got {outer!r} and {inner!r}")
+        self.outer, self.inner = outer, inner
+        self.input_dim = inner.input_dim
+        self.name = name
+        self.is_linear = outer.is_linear and inner.is_linear
+
+    def output_dim_for(self, n: int) -> int:
+        return self.outer.output_dim_for(self.inner.output_dim_for(n))
+
+    def evaluate(self, x, xd):
+        y, Ji, ai = self.inner.evaluate(x, xd)
+        yd = Ji @ xd
+        z, Jo, ao = self.outer.evaluate(y, yd)
+        return z, Jo @ Ji, Jo @ ai + ao
+
+    def __repr__(self) -> str:
+        return f"Compose({self.outer!r}, {self.inner!r})"
+
+    @classmethod
+    def example(cls, rng):
+        from .distance import Distance
+
+        return cls(Distance(rng.normal(size=2), 0.7), Affine(rng.normal(size=(2, 3)))), 3
+
+
+class Stack(Map):
+    """y = (φ₁(x), φ₂(x), …): several maps of the same input side by side into one output."""
+
+    def __init__(self, maps: Sequence[Map], name: str | None = None):
+        maps = list(maps)
+        if not maps or not all(isinstance(m, Map) for m in maps):
+            raise ShapeError(f"Stack takes a non-empty list of maps, got {maps!r}")
+        dims = {m.input_dim for m in maps} - {None}
+        if len(dims) > 1:
+            raise ShapeError(f"Stack: the maps take different input dimensions {sorted(dims)}")
+        self.maps = maps
+        self.input_dim = dims.pop() if dims else None
+        self.name = name
+        self.is_linear = all(m.is_linear for m in maps)
+
+    def output_dim_for(self, n: int) -> int:
+        return sum(m.output_dim_for(n) for m in self.maps)
+
+    def evaluate(self, x, xd):
+        parts = [m.evaluate(x, xd) for m in self.maps]
+        return (
+            np.concatenate([p[0] for p in parts]),
+            np.concatenate([p[1] for p in parts], axis=0),
+            np.concatenate([p[2] for p in parts]),
+        )
+
+    def __repr__(self) -> str:
+        return f"Stack([{', '.join(map(repr, self.maps))}])"
+
+    @classmethod
+    def example(cls, rng):
+        from .distance import Distance
+
+        return cls([Affine(rng.normal(size=(2, 3))), Distance(rng.normal(size=3), 1.3)]), 3
+
+
+class Function(Map):
+    """A user's map from callables: ``value(x) -> (m,)``, ``jacobian(x) -> (m, n)``, and optionally
+    ``jdot_xdot(x, xd) -> (m,)``.
+
+    Without ``jdot_xdot`` the curvature term is a central directional finite difference of the Jacobian,
+    J̇ẋ ≈ (J(x + hẋ) − J(x − hẋ)) ẋ / 2h: two extra Jacobian calls per evaluation, so slower and accurate to
+    about 1e-8 relative. Check a hand-written Jacobian with :func:`rmptree.check_map`.
+    """
+
+    def __init__(
+        self,
+        value: Callable[[np.ndarray], np.ndarray],
+        jacobian: Callable[[np.ndarray], np.ndarray],
+        jdot_xdot: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+        *,
+        input_dim: int | None = None,
+        output_dim: int | None = None,
+        name: str | None = None,
+    ):
+        for label, fn in (("value", value), ("jacobian", jacobian), ("jdot_xdot", jdot_xdot)):
+            if fn is not None and not callable(fn):
+                raise ParameterError(f"Function map: {label} must be callable, got {fn!r}")
+        self._value, self._jacobian, self._jdot = value, jacobian, jdot_xdot
+        self.input_dim = None if input_dim is None else int(input_dim)
+        self.output_dim = None if output_dim is None else int(output_dim)
+        self.name = name
+
+    def output_dim_for(self, n: int) -> int:
+        self._check_input_dim(n)
+        if self.output_dim is None:
+            try:
+                y = np.asarray(self._value(np.zeros(n)), dtype=float)
+            except Exception as exc:
+                raise ShapeError(
+                    f"{self!r}: could not infer the output dimension by evaluating at zero ({exc}); "
+                    "pass output_dim="
+                ) from exc
+            self.output_dim = int(y.size)
+        return self.output_dim
+
+    def _call(self, fn, label, want, *args):
+        out = np.asarray(fn(*args), dtype=float)
+        if out.shape != want:
+            if out.size == int(np.prod(want)):
+                return out.reshape(want)
+            raise ShapeError(f"{self!r}: {label} returned shape {out.shape}, expected {want}")
+        return out
+
+    def value(self, x):
+        return self._call(self._value, "value", (self.output_dim_for(x.shape[0]),), x)
+
+    def jacobian(self, x):
+        return self._call(self._jacobian, "jacobian", (self.output_dim_for(x.shape[0]), x.shape[0]), x)
+
+    def jdot_xdot(self, x, xd):
+        m = self.output_dim_for(x.shape[0])
+        if self._jdot is not None:
+            return self._call(self._jdot, "jdot_xdot", (m,), x, xd)
+        speed = float(np.linalg.norm(xd))
+        if speed == 0.0:
+            return np.zeros(m)
+        h = 1e-5 * (1.0 + float(np.linalg.norm(x))) / speed
+        return (self.jacobian(x + h * xd) - self.jacobian(x - h * xd)) @ xd / (2.0 * h)
+
+    def evaluate(self, x, xd):
+        return self.value(x), self.jacobian(x), self.jdot_xdot(x, xd)
+
+    def __repr__(self) -> str:
+        fn = getattr(self._value, "__name__", "value")
+        return f"Function({self.name or fn})"
+
+    @classmethod
+    def example(cls, rng):
+        a = rng.normal(size=3)
+
+        def value(x):
+            return np.array([np.sin(a @ x), x[0] * x[1] ** 2])
+
+        def jacobian(x):
+            return np.array([np.cos(a @ x) * a, [x[1] ** 2, 2 * x[0] * x[1], 0.0]])
+
+        return cls(value, jacobian, input_dim=3, output_dim=2), 3

@@ -1,0 +1,89 @@
+"""Named results of one evaluation of a tree: the first- and second-order solves and each leaf's share."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LeafTerm:
+    """One leaf's part of an evaluation.
+
+    ``x``, ``xd``: the leaf's node state; ``metric``, ``force`` (or ``gradient`` for the first-order solver):
+    what the leaf returned in its own space; ``root_metric`` = JᵀMJ and ``root_force`` = Jᵀ(f − MJ̇ẋ) (or
+    ``root_gradient`` = Jᵀ∇ψ): the same pulled back to the root alone, where J is the Jacobian of the whole
+    chain from the root to the leaf's node. The root terms of all leaves sum to the tree's result.
+    """
+
+    path: str
+    leaf: object
+    x: np.ndarray
+    xd: np.ndarray
+    metric: np.ndarray
+    force: np.ndarray
+    root_metric: np.ndarray
+    root_force: np.ndarray
+
+    @property
+    def weight(self) -> float:
+        """Largest eigenvalue of the leaf's metric: how strongly it speaks, in its own space."""
+        return float(np.linalg.eigvalsh(self.metric)[-1]) if self.metric.size else 0.0
+
+    @property
+    def root_weight(self) -> float:
+        """Largest eigenvalue of the leaf's pulled-back metric: how strongly it speaks at the root."""
+        return float(np.linalg.eigvalsh(self.root_metric)[-1]) if self.root_metric.size else 0.0
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """The second-order (RMPflow) solve at (q, q̇).
+
+    ``metric`` M = Σ JᵢᵀMᵢJᵢ, ``force`` f = Σ Jᵢᵀ(fᵢ − MᵢJ̇ᵢq̇), ``qdd`` = M⁺f (``singular`` says whether M
+    needed the pseudoinverse or damped fallback; ``method`` which one ran).
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    metric: np.ndarray
+    force: np.ndarray
+    qdd: np.ndarray
+    singular: bool
+    method: str
+    _record: object = field(repr=False, compare=False, default=None)
+
+    def leaf_terms(self) -> list[LeafTerm]:
+        """Each leaf's metric and force, in its own space and pulled back to the root (costs a pass)."""
+        return self._record.leaf_terms() if self._record is not None else []
+
+    def states(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Every node's (x, ẋ) by path: the pushforward of this evaluation."""
+        return self._record.states() if self._record is not None else {}
+
+
+@dataclass(frozen=True)
+class NaturalGradient:
+    """The first-order solve at q (seed Section 5 and Eq. 11).
+
+    ``metric`` A = Σ JᵢᵀBᵢJᵢ (+ C), ``gradient`` g = Σ Jᵢᵀ∇ψᵢ and ``direction`` = −A⁺g, the steepest-descent
+    direction under A. ``singular`` is True when A needed the pseudoinverse or damped fallback.
+    """
+
+    q: np.ndarray
+    metric: np.ndarray
+    gradient: np.ndarray
+    direction: np.ndarray
+    singular: bool
+    method: str
+    _record: object = field(repr=False, compare=False, default=None)
+
+    @property
+    def potential(self) -> float:
+        """ψ(q) = Σ ψᵢ(xᵢ) over the leaves (computed on demand)."""
+        return self._record.potential() if self._record is not None else 0.0
+
+    def leaf_terms(self) -> list[LeafTerm]:
+        """Each leaf's metric and gradient (in the ``force`` field), own space and pulled back to the root."""
+        return self._record.leaf_terms() if self._record is not None else []

@@ -1,0 +1,186 @@
+"""Integrating a tree in time: second-order rollouts of ``resolve`` and first-order descents of the natural
+gradient (seed Section 2.2's step and stop rules)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import positive
+from .errors import ParameterError, RmpTreeError
+
+_METHODS = ("euler", "rk4")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A second-order rollout: ``t`` (T,), ``q``, ``qd``, ``qdd`` (T, n); row k is the state at t[k] and the
+    acceleration the tree resolved there. ``stopped`` says why it ended ("steps", or the user rule's word)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    stopped: str
+    singular_steps: int = 0
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+@dataclass(frozen=True)
+class Descent:
+    """A first-order descent: ``q`` (T, n) the path, ``potential`` (T,), ``step_norm`` (T,) = ‖v‖ at each point
+    (v the natural-gradient or plain-gradient direction), ``converged`` when ‖v‖ ≤ tol stopped it."""
+
+    q: np.ndarray
+    potential: np.ndarray
+    step_norm: np.ndarray
+    converged: bool
+    iterations: int
+    directions: np.ndarray = field(repr=False, default=None)
+
+
+def _check_method(method: str) -> str:
+    if method not in _METHODS:
+        raise ParameterError(f"method must be one of {_METHODS}, got {method!r}")
+    return method
+
+
+def rollout(
+    tree,
+    q0,
+    qd0=None,
+    dt: float = 0.01,
+    steps: int = 100,
+    *,
+    method: str = "euler",
+    substeps: int = 1,
+    stop: Callable | None = None,
+    on_step: Callable | None = None,
+) -> Trajectory:
+    """Integrate q̈ = tree.resolve(q, q̇).qdd from (q0, q̇0) for ``steps`` steps of ``dt`` seconds.
+
+    ``method``: "euler" (semi-implicit: q̇ += dt·q̈, then q += dt·q̇) or "rk4" (classical Runge-Kutta on (q, q̇)).
+    Each step is split into ``substeps`` integration sub-steps; the trajectory keeps one row per step.
+    ``stop(t, q, qd, result)`` may return a truthy value (a reason string, or True) to end early.
+    ``on_step(k, t, q, qd, result)`` is called after every recorded step (e.g. a Rerun recorder).
+
+    If the tree raises an rmptree error mid-run, the error propagates with the rows computed so far attached
+    as ``error.trajectory``.
+    """
+    _check_method(method)
+    dt = positive(dt, "rollout dt")
+    if int(steps) < 0 or int(substeps) < 1:
+        raise ParameterError(f"rollout needs steps >= 0 and substeps >= 1, got steps={steps}, substeps={substeps}")
+    q = tree._state(q0, "q0").copy()
+    qd = np.zeros_like(q) if qd0 is None else tree._state(qd0, "qd0").copy()
+    h = dt / int(substeps)
+    ts, Q, QD, QDD = [], [], [], []
+    singular = 0
+    reason = "steps"
+    t = 0.0
+
+    def partial():
+        return Trajectory(np.array(ts), np.array(Q).reshape(-1, q.size), np.array(QD).reshape(-1, q.size),
+                          np.array(QDD).reshape(-1, q.size), "error", singular)
+
+    try:
+        for k in range(int(steps) + 1):
+            res = tree.resolve(q, qd)
+            ts.append(t), Q.append(q.copy()), QD.append(qd.copy()), QDD.append(res.qdd)
+            singular += bool(res.singular)
+            if on_step is not None:
+                on_step(k, t, q, qd, res)
+            if stop is not None:
+                why = stop(t, q, qd, res)
+                if why:
+                    reason = why if isinstance(why, str) else "stop rule"
+                    break
+            if k == int(steps):
+                break
+            for s in range(int(substeps)):
+                acc = res.qdd if s == 0 else None
+                q, qd = _step(tree, q, qd, h, method, acc)
+            t += dt
+    except RmpTreeError as exc:
+        exc.trajectory = partial()
+        raise
+    return Trajectory(np.array(ts), np.array(Q), np.array(QD), np.array(QDD), reason, singular)
+
+
+def _step(tree, q, qd, h, method, acc=None):
+    if method == "euler":
+        qdd = tree.resolve(q, qd).qdd if acc is None else acc
+        qd = qd + h * qdd
+        return q + h * qd, qd
+    a1 = tree.resolve(q, qd).qdd if acc is None else acc
+    v1 = qd
+    v2 = qd + 0.5 * h * a1
+    a2 = tree.resolve(q + 0.5 * h * v1, v2).qdd
+    v3 = qd + 0.5 * h * a2
+    a3 = tree.resolve(q + 0.5 * h * v2, v3).qdd
+    v4 = qd + h * a3
+    a4 = tree.resolve(q + h * v3, v4).qdd
+    return q + h / 6 * (v1 + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+
+
+def descend(
+    tree,
+    q0,
+    *,
+    step: float = 0.05,
+    tol: float = 1e-4,
+    max_steps: int = 1000,
+    method: str = "euler",
+    metric: str = "natural",
+    callback: Callable | None = None,
+) -> Descent:
+    """Follow the steepest-descent direction of the tree's potential from q0 (seed Sections 2.2, 4.2, 5).
+
+    Direction v = −A⁺g (``metric="natural"``, the natural gradient) or v = −g (``metric="euclidean"``, the
+    plain parametric gradient of Section 5). Step rule ε_t = ε·min(1, 1/‖v‖) (steps of length ≤ ε), stop when
+    ‖v‖ ≤ tol. ``method`` "euler" takes q += ε_t v; "rk4" integrates the same normalised field with one
+    Runge-Kutta step of size ε (seed footnote 3). ``callback(k, q, result)`` runs at every point.
+    """
+    _check_method(method)
+    if metric not in ("natural", "euclidean"):
+        raise ParameterError(f"metric must be 'natural' or 'euclidean', got {metric!r}")
+    eps = positive(step, "descend step")
+    tol = positive(tol, "descend tol", allow_zero=True)
+
+    def field_at(q):
+        res = tree.natural_gradient(q)
+        v = res.direction if metric == "natural" else -res.gradient
+        return v, res
+
+    def scaled(v):
+        norm = float(np.linalg.norm(v))
+        return v * min(1.0, 1.0 / norm) if norm > 0 else v
+
+    q = tree._state(q0, "q0").copy()
+    path, pots, norms, dirs = [], [], [], []
+    converged = False
+    k = 0
+    for k in range(int(max_steps) + 1):
+        v, res = field_at(q)
+        norm = float(np.linalg.norm(v))
+        path.append(q.copy()), pots.append(res.potential), norms.append(norm), dirs.append(v)
+        if callback is not None:
+            callback(k, q, res)
+        if norm <= tol:
+            converged = True
+            break
+        if k == int(max_steps):
+            break
+        if method == "euler":
+            q = q + eps * scaled(v)
+        else:
+            k1 = scaled(v)
+            k2 = scaled(field_at(q + 0.5 * eps * k1)[0])
+            k3 = scaled(field_at(q + 0.5 * eps * k2)[0])
+            k4 = scaled(field_at(q + eps * k3)[0])
+            q = q + eps / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return Descent(np.array(path), np.array(pots), np.array(norms), converged, k, np.array(dirs))

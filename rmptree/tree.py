@@ -1,0 +1,365 @@
+"""The task tree: a root configuration space, maps as edges, leaves on nodes, and its two solvers.
+
+One evaluation is a pushforward (positions and velocities down every edge) followed by a pullback (metrics
+and forces, or gradients, up every edge), seed Eq. 10-11:
+
+    A = Σᵢ Jᵢᵀ (Aᵢ + Σⱼ Jᵢⱼᵀ Bᵢⱼ Jᵢⱼ) Jᵢ + C
+
+Every node sums its own leaves' terms and its children's pulled-back terms; each map is evaluated once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import linalg
+from .errors import NoPotentialError, NonFiniteError, RmpTreeError, ShapeError
+from .leaves.base import Leaf
+from .maps.base import Map
+from .results import LeafTerm, NaturalGradient, Resolved
+
+
+try:  # LAPACK's dposv factors and solves in one call: 1 µs against 7 µs for numpy's cholesky + solve.
+    from scipy.linalg.lapack import dposv as _dposv
+except ImportError:  # pragma: no cover - scipy is a dependency; keep working without it
+    _dposv = None
+
+
+def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) -> tuple[np.ndarray, bool, str]:
+    """x = M⁻¹f by Cholesky when M is safely positive definite, else the damped or pseudoinverse solve.
+
+    "Safely" is min(diag L)² > rcond·max(diag M): a singular PSD metric often factors with a round-off pivot,
+    and solving with it would blow the result up. Returns (x, singular, method).
+    """
+    if _dposv is not None:
+        c, x, info = _dposv(M, f)
+        ok = info == 0 and c.diagonal().min() ** 2 > rcond * M.diagonal().max()
+    else:
+        try:
+            ok = np.linalg.cholesky(M).diagonal().min() ** 2 > rcond * M.diagonal().max()
+            x = np.linalg.solve(M, f) if ok else None
+        except np.linalg.LinAlgError:
+            ok = False
+    if ok:
+        return x, False, "cholesky"
+    if not (np.isfinite(M).all() and np.isfinite(f).all()):
+        return np.full_like(f, np.nan), True, "pinv"  # the caller's diagnosis names the culprit
+    if damping > 0.0:
+        return linalg.damped_solve(M, f, damping), True, "damped"
+    return linalg.pinv(M, rcond) @ f, True, "pinv"
+
+
+class TreeError(RmpTreeError, TypeError):
+    """Something that is neither a map nor a leaf was added to a node."""
+
+
+class Node:
+    """A space of the tree: the root Rⁿ, or the codomain Rᵐ of the map from its parent.
+
+    ``node.add(map)`` returns the new child node; ``node.add(leaf)`` attaches the leaf and returns it.
+    """
+
+    __slots__ = ("tree", "parent", "map", "dim", "name", "children", "leaves")
+
+    def __init__(self, tree: Tree, parent: Node | None, map_: Map | None, dim: int, name: str):
+        self.tree, self.parent, self.map, self.dim, self.name = tree, parent, map_, dim, name
+        self.children: list[Node] = []
+        self.leaves: list[Leaf] = []
+
+    def add(self, item, name: str | None = None):
+        """Add a child map (returns the child node) or a leaf (returns the leaf)."""
+        if isinstance(item, Map):
+            try:
+                dim = item.output_dim_for(self.dim)
+            except ShapeError as exc:
+                raise ShapeError(f"cannot add {item!r} under node '{self.path}' (R^{self.dim}): {exc}") from exc
+            child = Node(self.tree, self, item, int(dim), name or item._label())
+            self.children.append(child)
+            self.tree._changed()
+            return child
+        if isinstance(item, Leaf):
+            try:
+                item.check_dim(self.dim)
+            except ShapeError as exc:
+                raise ShapeError(f"cannot add {item!r} to node '{self.path}' (R^{self.dim}): {exc}") from exc
+            if name is not None:
+                item.name = name
+            self.leaves.append(item)
+            self.tree._changed()
+            return item
+        raise TreeError(f"node '{self.path}': can add a rmptree Map or Leaf, got {type(item).__name__} {item!r}")
+
+    @property
+    def path(self) -> str:
+        return self.tree._paths().get(id(self), self.name)
+
+    def __repr__(self) -> str:
+        return f"Node('{self.path}', R^{self.dim}, {len(self.children)} children, {len(self.leaves)} leaves)"
+
+
+class _Plan:
+    """The tree flattened for evaluation: nodes in pre-order (parents first) and their leaves."""
+
+    def __init__(self, tree: Tree):
+        self.nodes: list[Node] = []
+        stack = [tree.root]
+        while stack:
+            node = stack.pop()
+            self.nodes.append(node)
+            stack.extend(reversed(node.children))
+        index = {id(n): i for i, n in enumerate(self.nodes)}
+        self.parent = [index[id(n.parent)] if n.parent is not None else -1 for n in self.nodes]
+        self.maps = [n.map for n in self.nodes]
+        # Maps whose Jacobian is the identity (Identity, Affine(I, b)) pass metrics and forces up unchanged.
+        self.identity = [m is not None and m.identity_jacobian for m in self.maps]
+        self.linear = [m is not None and m.is_linear for m in self.maps]
+        self.leaves = [(i, leaf) for i, n in enumerate(self.nodes) for leaf in n.leaves]
+        # Nodes with no leaf anywhere below carry nothing up: skip them in both passes.
+        alive = [bool(n.leaves) for n in self.nodes]
+        for i in range(len(self.nodes) - 1, 0, -1):
+            if alive[i]:
+                alive[self.parent[i]] = True
+        self.order = [i for i in range(1, len(self.nodes)) if alive[i]]
+        self.paths = _unique_paths(tree.root)
+        self.leaf_paths = []
+        for i, leaf in self.leaves:
+            base = self.paths[id(self.nodes[i])]
+            self.leaf_paths.append(f"{base}/{leaf._label()}")
+        self.leaf_paths = _dedupe(self.leaf_paths)
+
+
+def _dedupe(paths: list[str]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for p in paths:
+        k = seen.get(p, 0)
+        seen[p] = k + 1
+        out.append(p if k == 0 else f"{p}#{k + 1}")
+    return out
+
+
+def _unique_paths(root: Node) -> dict[int, str]:
+    paths = {id(root): root.name}
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        names = _dedupe([c.name for c in node.children])
+        for child, name in zip(node.children, names):
+            paths[id(child)] = f"{paths[id(node)]}/{name}"
+            stack.append(child)
+    return paths
+
+
+class Tree:
+    """A task tree rooted at the configuration space Rⁿ.
+
+    >>> tree = Tree(dim=2)
+    >>> goal = tree.root.add(maps.Affine(np.eye(2), -g))      # x ↦ x − g
+    >>> goal.add(leaves.GoalAttractor())
+    >>> qdd = tree.resolve(q, qd).qdd
+
+    ``rcond`` is the relative singular-value cut of the pseudoinverse used when the root metric is singular;
+    with ``damping`` > 0 a damped solve (M + λI)⁻¹f is used instead. A leaf on the root is the seed's innate
+    metric C.
+    """
+
+    def __init__(self, dim: int, *, name: str = "root", rcond: float = 1e-10, damping: float = 0.0):
+        if not isinstance(dim, (int, np.integer)) or dim < 1:
+            raise ShapeError(f"Tree(dim=...) must be a positive integer, got {dim!r}")
+        self.dim = int(dim)
+        self.root = Node(self, None, None, self.dim, name)
+        self.rcond, self.damping = float(rcond), float(damping)
+        self._plan: _Plan | None = None
+
+    # --- structure --------------------------------------------------------------------------------------
+    def _changed(self) -> None:
+        self._plan = None
+
+    def _compiled(self) -> _Plan:
+        if self._plan is None:
+            self._plan = _Plan(self)
+        return self._plan
+
+    def _paths(self) -> dict[int, str]:
+        return self._compiled().paths
+
+    def nodes(self) -> list[Node]:
+        """All nodes, parents before children (the root first)."""
+        return list(self._compiled().nodes)
+
+    def leaves(self) -> dict[str, Leaf]:
+        """All leaves by their path in the tree (``root/<node>/.../<leaf>``)."""
+        plan = self._compiled()
+        return {p: leaf for p, (_, leaf) in zip(plan.leaf_paths, plan.leaves)}
+
+    def __str__(self) -> str:
+        lines = [f"Tree(dim={self.dim})", f"{self.root.name}  R^{self.dim}"]
+
+        def walk(node: Node, prefix: str) -> None:
+            items = [("leaf", leaf) for leaf in node.leaves] + [("node", c) for c in node.children]
+            for k, (kind, item) in enumerate(items):
+                last = k == len(items) - 1
+                branch, extend = ("└── ", "    ") if last else ("├── ", "│   ")
+                if kind == "leaf":
+                    lines.append(f"{prefix}{branch}{item!r}")
+                else:
+                    label = f"{item.name}: " if item.name != item.map._label() else ""
+                    lines.append(f"{prefix}{branch}{label}{item.map!r} → R^{item.dim}")
+                    walk(item, prefix + extend)
+
+        walk(self.root, "")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        plan = self._compiled()
+        return f"Tree(dim={self.dim}, nodes={len(plan.nodes)}, leaves={len(plan.leaves)})"
+
+    # --- input ------------------------------------------------------------------------------------------
+    def _state(self, value, name: str) -> np.ndarray:
+        arr = value if type(value) is np.ndarray and value.dtype == np.float64 else np.asarray(value, float)
+        if arr.shape != (self.dim,):
+            raise ShapeError(f"{name}: expected shape ({self.dim},) for this tree's root, got {arr.shape}")
+        return arr
+
+    # --- second order -----------------------------------------------------------------------------------
+    def resolve(self, q, qd) -> Resolved:
+        """RMPflow's resolve at (q, q̇): M = Σ JᵀMᵢJ, f = Σ Jᵀ(fᵢ − MᵢJ̇ᵢq̇), q̈ = M⁺f."""
+        q, qd = self._state(q, "q"), self._state(qd, "qd")
+        plan = self._compiled()
+        rec = _Record(self, plan, q, qd, order=2)
+        M, f = rec.root_metric, rec.root_force
+        if M is None:
+            raise RmpTreeError("the tree has no leaves: add at least one leaf before resolving")
+        qdd, singular, method = _solve_metric(M, f, self.rcond, self.damping)
+        if not np.isfinite(qdd).all():
+            rec.diagnose()
+        return Resolved(q, qd, M, f, qdd, singular, method, rec)
+
+    # --- first order ------------------------------------------------------------------------------------
+    def natural_gradient(self, q) -> NaturalGradient:
+        """The natural gradient at q: A = Σ JᵀBᵢJ (+ C), g = Σ Jᵀ∇ψᵢ, direction = −A⁺g (seed Eq. 8, 11)."""
+        q = self._state(q, "q")
+        plan = self._compiled()
+        rec = _Record(self, plan, q, np.zeros(self.dim), order=1)
+        A, g = rec.root_metric, rec.root_force
+        if A is None:
+            raise RmpTreeError("the tree has no leaves: add at least one leaf before solving")
+        x, singular, method = _solve_metric(A, g, self.rcond, self.damping)
+        direction = -x
+        if not np.isfinite(direction).all():
+            rec.diagnose()
+        return NaturalGradient(q, A, g, direction, singular, method, rec)
+
+    def descend(self, q0, **kwargs):
+        """First-order descent from q0; see :func:`rmptree.rollout.descend` for the options."""
+        from .rollout import descend
+
+        return descend(self, q0, **kwargs)
+
+
+class _Record:
+    """One evaluation: the pushforward and pullback, with everything kept for inspection and diagnosis."""
+
+    __slots__ = ("tree", "plan", "xs", "xds", "Js", "jdx", "leaf_out", "root_metric", "root_force", "order")
+
+    def __init__(self, tree: Tree, plan: _Plan, q: np.ndarray, qd: np.ndarray, order: int):
+        self.tree, self.plan, self.order = tree, plan, order
+        n = len(plan.nodes)
+        parent, maps = plan.parent, plan.maps
+        xs, xds, Js, jdx = [None] * n, [None] * n, [None] * n, [None] * n
+        xs[0], xds[0] = q, qd
+        # Pushforward: x_child = φ(x), ẋ_child = J ẋ.
+        identity = plan.identity
+        for i in plan.order:
+            p = parent[i]
+            y, J, a = maps[i].evaluate(xs[p], xds[p])
+            xs[i], Js[i], jdx[i] = y, J, a
+            xds[i] = xds[p] if identity[i] else J @ xds[p]
+        self.xs, self.xds, self.Js, self.jdx = xs, xds, Js, jdx
+        # Leaves, then pullback: M_parent += JᵀMJ, f_parent += Jᵀ(f − M J̇ẋ) (first order: += Jᵀ∇ψ).
+        Ms, fs = [None] * n, [None] * n
+        out = []
+        try:
+            for i, leaf in plan.leaves:
+                M, f = leaf.evaluate(xs[i], xds[i]) if order == 2 else leaf.evaluate_first_order(xs[i])
+                out.append((M, f))
+                if Ms[i] is None:
+                    Ms[i], fs[i] = M, f
+                else:
+                    Ms[i], fs[i] = Ms[i] + M, fs[i] + f
+        except NoPotentialError as exc:
+            raise NoPotentialError(f"{exc} (the first-order solver needs a potential on every leaf)") from exc
+        self.leaf_out = out
+        linear = plan.linear
+        for i in reversed(plan.order):
+            M = Ms[i]
+            if M is None:
+                continue
+            f = fs[i]
+            if identity[i]:
+                pM, pf = M, f
+            else:
+                if order == 2 and not linear[i]:
+                    f = f - M @ jdx[i]
+                J = Js[i]
+                Jt = J.T
+                pM, pf = Jt @ M @ J, Jt @ f
+            p = parent[i]
+            if Ms[p] is None:
+                Ms[p], fs[p] = pM, pf
+            else:
+                Ms[p], fs[p] = Ms[p] + pM, fs[p] + pf
+        self.root_metric, self.root_force = Ms[0], fs[0]
+
+    # --- inspection -------------------------------------------------------------------------------------
+    def states(self):
+        nodes, paths = self.plan.nodes, self.plan.paths
+        return {paths[id(nodes[i])]: (self.xs[i], self.xds[i]) for i in [0, *self.plan.order]}
+
+    def _chain(self, i: int) -> list[int]:
+        chain = []
+        while i > 0:
+            chain.append(i)
+            i = self.plan.parent[i]
+        return chain
+
+    def leaf_terms(self) -> list[LeafTerm]:
+        terms = []
+        for (i, leaf), path, (M, f) in zip(self.plan.leaves, self.plan.leaf_paths, self.leaf_out):
+            rM, rf = M, f
+            for k in self._chain(i):
+                if self.order == 2 and not self.plan.linear[k]:
+                    rf = rf - rM @ self.jdx[k]
+                J = self.Js[k]
+                rM, rf = J.T @ rM @ J, J.T @ rf
+            terms.append(LeafTerm(path, leaf, self.xs[i], self.xds[i], M, f, rM, rf))
+        return terms
+
+    def potential(self) -> float:
+        return float(sum(leaf.potential(self.xs[i]) for i, leaf in self.plan.leaves))
+
+    def diagnose(self) -> None:
+        """Find where a NaN or infinity first appeared and raise NonFiniteError naming it."""
+        plan, paths = self.plan, self.plan.paths
+        if not (np.isfinite(self.xs[0]).all() and np.isfinite(self.xds[0]).all()):
+            raise NonFiniteError(f"the state given to the tree is not finite: q={self.xs[0]}, qd={self.xds[0]}")
+        for i in plan.order:
+            node = plan.nodes[i]
+            for label, arr in (("value", self.xs[i]), ("velocity", self.xds[i]), ("Jacobian", self.Js[i]),
+                               ("J̇ẋ", self.jdx[i])):
+                if not np.isfinite(arr).all():
+                    parent = plan.nodes[plan.parent[i]]
+                    raise NonFiniteError(
+                        f"map {node.map!r} at node '{paths[id(node)]}' produced a non-finite {label} "
+                        f"at x={self.xs[plan.parent[i]]}, xd={self.xds[plan.parent[i]]} "
+                        f"(parent '{paths[id(parent)]}')"
+                    )
+        for (i, leaf), path, (M, f) in zip(plan.leaves, plan.leaf_paths, self.leaf_out):
+            if not (np.isfinite(M).all() and np.isfinite(f).all()):
+                what = "metric" if not np.isfinite(M).all() else ("force" if self.order == 2 else "gradient")
+                raise NonFiniteError(f"leaf {leaf!r} at '{path}' produced a non-finite {what} at x={self.xs[i]}, "
+                                     f"xd={self.xds[i]}")
+        raise NonFiniteError(
+            "the root metric solve produced a non-finite result although every map and leaf output is finite "
+            f"(metric={self.root_metric}, force={self.root_force}); the metric may be badly scaled"
+        )
