@@ -16,7 +16,21 @@ from .tree import Node, Tree, TreeError
 __version__ = "0.1.0"
 
 __all__ = [
-    "Tree", "Node", "TreeError", "maps", "leaves", "linalg", "errors", "RmpTreeError",
-    "check_map", "MapCheck", "rollout", "descend", "Trajectory", "Descent",
-    "Resolved", "NaturalGradient", "LeafTerm",
+    "Tree",
+    "Node",
+    "TreeError",
+    "maps",
+    "leaves",
+    "linalg",
+    "errors",
+    "RmpTreeError",
+    "check_map",
+    "MapCheck",
+    "rollout",
+    "descend",
+    "Trajectory",
+    "Descent",
+    "Resolved",
+    "NaturalGradient",
+    "LeafTerm",
 ]

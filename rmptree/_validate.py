@@ -8,7 +8,7 @@ from .errors import NonFiniteError, ParameterError, ShapeError
 
 
 def vector(value, name: str, dim: int | None = None) -> np.ndarray:
-    """``value`` as a finite 1-D float array (of length ``dim`` when given), else ShapeError/NonFiniteError."""
+    """``value`` as a finite 1-D float array (of length ``dim`` if given), else ShapeError/NonFiniteError."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -77,7 +77,9 @@ def check_psd(mat: np.ndarray, name: str, tol: float = 1e-9) -> None:
 
     scale = max(1.0, float(np.max(np.abs(mat)))) if mat.size else 1.0
     if not np.allclose(mat, mat.T, rtol=0.0, atol=tol * scale):
-        raise MetricError(f"{name}: metric is not symmetric (max |M - Mᵀ| = {np.max(np.abs(mat - mat.T)):.3g})")
+        raise MetricError(
+            f"{name}: metric is not symmetric (max |M - Mᵀ| = {np.max(np.abs(mat - mat.T)):.3g})"
+        )
     lowest = float(np.linalg.eigvalsh(0.5 * (mat + mat.T))[0]) if mat.size else 0.0
     if lowest < -tol * scale:
         raise MetricError(f"{name}: metric is not positive semi-definite (smallest eigenvalue {lowest:.3g})")

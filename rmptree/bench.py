@@ -80,7 +80,7 @@ def bench_core() -> list[tuple[str, float, float, float]]:
         ("(b) 10-robot formation: 20-D, 10 goals, 45 pairs", formation, 4300.0, 400.0),
     ):
         tree, q, qd = build()
-        rows.append((label, median_us(lambda: tree.resolve(q, qd)), reference, target))
+        rows.append((label, median_us(lambda t=tree, q=q, qd=qd: t.resolve(q, qd)), reference, target))
     return rows
 
 
@@ -88,7 +88,9 @@ SUITES = {"core": bench_core}
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="rmptree bench", description="Median timings of rmptree's hot path.")
+    parser = argparse.ArgumentParser(
+        prog="rmptree bench", description="Median timings of rmptree's hot path."
+    )
     parser.add_argument("suite", nargs="?", default="core", choices=sorted(SUITES))
     args = parser.parse_args(argv)
     rows = SUITES[args.suite]()

@@ -50,7 +50,8 @@ class MapCheck:
         if self.jacobian_error > self.tol:
             r, c = self.jacobian_worst
             parts.append(
-                f"J[{r},{c}] = {self.jacobian[r, c]:.6g} but finite differences give {self.jacobian_fd[r, c]:.6g} "
+                f"J[{r},{c}] = {self.jacobian[r, c]:.6g} but finite differences give "
+                f"{self.jacobian_fd[r, c]:.6g} "
                 f"(relative error {self.jacobian_error:.2e} > {self.tol:g})"
             )
         if self.jdot_error > self.tol:
@@ -117,7 +118,17 @@ def check_map(map_: Map, x, xd, *, tol: float = 1e-5, h: float = 1e-6) -> MapChe
     jw = np.unravel_index(int(np.argmax(jerr)), jerr.shape) if jerr.size else (0, 0)
     aw = int(np.argmax(aerr)) if aerr.size else 0
     return MapCheck(
-        map_, x, xd, J, J_fd, a, a_fd,
-        float(jerr.max()) if jerr.size else 0.0, float(aerr.max()) if aerr.size else 0.0,
-        (int(jw[0]), int(jw[1])), aw, consistent, tol,
+        map_,
+        x,
+        xd,
+        J,
+        J_fd,
+        a,
+        a_fd,
+        float(jerr.max()) if jerr.size else 0.0,
+        float(aerr.max()) if aerr.size else 0.0,
+        (int(jw[0]), int(jw[1])),
+        aw,
+        consistent,
+        tol,
     )

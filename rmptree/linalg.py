@@ -58,9 +58,8 @@ _LinAlgError = np.linalg.LinAlgError
 
 
 def _finite(a: np.ndarray) -> bool:
-    # A finite sum proves every entry finite (NaN/inf propagate), and costs less than np.isfinite(a).all();
-    # only when the sum is not finite (a bad entry, or an overflow of huge finite ones) do the exact check.
-    return math.isfinite(a.sum()) or bool(np.isfinite(a).all())
+    # Not math.isfinite(a.sum()): 0.3 µs cheaper, but huge finite entries overflow it with a RuntimeWarning.
+    return bool(np.isfinite(a).all())
 
 
 _F64 = np.dtype(np.float64)
@@ -306,7 +305,7 @@ class Solve:
 def _rhs(f, n: int) -> np.ndarray:
     f = _real_array(f, "f")
     if f.ndim not in (1, 2) or f.shape[0] != n:
-        raise ShapeError(f"f must have shape ({n},) or ({n}, k) to match M of shape ({n}, {n}); got {f.shape}")
+        raise ShapeError(f"f must have shape ({n},) or ({n}, k) to match M ({n}×{n}); got {f.shape}")
     if not _finite(f):
         raise NonFiniteError(f"f of shape {f.shape} contains NaN or infinity")
     return f
@@ -328,6 +327,11 @@ def solve_psd(M, f, rcond: float = DEFAULT_RCOND, damping: float = 0.0) -> Solve
       else ``x = M† f`` with ``M† = pinv(M, rcond)`` (``"pinv"``, Section 3's ``V∥S⁻¹U∥ᵀ``), the
       minimum-norm least-squares solution.
 
+    The pivot test is cheap but one-sided: the smallest pivot bounds ``λ_min(M)`` from above, not below, so
+    exactly singular metrics (round-off pivots) are caught, while a nearly singular one whose small
+    eigenvector is not aligned with a coordinate can pass with a condition number up to about ``1/rcond²``
+    (a 2×2 metric of condition 1e14 takes the fast path at ``rcond=1e-10``).
+
     ``M`` is assumed symmetric and is not checked for it (the check would cost as much as the fast path);
     Cholesky reads only its lower triangle. Called once per control step, so the fast path does no more than
     the two input checks, the factorisation, the pivot test and the solve.
@@ -337,7 +341,7 @@ def solve_psd(M, f, rcond: float = DEFAULT_RCOND, damping: float = 0.0) -> Solve
     f = _rhs(f, n)
     # Chained comparisons reject NaN as well as out-of-range values.
     if not (0.0 <= rcond < 1.0 and 0.0 <= damping < math.inf):
-        raise ParameterError(f"need 0 <= rcond < 1 and finite damping >= 0; got rcond={rcond!r}, {damping=!r}")
+        raise ParameterError(f"need 0 <= rcond < 1 and finite damping >= 0; got {rcond=!r}, {damping=!r}")
     if n == 0:
         return Solve(f.copy(), False, "cholesky")
     try:
@@ -364,5 +368,5 @@ def damped_solve(M, f, damping: float) -> np.ndarray:
     M = _square(M)
     f = _rhs(f, M.shape[0])
     if not 0.0 < damping < math.inf:
-        raise ParameterError(f"damping must be finite and > 0, got {damping!r}; solve_psd does undamped solves")
+        raise ParameterError(f"damping must be finite and > 0, got {damping!r}; use solve_psd to not damp")
     return _solve(M + damping * np.eye(M.shape[0]), f)

@@ -32,7 +32,8 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class Descent:
-    """A first-order descent: ``q`` (T, n) the path, ``potential`` (T,), ``step_norm`` (T,) = ‖v‖ at each point
+    """A first-order descent: ``q`` (T, n) the path, ``potential`` (T,), ``step_norm`` (T,) = ‖v‖ at each
+    point
     (v the natural-gradient or plain-gradient direction), ``converged`` when ‖v‖ ≤ tol stopped it."""
 
     q: np.ndarray
@@ -74,7 +75,9 @@ def rollout(
     _check_method(method)
     dt = positive(dt, "rollout dt")
     if int(steps) < 0 or int(substeps) < 1:
-        raise ParameterError(f"rollout needs steps >= 0 and substeps >= 1, got steps={steps}, substeps={substeps}")
+        raise ParameterError(
+            f"rollout needs steps >= 0 and substeps >= 1, got steps={steps}, substeps={substeps}"
+        )
     q = tree._state(q0, "q0").copy()
     qd = np.zeros_like(q) if qd0 is None else tree._state(qd0, "qd0").copy()
     h = dt / int(substeps)
@@ -84,8 +87,14 @@ def rollout(
     t = 0.0
 
     def partial():
-        return Trajectory(np.array(ts), np.array(Q).reshape(-1, q.size), np.array(QD).reshape(-1, q.size),
-                          np.array(QDD).reshape(-1, q.size), "error", singular)
+        return Trajectory(
+            np.array(ts),
+            np.array(Q).reshape(-1, q.size),
+            np.array(QD).reshape(-1, q.size),
+            np.array(QDD).reshape(-1, q.size),
+            "error",
+            singular,
+        )
 
     try:
         for k in range(int(steps) + 1):

@@ -10,16 +10,19 @@ Every node sums its own leaves' terms and its children's pulled-back terms; each
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import linalg
-from .errors import NoPotentialError, NonFiniteError, RmpTreeError, ShapeError
+from ._batch import BatchNode, signature
+from .errors import NonFiniteError, NoPotentialError, RmpTreeError, ShapeError
 from .leaves.base import Leaf
 from .maps.base import Map
 from .results import LeafTerm, NaturalGradient, Resolved
 
-
 try:  # LAPACK's dposv factors and solves in one call: 1 µs against 7 µs for numpy's cholesky + solve.
+    from scipy.linalg.lapack import dpocon as _dpocon
     from scipy.linalg.lapack import dposv as _dposv
 except ImportError:  # pragma: no cover - scipy is a dependency; keep working without it
     _dposv = None
@@ -28,12 +31,14 @@ except ImportError:  # pragma: no cover - scipy is a dependency; keep working wi
 def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) -> tuple[np.ndarray, bool, str]:
     """x = M⁻¹f by Cholesky when M is safely positive definite, else the damped or pseudoinverse solve.
 
-    "Safely" is min(diag L)² > rcond·max(diag M): a singular PSD metric often factors with a round-off pivot,
-    and solving with it would blow the result up. Returns (x, singular, method).
+    "Safely" means LAPACK's reciprocal condition estimate (dpocon, from the Cholesky factor) exceeds
+    ``rcond``: a singular PSD metric often factors with round-off pivots, and solving with it would blow the
+    result up. ‖M‖₁ ≤ n·max(diag M) for a PSD M, a cheap bound for the estimate.
+    Returns (x, singular, method).
     """
     if _dposv is not None:
         c, x, info = _dposv(M, f)
-        ok = info == 0 and c.diagonal().min() ** 2 > rcond * M.diagonal().max()
+        ok = info == 0 and _dpocon(c, M.shape[0] * M.diagonal().max())[0] > rcond
     else:
         try:
             ok = np.linalg.cholesky(M).diagonal().min() ** 2 > rcond * M.diagonal().max()
@@ -47,6 +52,11 @@ def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) ->
     if damping > 0.0:
         return linalg.damped_solve(M, f, damping), True, "damped"
     return linalg.pinv(M, rcond) @ f, True, "pinv"
+
+
+def _check_finite(x: np.ndarray, name: str) -> None:
+    if not np.isfinite(x).all():
+        raise NonFiniteError(f"the state given to the tree is not finite: {name}={x}")
 
 
 class TreeError(RmpTreeError, TypeError):
@@ -72,7 +82,9 @@ class Node:
             try:
                 dim = item.output_dim_for(self.dim)
             except ShapeError as exc:
-                raise ShapeError(f"cannot add {item!r} under node '{self.path}' (R^{self.dim}): {exc}") from exc
+                raise ShapeError(
+                    f"cannot add {item!r} under node '{self.path}' (R^{self.dim}): {exc}"
+                ) from exc
             child = Node(self.tree, self, item, int(dim), name or item._label())
             self.children.append(child)
             self.tree._changed()
@@ -87,7 +99,9 @@ class Node:
             self.leaves.append(item)
             self.tree._changed()
             return item
-        raise TreeError(f"node '{self.path}': can add a rmptree Map or Leaf, got {type(item).__name__} {item!r}")
+        raise TreeError(
+            f"node '{self.path}': can add a rmptree Map or Leaf, got {type(item).__name__} {item!r}"
+        )
 
     @property
     def path(self) -> str:
@@ -119,13 +133,45 @@ class _Plan:
         for i in range(len(self.nodes) - 1, 0, -1):
             if alive[i]:
                 alive[self.parent[i]] = True
-        self.order = [i for i in range(1, len(self.nodes)) if alive[i]]
+        self.groups: list[tuple[int, BatchNode]] = []
+        batched: set[int] = set()
+        if tree.fuse:
+            self._fuse(index, alive, batched)
+        self.batch_slots = sum(g.size for _, g in self.groups)
+        self.order = [i for i in range(1, len(self.nodes)) if alive[i] and i not in batched]
+        self.own_leaves = [(pos, i, leaf) for pos, (i, leaf) in enumerate(self.leaves) if i not in batched]
         self.paths = _unique_paths(tree.root)
         self.leaf_paths = []
         for i, leaf in self.leaves:
             base = self.paths[id(self.nodes[i])]
             self.leaf_paths.append(f"{base}/{leaf._label()}")
         self.leaf_paths = _dedupe(self.leaf_paths)
+
+    def _fuse(self, index, alive, batched) -> None:
+        """Group each node's isomorphic alive children (≥ 2 alike) into batches; see ``rmptree._batch``."""
+        is_alive = lambda node: alive[index[id(node)]]  # noqa: E731
+        leaf_pos, pos = {}, 0
+        for n in self.nodes:
+            for j in range(len(n.leaves)):
+                leaf_pos[(id(n), j)] = pos
+                pos += 1
+        counter = [0]
+        for node in self.nodes:
+            if index[id(node)] in batched:
+                continue
+            alike: dict[object, list[Node]] = {}
+            for child in node.children:
+                if is_alive(child):
+                    sig = signature(child, is_alive)
+                    if sig is not None:
+                        alike.setdefault(sig, []).append(child)
+            for members in alike.values():
+                if len(members) < 2:
+                    continue
+                group = BatchNode(members, index, leaf_pos, is_alive, counter)
+                self.groups.append((index[id(node)], group))
+                for b in group.nodes():
+                    batched.update(b.index)
 
 
 def _dedupe(paths: list[str]) -> list[str]:
@@ -160,15 +206,19 @@ class Tree:
 
     ``rcond`` is the relative singular-value cut of the pseudoinverse used when the root metric is singular;
     with ``damping`` > 0 a damped solve (M + λI)⁻¹f is used instead. A leaf on the root is the seed's innate
-    metric C.
+    metric C. With ``fuse`` (the default) isomorphic sibling subtrees (many pairs, many spheres, each with the
+    same kind of map and leaf) are evaluated as one batch; the results are the same, only faster.
     """
 
-    def __init__(self, dim: int, *, name: str = "root", rcond: float = 1e-10, damping: float = 0.0):
+    def __init__(
+        self, dim: int, *, name: str = "root", rcond: float = 1e-10, damping: float = 0.0, fuse: bool = True
+    ):
         if not isinstance(dim, (int, np.integer)) or dim < 1:
             raise ShapeError(f"Tree(dim=...) must be a positive integer, got {dim!r}")
         self.dim = int(dim)
         self.root = Node(self, None, None, self.dim, name)
         self.rcond, self.damping = float(rcond), float(damping)
+        self.fuse = bool(fuse)
         self._plan: _Plan | None = None
 
     # --- structure --------------------------------------------------------------------------------------
@@ -225,6 +275,8 @@ class Tree:
     def resolve(self, q, qd) -> Resolved:
         """RMPflow's resolve at (q, q̇): M = Σ JᵀMᵢJ, f = Σ Jᵀ(fᵢ − MᵢJ̇ᵢq̇), q̈ = M⁺f."""
         q, qd = self._state(q, "q"), self._state(qd, "qd")
+        if not math.isfinite(q.sum() + qd.sum()):  # one cheap test; the exact one only on failure
+            _check_finite(q, "q"), _check_finite(qd, "qd")
         plan = self._compiled()
         rec = _Record(self, plan, q, qd, order=2)
         M, f = rec.root_metric, rec.root_force
@@ -239,6 +291,8 @@ class Tree:
     def natural_gradient(self, q) -> NaturalGradient:
         """The natural gradient at q: A = Σ JᵀBᵢJ (+ C), g = Σ Jᵀ∇ψᵢ, direction = −A⁺g (seed Eq. 8, 11)."""
         q = self._state(q, "q")
+        if not math.isfinite(q.sum()):
+            _check_finite(q, "q")
         plan = self._compiled()
         rec = _Record(self, plan, q, np.zeros(self.dim), order=1)
         A, g = rec.root_metric, rec.root_force
@@ -260,7 +314,20 @@ class Tree:
 class _Record:
     """One evaluation: the pushforward and pullback, with everything kept for inspection and diagnosis."""
 
-    __slots__ = ("tree", "plan", "xs", "xds", "Js", "jdx", "leaf_out", "root_metric", "root_force", "order")
+    __slots__ = (
+        "tree",
+        "plan",
+        "xs",
+        "xds",
+        "Js",
+        "jdx",
+        "leaf_out",
+        "root_metric",
+        "root_force",
+        "order",
+        "_scattered",
+        "store",
+    )
 
     def __init__(self, tree: Tree, plan: _Plan, q: np.ndarray, qd: np.ndarray, order: int):
         self.tree, self.plan, self.order = tree, plan, order
@@ -278,18 +345,26 @@ class _Record:
         self.xs, self.xds, self.Js, self.jdx = xs, xds, Js, jdx
         # Leaves, then pullback: M_parent += JᵀMJ, f_parent += Jᵀ(f − M J̇ẋ) (first order: += Jᵀ∇ψ).
         Ms, fs = [None] * n, [None] * n
-        out = []
+        out = [None] * len(plan.leaves)
         try:
-            for i, leaf in plan.leaves:
+            for pos, i, leaf in plan.own_leaves:
                 M, f = leaf.evaluate(xs[i], xds[i]) if order == 2 else leaf.evaluate_first_order(xs[i])
-                out.append((M, f))
+                out[pos] = (M, f)
                 if Ms[i] is None:
                     Ms[i], fs[i] = M, f
                 else:
                     Ms[i], fs[i] = Ms[i] + M, fs[i] + f
+            store = self.store = [None] * plan.batch_slots
+            for p, group in plan.groups:
+                M, f = group.run_top(xs[p], xds[p], order, store)
+                if Ms[p] is None:
+                    Ms[p], fs[p] = M, f
+                else:
+                    Ms[p], fs[p] = Ms[p] + M, fs[p] + f
         except NoPotentialError as exc:
             raise NoPotentialError(f"{exc} (the first-order solver needs a potential on every leaf)") from exc
         self.leaf_out = out
+        self._scattered = not plan.groups
         linear = plan.linear
         for i in reversed(plan.order):
             M = Ms[i]
@@ -312,9 +387,20 @@ class _Record:
         self.root_metric, self.root_force = Ms[0], fs[0]
 
     # --- inspection -------------------------------------------------------------------------------------
+    def _scatter(self) -> None:
+        if not self._scattered:
+            for _, group in self.plan.groups:
+                group.scatter(self, self.store)
+            self._scattered = True
+
     def states(self):
+        self._scatter()
         nodes, paths = self.plan.nodes, self.plan.paths
-        return {paths[id(nodes[i])]: (self.xs[i], self.xds[i]) for i in [0, *self.plan.order]}
+        return {
+            paths[id(nodes[i])]: (self.xs[i], self.xds[i])
+            for i in range(len(nodes))
+            if self.xs[i] is not None
+        }
 
     def _chain(self, i: int) -> list[int]:
         chain = []
@@ -324,6 +410,7 @@ class _Record:
         return chain
 
     def leaf_terms(self) -> list[LeafTerm]:
+        self._scatter()
         terms = []
         for (i, leaf), path, (M, f) in zip(self.plan.leaves, self.plan.leaf_paths, self.leaf_out):
             rM, rf = M, f
@@ -336,17 +423,27 @@ class _Record:
         return terms
 
     def potential(self) -> float:
+        self._scatter()
         return float(sum(leaf.potential(self.xs[i]) for i, leaf in self.plan.leaves))
 
     def diagnose(self) -> None:
         """Find where a NaN or infinity first appeared and raise NonFiniteError naming it."""
+        self._scatter()
         plan, paths = self.plan, self.plan.paths
         if not (np.isfinite(self.xs[0]).all() and np.isfinite(self.xds[0]).all()):
-            raise NonFiniteError(f"the state given to the tree is not finite: q={self.xs[0]}, qd={self.xds[0]}")
-        for i in plan.order:
+            raise NonFiniteError(
+                f"the state given to the tree is not finite: q={self.xs[0]}, qd={self.xds[0]}"
+            )
+        for i in range(1, len(plan.nodes)):
+            if self.xs[i] is None:
+                continue
             node = plan.nodes[i]
-            for label, arr in (("value", self.xs[i]), ("velocity", self.xds[i]), ("Jacobian", self.Js[i]),
-                               ("J̇ẋ", self.jdx[i])):
+            for label, arr in (
+                ("value", self.xs[i]),
+                ("velocity", self.xds[i]),
+                ("Jacobian", self.Js[i]),
+                ("J̇ẋ", self.jdx[i]),
+            ):
                 if not np.isfinite(arr).all():
                     parent = plan.nodes[plan.parent[i]]
                     raise NonFiniteError(
@@ -357,8 +454,10 @@ class _Record:
         for (i, leaf), path, (M, f) in zip(plan.leaves, plan.leaf_paths, self.leaf_out):
             if not (np.isfinite(M).all() and np.isfinite(f).all()):
                 what = "metric" if not np.isfinite(M).all() else ("force" if self.order == 2 else "gradient")
-                raise NonFiniteError(f"leaf {leaf!r} at '{path}' produced a non-finite {what} at x={self.xs[i]}, "
-                                     f"xd={self.xds[i]}")
+                raise NonFiniteError(
+                    f"leaf {leaf!r} at '{path}' produced a non-finite {what} at x={self.xs[i]}, "
+                    f"xd={self.xds[i]}"
+                )
         raise NonFiniteError(
             "the root metric solve produced a non-finite result although every map and leaf output is finite "
             f"(metric={self.root_metric}, force={self.root_force}); the metric may be badly scaled"

@@ -14,7 +14,8 @@ class Leaf:
 
     - Second order (RMPflow): ``evaluate(x, xd) -> (M, f)``, the metric and the force f(x, ẋ); the node's
       desired acceleration is M⁺f. Geometric (GDS) leaves write f = −∇Φ − Bẋ − ξ with the curvature term ξ.
-    - First order (seed Section 5): ``evaluate_first_order(x) -> (B, ∇ψ)``, the metric at rest and the gradient
+    - First order (seed Section 5): ``evaluate_first_order(x) -> (B, ∇ψ)``, the metric at rest and the
+      gradient
       of the potential ψ. Leaves without a potential set ``has_potential = False``.
 
     ``dim`` is the task-space dimension the leaf needs (None: any). ``metric``, ``force``, ``potential`` and
@@ -54,6 +55,16 @@ class Leaf:
         """∇ψ(x)."""
         raise NoPotentialError(f"{self!r} has no potential gradient")
 
+    def batch_key(self):
+        """A hashable key: leaves with equal keys act identically on stacked inputs; None opts out."""
+        return None
+
+    @classmethod
+    def batched(cls, leaves: list[Leaf]):
+        """An object with ``evaluate(X, Xd)`` → M (k, m, m), F (k, m) and ``evaluate_first_order(X)`` for
+        stacked node states (k, m). Only called on leaves of equal ``batch_key``."""
+        raise NotImplementedError
+
     def _label(self) -> str:
         return self.name or type(self).__name__
 
@@ -61,6 +72,8 @@ class Leaf:
         return {}
 
     def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v!r}" for k, v in self._params().items())
+        args = ", ".join(
+            f"{k}={v:g}" if isinstance(v, float) else f"{k}={v!r}" for k, v in self._params().items()
+        )
         label = f"{type(self).__name__}({args})"
         return f"{label} '{self.name}'" if self.name else label

@@ -31,12 +31,16 @@ class Quadratic(Leaf):
         def show(v):
             return v if isinstance(v, float) else f"{v.shape[0]}x{v.shape[1]} matrix"
 
-        return dict(stiffness=show(self.stiffness), metric=show(self.metric_param), damping=show(self.damping))
+        return dict(
+            stiffness=show(self.stiffness), metric=show(self.metric_param), damping=show(self.damping)
+        )
 
     def _metric(self, n):
         M = self._M.get(n)
         if M is None:
-            M = self._M[n] = self.metric_param * np.eye(n) if isinstance(self.metric_param, float) else self.metric_param
+            M = self._M[n] = (
+                self.metric_param * np.eye(n) if isinstance(self.metric_param, float) else self.metric_param
+            )
         return M
 
     def gradient(self, x):
@@ -54,6 +58,36 @@ class Quadratic(Leaf):
 
     def evaluate_first_order(self, x):
         return self._metric(x.shape[0]), self.gradient(x)
+
+    def batch_key(self):
+        def key(v):
+            return v if isinstance(v, float) else v.tobytes()
+
+        return ("Quadratic", key(self.stiffness), key(self.metric_param), key(self.damping))
+
+    @classmethod
+    def batched(cls, leaves):
+        return _QuadraticBatch(leaves[0])
+
+
+class _QuadraticBatch:
+    def __init__(self, leaf: Quadratic):
+        self.leaf = leaf
+
+    @staticmethod
+    def _apply(P, X):
+        return X @ P.T if isinstance(P, np.ndarray) else P * X
+
+    def evaluate(self, X, Xd):
+        k, m = X.shape
+        a = self.leaf
+        return np.broadcast_to(a._metric(m), (k, m, m)), -self._apply(a.stiffness, X) - self._apply(
+            a.damping, Xd
+        )
+
+    def evaluate_first_order(self, X):
+        k, m = X.shape
+        return np.broadcast_to(self.leaf._metric(m), (k, m, m)), self._apply(self.leaf.stiffness, X)
 
 
 class Function(Leaf):
@@ -79,7 +113,12 @@ class Function(Leaf):
         name: str | None = None,
         validate: bool = True,
     ):
-        for label, fn in (("metric", metric), ("force", force), ("potential", potential), ("gradient", gradient)):
+        for label, fn in (
+            ("metric", metric),
+            ("force", force),
+            ("potential", potential),
+            ("gradient", gradient),
+        ):
             if fn is not None and not callable(fn):
                 raise ParameterError(f"leaves.Function: {label} must be callable, got {fn!r}")
         if force is None and potential is None and gradient is None:
@@ -92,8 +131,16 @@ class Function(Leaf):
         self.has_potential = potential is not None or gradient is not None
 
     def _params(self):
-        given = [k for k, v in (("metric", self._metric_fn), ("force", self._force_fn),
-                                ("potential", self._potential_fn), ("gradient", self._gradient_fn)) if v]
+        given = [
+            k
+            for k, v in (
+                ("metric", self._metric_fn),
+                ("force", self._force_fn),
+                ("potential", self._potential_fn),
+                ("gradient", self._gradient_fn),
+            )
+            if v
+        ]
         return dict(given="+".join(given))
 
     def _metric_at(self, x, xd):
@@ -128,8 +175,11 @@ class Function(Leaf):
             raise NoPotentialError(f"{self!r} has no potential or gradient")
         h = 1e-6 * (1.0 + np.abs(x))
         eye = np.eye(x.shape[0])
-        grad = [(float(self._potential_fn(x + h[i] * eye[i])) - float(self._potential_fn(x - h[i] * eye[i])))
-                / (2 * h[i]) for i in range(x.shape[0])]
+        grad = [
+            (float(self._potential_fn(x + h[i] * eye[i])) - float(self._potential_fn(x - h[i] * eye[i])))
+            / (2 * h[i])
+            for i in range(x.shape[0])
+        ]
         return self._vector(grad, "gradient", x.shape[0], x)
 
     def potential(self, x) -> float:

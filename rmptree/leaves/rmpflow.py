@@ -7,6 +7,7 @@ All three are geometric dynamical systems: f = −∇Φ − Bẋ − ξ with the
 from __future__ import annotations
 
 import math
+from operator import mul
 
 import numpy as np
 
@@ -32,7 +33,10 @@ class GoalAttractor(Leaf):
 
     def __init__(self, w_u=10.0, w_l=1.0, sigma=1.0, alpha=1.0, eta=2.0, gain=1.0, tol=0.005, name=None):
         self.w_u, self.w_l = positive(w_u, "GoalAttractor.w_u"), positive(w_l, "GoalAttractor.w_l")
-        self.sigma, self.alpha = positive(sigma, "GoalAttractor.sigma"), positive(alpha, "GoalAttractor.alpha")
+        self.sigma, self.alpha = (
+            positive(sigma, "GoalAttractor.sigma"),
+            positive(alpha, "GoalAttractor.alpha"),
+        )
         self.eta = positive(eta, "GoalAttractor.eta", allow_zero=True)
         self.gain = positive(gain, "GoalAttractor.gain", allow_zero=True)
         self.tol = positive(tol, "GoalAttractor.tol", allow_zero=True)
@@ -40,8 +44,15 @@ class GoalAttractor(Leaf):
         self._eye: dict[int, np.ndarray] = {}
 
     def _params(self):
-        return dict(w_u=self.w_u, w_l=self.w_l, sigma=self.sigma, alpha=self.alpha, eta=self.eta,
-                    gain=self.gain, tol=self.tol)
+        return dict(
+            w_u=self.w_u,
+            w_l=self.w_l,
+            sigma=self.sigma,
+            alpha=self.alpha,
+            eta=self.eta,
+            gain=self.gain,
+            tol=self.tol,
+        )
 
     def _weight(self, r2: float) -> tuple[float, float]:
         beta = math.exp(-r2 / (2.0 * self.sigma**2))
@@ -52,14 +63,15 @@ class GoalAttractor(Leaf):
         return self.gain * w * math.tanh(self.alpha * r) / r if r > self.tol else 0.0
 
     def evaluate(self, x, xd):
-        r2 = float(x @ x)
+        xl, vl = x.tolist(), xd.tolist()
+        r2 = sum(map(mul, xl, xl))
         r = math.sqrt(r2)
         w, beta = self._weight(r2)
         gw = -beta * (self.w_u - self.w_l) / self.sigma**2  # ∇w = gw·x
         # f = −c·x − ηwẋ − ξ with ξ = −½gw(‖ẋ‖²x − 2(ẋ·x)ẋ), grouped on x and ẋ.
-        cx = -self._grad_phi_coef(r, w) + 0.5 * gw * float(xd @ xd)
-        cxd = -self.eta * w - gw * float(xd @ x)
-        return self._identity(x.shape[0]) * w, cx * x + cxd * xd
+        cx = -self._grad_phi_coef(r, w) + 0.5 * gw * sum(map(mul, vl, vl))
+        cxd = -self.eta * w - gw * sum(map(mul, vl, xl))
+        return self._identity(x.shape[0]) * w, np.array([cx * a + cxd * b for a, b in zip(xl, vl)])
 
     def evaluate_first_order(self, x):
         r2 = float(x @ x)
@@ -90,10 +102,50 @@ class GoalAttractor(Leaf):
             eye = self._eye[n] = np.eye(n)
         return eye
 
+    def batch_key(self):
+        return ("GoalAttractor", *self._params().values())
+
+    @classmethod
+    def batched(cls, leaves):
+        return _GoalAttractorBatch(leaves[0])
+
+
+class _GoalAttractorBatch:
+    """The goal attractor's formulas on k stacked states (k, m)."""
+
+    def __init__(self, leaf: GoalAttractor):
+        self.leaf = leaf
+
+    def _terms(self, X):
+        a = self.leaf
+        r2 = np.einsum("ki,ki->k", X, X)
+        r = np.sqrt(r2)
+        beta = np.exp(-r2 / (2.0 * a.sigma**2))
+        w = (a.w_u - a.w_l) * beta + a.w_l
+        coef = np.where(r > a.tol, a.gain * w * np.tanh(a.alpha * r) / np.where(r > 0, r, 1.0), 0.0)
+        M = w[:, None, None] * np.eye(X.shape[1])
+        return M, w, beta, coef
+
+    def evaluate(self, X, Xd):
+        a = self.leaf
+        M, w, beta, coef = self._terms(X)
+        gw = -beta * (a.w_u - a.w_l) / a.sigma**2
+        cx = -coef + 0.5 * gw * np.einsum("ki,ki->k", Xd, Xd)
+        cxd = -a.eta * w - gw * np.einsum("ki,ki->k", Xd, X)
+        return M, cx[:, None] * X + cxd[:, None] * Xd
+
+    def evaluate_first_order(self, X):
+        M, _, _, coef = self._terms(X)
+        return M, coef[:, None] * X
+
 
 def _log_cosh(z: float) -> float:
     z = abs(z)
     return z + math.log1p(math.exp(-2.0 * z)) - math.log(2.0)
+
+
+# Below this distance x⁻⁵ overflows; the metric and force are clipped there anyway.
+_TINY = 1e-6
 
 
 class CollisionAvoidance(Leaf):
@@ -121,8 +173,13 @@ class CollisionAvoidance(Leaf):
         if x.shape[0] == 1:  # the common scalar case, in plain floats (5x faster than numpy on 1 element)
             m, f = self._scalar(float(x[0]), float(xd[0]))
             return np.array([[m]]), np.array([f])
+        m, f = self._arrays(x, xd)
+        return np.diag(m), f
+
+    def _arrays(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The formulas elementwise on arrays of any shape: (metric diagonal, force)."""
         inside = x <= 0.0
-        xs = np.where(inside, 1.0, x)
+        xs = np.where(inside, 1.0, np.maximum(x, _TINY))
         w = np.where(inside, 1e10, xs**-4)
         grad_w = np.where(inside, 0.0, -4.0 * xs**-5)
         approach = np.minimum(0.0, xd)
@@ -130,12 +187,13 @@ class CollisionAvoidance(Leaf):
         g = w * u
         m = np.clip(g + xd * w * approach, -1e5, 1e5)
         f = -self.alpha * w * grad_w - 0.5 * xd * xd * u * grad_w - self.eta * g * xd
-        return np.diag(m), np.clip(f, -1e10, 1e10)
+        return m, np.clip(f, -1e10, 1e10)
 
     def _scalar(self, x: float, xd: float) -> tuple[float, float]:
         if x <= 0.0:
             w, grad_w = 1e10, 0.0
         else:
+            x = max(x, _TINY)
             w, grad_w = x**-4, -4.0 * x**-5
         approach = min(0.0, xd)
         u = self.epsilon + approach * xd
@@ -148,15 +206,35 @@ class CollisionAvoidance(Leaf):
         M, _ = self.evaluate(x, np.zeros_like(x))
         return M, self.gradient(x)
 
+    def batch_key(self):
+        return ("CollisionAvoidance", *self._params().values())
+
+    @classmethod
+    def batched(cls, leaves):
+        return _CollisionAvoidanceBatch(leaves[0])
+
     def gradient(self, x):
         x = np.asarray(x, dtype=float)
-        xs = np.where(x <= 0.0, 1.0, x)
+        xs = np.where(x <= 0.0, 1.0, np.maximum(x, _TINY))
         return np.where(x <= 0.0, 0.0, -4.0 * self.alpha * xs**-9)
 
     def potential(self, x) -> float:
         x = np.asarray(x, dtype=float)
-        w = np.where(x <= 0.0, 1e10, np.where(x <= 0.0, 1.0, x) ** -4)
+        w = np.where(x <= 0.0, 1e10, np.maximum(x, _TINY) ** -4)
         return float(0.5 * self.alpha * np.sum(w * w))
+
+
+class _CollisionAvoidanceBatch:
+    def __init__(self, leaf: CollisionAvoidance):
+        self.leaf = leaf
+
+    def evaluate(self, X, Xd):
+        m, f = self.leaf._arrays(X, Xd)
+        return m[:, :, None] * np.eye(X.shape[1]), f
+
+    def evaluate_first_order(self, X):
+        m, _ = self.leaf._arrays(X, np.zeros_like(X))
+        return m[:, :, None] * np.eye(X.shape[1]), self.leaf.gradient(X)
 
 
 class Damper(Leaf):
@@ -189,3 +267,23 @@ class Damper(Leaf):
 
     def gradient(self, x):
         return np.zeros_like(np.asarray(x, dtype=float))
+
+    def batch_key(self):
+        return ("Damper", self.w, self.eta)
+
+    @classmethod
+    def batched(cls, leaves):
+        return _DamperBatch(leaves[0])
+
+
+class _DamperBatch:
+    def __init__(self, leaf: Damper):
+        self.leaf = leaf
+
+    def evaluate(self, X, Xd):
+        k, m = X.shape
+        return np.broadcast_to(self.leaf._metric(m), (k, m, m)), (-self.leaf.eta * self.leaf.w) * Xd
+
+    def evaluate_first_order(self, X):
+        k, m = X.shape
+        return np.broadcast_to(self.leaf._metric(m), (k, m, m)), np.zeros_like(X)

@@ -4,4 +4,14 @@ from .base import Map, registered_maps
 from .distance import Distance
 from .generic import Affine, Compose, Function, Identity, Select, Stack
 
-__all__ = ["Map", "registered_maps", "Identity", "Affine", "Select", "Compose", "Stack", "Distance", "Function"]
+__all__ = [
+    "Map",
+    "registered_maps",
+    "Identity",
+    "Affine",
+    "Select",
+    "Compose",
+    "Stack",
+    "Distance",
+    "Function",
+]

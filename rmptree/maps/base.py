@@ -48,7 +48,9 @@ class Map:
 
     def _check_input_dim(self, n: int) -> None:
         if self.input_dim is not None and n != self.input_dim:
-            raise ShapeError(f"{self!r} takes inputs of dimension {self.input_dim}, but its parent has dimension {n}")
+            raise ShapeError(
+                f"{self!r} takes inputs of dimension {self.input_dim}, but its parent has dimension {n}"
+            )
 
     # --- maths --------------------------------------------------------------------------------------------
     def value(self, x: np.ndarray) -> np.ndarray:
@@ -66,11 +68,23 @@ class Map:
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(φ(x), J(x), J̇ẋ) at once. Subclasses override at least this or the three methods above."""
         if type(self).value is Map.value or type(self).jacobian is Map.jacobian:
-            raise NotImplementedError(f"{type(self).__name__} must implement evaluate() or value()/jacobian()")
+            raise NotImplementedError(
+                f"{type(self).__name__} must implement evaluate() or value()/jacobian()"
+            )
         return self.value(x), self.jacobian(x), self.jdot_xdot(x, xd)
 
     def __call__(self, x) -> np.ndarray:
         return self.value(np.asarray(x, dtype=float))
+
+    def batch_key(self):
+        """A hashable key: maps with equal keys (and ``batched``) are evaluated together; None opts out."""
+        return None
+
+    @classmethod
+    def batched(cls, maps: list[Map]):
+        """An object whose ``evaluate(X, Xd)`` evaluates ``maps`` on stacked inputs (k, n), returning
+        Y (k, m), J (k, m, n), J̇ẋ (k, m). Only called on maps of equal ``batch_key``."""
+        raise NotImplementedError
 
     @classmethod
     def example(cls, rng: np.random.Generator) -> tuple[Map, int]:

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from operator import mul
 
 import numpy as np
 
 from .._validate import positive, vector
 from .base import Map
+
+_SMALL = 16  # up to this dimension, Python float arithmetic beats numpy calls
 
 
 class Distance(Map):
@@ -29,20 +32,53 @@ class Distance(Map):
         return 1
 
     def evaluate(self, x, xd):
-        diff = x - self.center
-        r = math.sqrt(diff @ diff)
         R = self.radius
+        if x.shape[0] > _SMALL:
+            diff = x - self.center
+            r = math.sqrt(float(diff @ diff))
+            d2v, v2 = float(diff @ xd), float(xd @ xd)
+        else:  # small vectors in Python floats: 3x faster than numpy's per-call overhead
+            d, v = (x - self.center).tolist(), xd.tolist()
+            r = math.sqrt(sum(map(mul, d, d)))
+            d2v, v2 = sum(map(mul, d, v)), sum(map(mul, v, v))
+            diff = None
         y = np.array([r / R - 1.0])
         if r < 1e-12:
             return y, np.zeros((1, x.shape[0])), np.zeros(1)
-        J = diff * (1.0 / (r * R))
-        radial = J @ xd * R
-        jdx = np.array([(xd @ xd - radial * radial) / (r * R)])
-        return y, J.reshape(1, -1), jdx
+        rR = r * R
+        J = (x - self.center if diff is None else diff) * (1.0 / rR)
+        radial = d2v / r
+        return y, J[None], np.array([(v2 - radial * radial) / rR])
 
     def __repr__(self) -> str:
         return f"Distance(center={self.center.tolist()}, radius={self.radius:g})"
 
+    def batch_key(self):
+        return ("Distance", self.input_dim)
+
+    @classmethod
+    def batched(cls, maps):
+        return _DistanceBatch(np.stack([m.center for m in maps]), np.array([m.radius for m in maps]))
+
     @classmethod
     def example(cls, rng):
         return cls(rng.normal(size=3), 0.5 + rng.random()), 3
+
+
+class _DistanceBatch:
+    """k distances at once: centres C (k, n), radii R (k,)."""
+
+    def __init__(self, centers, radii):
+        self.C, self.R = centers, radii
+
+    def evaluate(self, X, Xd):
+        diff = X - self.C
+        r = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+        R = self.R
+        y = (r / R - 1.0)[:, None]
+        rR = r * R
+        safe = np.where(r < 1e-12, np.inf, rR)  # at the centre J and J̇ẋ are zero, as for one Distance
+        J = diff / safe[:, None]
+        radial = np.einsum("ki,ki->k", J, Xd) * R
+        jdx = (np.einsum("ki,ki->k", Xd, Xd) - radial * radial) / safe
+        return y, J[:, None, :], jdx[:, None]

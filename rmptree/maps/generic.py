@@ -38,6 +38,13 @@ class Identity(Map):
     def __repr__(self) -> str:
         return "Identity()" if self.input_dim is None else f"Identity({self.input_dim})"
 
+    def batch_key(self):
+        return ("Identity",)
+
+    @classmethod
+    def batched(cls, maps):
+        return _IdentityBatch()
+
     @classmethod
     def example(cls, rng):
         return cls(), 3
@@ -70,6 +77,15 @@ class Affine(Map):
     def __repr__(self) -> str:
         return f"Affine({self.output_dim}x{self.input_dim})"
 
+    def batch_key(self):
+        return ("Affine", self.output_dim, self.input_dim, self.identity_jacobian)
+
+    @classmethod
+    def batched(cls, maps):
+        return _AffineBatch(
+            np.stack([m.A for m in maps]), np.stack([m.b for m in maps]), maps[0].identity_jacobian
+        )
+
     @classmethod
     def example(cls, rng):
         return cls(rng.normal(size=(2, 3)), rng.normal(size=2)), 3
@@ -93,7 +109,9 @@ class Select(Map):
 
     def output_dim_for(self, n: int) -> int:
         if int(self.indices.max()) >= n:
-            raise ShapeError(f"{self!r}: index {int(self.indices.max())} is out of range for an input of dimension {n}")
+            raise ShapeError(
+                f"{self!r}: index {int(self.indices.max())} is out of range for an input of dimension {n}"
+            )
         return self.indices.size
 
     def _jacobian(self, n: int) -> np.ndarray:
@@ -109,6 +127,13 @@ class Select(Map):
 
     def __repr__(self) -> str:
         return f"Select({self.indices.tolist()})"
+
+    def batch_key(self):
+        return ("Select", self.indices.size)
+
+    @classmethod
+    def batched(cls, maps):
+        return _SelectBatch(np.stack([m.indices for m in maps]), maps)
 
     @classmethod
     def example(cls, rng):
@@ -264,3 +289,35 @@ class Function(Map):
             return np.array([np.cos(a @ x) * a, [x[1] ** 2, 2 * x[0] * x[1], 0.0]])
 
         return cls(value, jacobian, input_dim=3, output_dim=2), 3
+
+
+class _IdentityBatch:
+    def evaluate(self, X, Xd):
+        k, n = X.shape
+        return X, np.broadcast_to(np.eye(n), (k, n, n)), np.zeros((k, n))
+
+
+class _AffineBatch:
+    def __init__(self, A, b, identity):
+        self.A, self.b, self.identity = A, b, identity
+        self.zeros = np.zeros(b.shape)
+
+    def evaluate(self, X, Xd):
+        if self.identity:
+            return X + self.b, self.A, self.zeros
+        return np.matmul(self.A, X[:, :, None])[:, :, 0] + self.b, self.A, self.zeros
+
+
+class _SelectBatch:
+    def __init__(self, indices, maps):
+        self.indices, self.maps = indices, maps
+        self.rows = np.arange(indices.shape[0])[:, None]
+        self.J: dict[int, np.ndarray] = {}
+        self.zeros = np.zeros(indices.shape, dtype=float)
+
+    def evaluate(self, X, Xd):
+        n = X.shape[1]
+        J = self.J.get(n)
+        if J is None:
+            J = self.J[n] = np.stack([m._jacobian(n) for m in self.maps])
+        return X[self.rows, self.indices], J, self.zeros
