@@ -37,7 +37,7 @@ class LeafTerm:
         return float(np.linalg.eigvalsh(self.root_metric)[-1]) if self.root_metric.size else 0.0
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # not frozen: a frozen dataclass costs 1 µs more per solve
 class Resolved:
     """The second-order (RMPflow) solve at (q, q̇).
 
@@ -63,7 +63,7 @@ class Resolved:
         return self._record.states() if self._record is not None else {}
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class NaturalGradient:
     """The first-order solve at q (seed Section 5 and Eq. 11).
 

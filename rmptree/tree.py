@@ -54,6 +54,11 @@ def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) ->
     return linalg.pinv(M, rcond) @ f, True, "pinv"
 
 
+def _sum(x: np.ndarray) -> float:
+    """Σx, a NaN/inf detector (inf − inf is NaN too): Python's sum of a short list beats a numpy call."""
+    return sum(x.tolist()) if x.shape[0] <= 64 else float(x.sum())
+
+
 def _check_finite(x: np.ndarray, name: str) -> None:
     if not np.isfinite(x).all():
         raise NonFiniteError(f"the state given to the tree is not finite: {name}={x}")
@@ -275,7 +280,7 @@ class Tree:
     def resolve(self, q, qd) -> Resolved:
         """RMPflow's resolve at (q, q̇): M = Σ JᵀMᵢJ, f = Σ Jᵀ(fᵢ − MᵢJ̇ᵢq̇), q̈ = M⁺f."""
         q, qd = self._state(q, "q"), self._state(qd, "qd")
-        if not math.isfinite(q.sum() + qd.sum()):  # one cheap test; the exact one only on failure
+        if not math.isfinite(_sum(q) + _sum(qd)):  # one cheap test; the exact one only on failure
             _check_finite(q, "q"), _check_finite(qd, "qd")
         plan = self._compiled()
         rec = _Record(self, plan, q, qd, order=2)
@@ -283,7 +288,7 @@ class Tree:
         if M is None:
             raise RmpTreeError("the tree has no leaves: add at least one leaf before resolving")
         qdd, singular, method = _solve_metric(M, f, self.rcond, self.damping)
-        if not np.isfinite(qdd).all():
+        if not math.isfinite(_sum(qdd)) and not np.isfinite(qdd).all():
             rec.diagnose()
         return Resolved(q, qd, M, f, qdd, singular, method, rec)
 
@@ -291,7 +296,7 @@ class Tree:
     def natural_gradient(self, q) -> NaturalGradient:
         """The natural gradient at q: A = Σ JᵀBᵢJ (+ C), g = Σ Jᵀ∇ψᵢ, direction = −A⁺g (seed Eq. 8, 11)."""
         q = self._state(q, "q")
-        if not math.isfinite(q.sum()):
+        if not math.isfinite(_sum(q)):
             _check_finite(q, "q")
         plan = self._compiled()
         rec = _Record(self, plan, q, np.zeros(self.dim), order=1)
@@ -300,7 +305,7 @@ class Tree:
             raise RmpTreeError("the tree has no leaves: add at least one leaf before solving")
         x, singular, method = _solve_metric(A, g, self.rcond, self.damping)
         direction = -x
-        if not np.isfinite(direction).all():
+        if not math.isfinite(_sum(direction)) and not np.isfinite(direction).all():
             rec.diagnose()
         return NaturalGradient(q, A, g, direction, singular, method, rec)
 
