@@ -1,0 +1,148 @@
+"""The ``rmptree`` command line: ``rmptree demo [NAME]`` runs an example, ``rmptree bench`` a benchmark.
+
+Demos are the numbered scripts of the checkout's ``examples/`` folder (the parent of the package folder), each
+named from its file: ``01_point_obstacles.py`` is ``point-obstacles``. A demo is a module with
+``main(steps=None, out=None) -> Path`` that records a run and returns the ``.rrd`` path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import importlib
+import importlib.util
+import re
+import sys
+from pathlib import Path
+
+_DEMO_FILE = re.compile(r"^(\d+)_(\w+)\.py$")
+
+
+def examples_dir() -> Path:
+    """The checkout's ``examples/`` folder (it exists only when rmptree runs from a source tree)."""
+    return Path(__file__).resolve().parent.parent / "examples"
+
+
+def demos() -> dict[str, Path]:
+    """Demo name → script, in file order: ``NN_some_name.py`` is ``some-name``."""
+    folder = examples_dir()
+    found = {}
+    for path in sorted(folder.glob("[0-9]*_*.py")) if folder.is_dir() else []:
+        m = _DEMO_FILE.match(path.name)
+        if m:
+            found[m.group(2).replace("_", "-")] = path
+    return found
+
+
+def _title(path: Path) -> str:
+    # The docstring's first line, read without running the script (which may import heavy libraries).
+    try:
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    except (OSError, SyntaxError):
+        return ""
+    first = doc.strip().splitlines()[0] if doc.strip() else ""
+    return re.sub(r"^\d+\s*[·.:-]\s*", "", first)  # the number is already in the list's order
+
+
+def _find(name: str | None, found: dict[str, Path]) -> Path | None:
+    """A demo by name, by file stem (``01_point_obstacles``) or by number (``1``); None for the first."""
+    if not found:
+        return None
+    if name is None:
+        return next(iter(found.values()))
+    key = name.strip().lower().replace("_", "-").removesuffix(".py")
+    if key in found:
+        return found[key]
+    for path in found.values():
+        number = _DEMO_FILE.match(path.name).group(1)
+        if key in (path.stem.lower().replace("_", "-"), number) or (
+            key.isdigit() and int(key) == int(number)
+        ):
+            return path
+    return None
+
+
+def load_demo(path: Path):
+    """Import a demo script as a module (without running its ``__main__`` block)."""
+    spec = importlib.util.spec_from_file_location(f"rmptree_demo_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    # Registered before running, as an import would be: dataclasses and pickling look modules up by name.
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rmptree", description="Riemannian Motion Policies on task trees.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    demo = sub.add_parser(
+        "demo",
+        help="run an example and record it to a Rerun .rrd file",
+        description="Run an example script of examples/ and record it (see --list).",
+    )
+    demo.add_argument("name", nargs="?", help="the demo to run (default: the first, point-obstacles)")
+    demo.add_argument("--list", action="store_true", help="list the demos and exit")
+    demo.add_argument("--steps", type=_positive_int, help="cut the run to at most N steps")
+    demo.add_argument("--out", type=Path, help="where to write the recording (default: logs/<demo>.rrd)")
+    sub.add_parser("bench", help="run a benchmark suite (arguments go to rmptree.bench)", add_help=False)
+    return parser
+
+
+def _demo(args) -> int:
+    found = demos()
+    if args.list:
+        if not found:
+            print(f"no demos: {examples_dir()} has no NN_name.py scripts", file=sys.stderr)
+            return 1
+        width = max(map(len, found))
+        for name, path in found.items():
+            print(f"{name:<{width}}  {_title(path)}")
+        return 0
+    path = _find(args.name, found)
+    if path is None:
+        where = f"known demos: {', '.join(found)}" if found else f"no demos found in {examples_dir()}"
+        print(f"rmptree demo: unknown demo {args.name!r}; {where}", file=sys.stderr)
+        return 2
+    module = load_demo(path)
+    if not callable(getattr(module, "main", None)):
+        print(f"rmptree demo: {path} has no main(steps=, out=) function", file=sys.stderr)
+        return 1
+    module.main(steps=args.steps, out=args.out)
+    return 0
+
+
+def _bench(argv: list[str]) -> int:
+    if importlib.util.find_spec("rmptree.bench") is None:
+        print("rmptree bench: this installation has no rmptree/bench.py", file=sys.stderr)
+        return 2
+    bench = importlib.import_module("rmptree.bench")
+    code = bench.main(argv)
+    return int(code or 0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``rmptree`` console script; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # bench parses its own options (its --help included), so forward everything after the word untouched.
+    if argv and argv[0] == "bench":
+        return _bench(argv[1:])
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command == "demo":
+        return _demo(args)
+    parser.print_help()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
