@@ -74,12 +74,15 @@ class Node:
     ``node.add(map)`` returns the new child node; ``node.add(leaf)`` attaches the leaf and returns it.
     """
 
-    __slots__ = ("tree", "parent", "map", "dim", "name", "children", "leaves")
+    __slots__ = ("tree", "parent", "map", "dim", "name", "children", "leaves", "_declared")
 
     def __init__(self, tree: Tree, parent: Node | None, map_: Map | None, dim: int, name: str):
         self.tree, self.parent, self.map, self.dim, self.name = tree, parent, map_, dim, name
         self.children: list[Node] = []
         self.leaves: list[Leaf] = []
+        self._declared: list[
+            Node | Leaf
+        ] = []  # children and leaves in the order they were added, for printing
 
     def add(self, item, name: str | None = None):
         """Add a child map (returns the child node) or a leaf (returns the leaf)."""
@@ -92,6 +95,7 @@ class Node:
                 ) from exc
             child = Node(self.tree, self, item, int(dim), name or item._label())
             self.children.append(child)
+            self._declared.append(child)
             self.tree._changed()
             return child
         if isinstance(item, Leaf):
@@ -102,6 +106,7 @@ class Node:
             if name is not None:
                 item.name = name
             self.leaves.append(item)
+            self._declared.append(item)
             self.tree._changed()
             return item
         raise TreeError(
@@ -251,11 +256,11 @@ class Tree:
         lines = [f"Tree(dim={self.dim})", f"{self.root.name}  R^{self.dim}"]
 
         def walk(node: Node, prefix: str) -> None:
-            items = [("leaf", leaf) for leaf in node.leaves] + [("node", c) for c in node.children]
-            for k, (kind, item) in enumerate(items):
+            items = node._declared
+            for k, item in enumerate(items):
                 last = k == len(items) - 1
                 branch, extend = ("└── ", "    ") if last else ("├── ", "│   ")
-                if kind == "leaf":
+                if isinstance(item, Leaf):
                     lines.append(f"{prefix}{branch}{item!r}")
                 else:
                     label = f"{item.name}: " if item.name != item.map._label() else ""
