@@ -6,7 +6,7 @@ and the first-order natural-gradient step (``Tree.natural_gradient``) or the sec
 acceleration (``Tree.resolve``).
 """
 
-from . import errors, leaves, linalg, maps
+from . import errors, leaves, linalg, maps, surfaces
 from .check import MapCheck, check_map
 from .errors import RmpTreeError
 from .results import LeafTerm, NaturalGradient, Resolved
@@ -22,6 +22,7 @@ __all__ = [
     "maps",
     "leaves",
     "linalg",
+    "surfaces",
     "errors",
     "RmpTreeError",
     "check_map",

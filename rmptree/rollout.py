@@ -3,13 +3,14 @@ gradient (seed Section 2.2's step and stop rules)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._validate import positive
-from .errors import ParameterError, RmpTreeError
+from .errors import NoPotentialError, ParameterError, RmpTreeError
 
 _METHODS = ("euler", "rk4")
 
@@ -145,6 +146,7 @@ def descend(
     max_steps: int = 1000,
     method: str = "euler",
     metric: str = "natural",
+    norm: str = "euclidean",
     callback: Callable | None = None,
 ) -> Descent:
     """Follow the steepest-descent direction of the tree's potential from q0 (seed Sections 2.2, 4.2, 5).
@@ -153,10 +155,17 @@ def descend(
     plain parametric gradient of Section 5). Step rule ε_t = ε·min(1, 1/‖v‖) (steps of length ≤ ε), stop when
     ‖v‖ ≤ tol. ``method`` "euler" takes q += ε_t v; "rk4" integrates the same normalised field with one
     Runge-Kutta step of size ε (seed footnote 3). ``callback(k, q, result)`` runs at every point.
+
+    ``norm`` measures ‖v‖ for the step and stop rules: "euclidean" (the seed's rule, in the root's own
+    coordinates) or "metric" (‖v‖_A = √(vᵀAv), the length the tree's metric gives the step, e.g. its length in
+    x when A = JᵀJ), which makes step sizes and ``tol`` independent of how the root is parameterised.
+    The recorded potential is NaN when a leaf has a gradient but no potential.
     """
     _check_method(method)
     if metric not in ("natural", "euclidean"):
         raise ParameterError(f"metric must be 'natural' or 'euclidean', got {metric!r}")
+    if norm not in ("euclidean", "metric"):
+        raise ParameterError(f"norm must be 'euclidean' or 'metric', got {norm!r}")
     eps = positive(step, "descend step")
     tol = positive(tol, "descend tol", allow_zero=True)
 
@@ -165,9 +174,20 @@ def descend(
         v = res.direction if metric == "natural" else -res.gradient
         return v, res
 
-    def scaled(v):
-        norm = float(np.linalg.norm(v))
-        return v * min(1.0, 1.0 / norm) if norm > 0 else v
+    def length(v, res):
+        if norm == "metric":
+            return math.sqrt(max(0.0, float(v @ res.metric @ v)))
+        return float(np.linalg.norm(v))
+
+    def scaled(v, res):
+        size = length(v, res)
+        return v * min(1.0, 1.0 / size) if size > 0 else v
+
+    def potential(res):
+        try:
+            return res.potential
+        except NoPotentialError:
+            return math.nan
 
     q = tree._state(q0, "q0").copy()
     path, pots, norms, dirs = [], [], [], []
@@ -175,21 +195,21 @@ def descend(
     k = 0
     for k in range(int(max_steps) + 1):
         v, res = field_at(q)
-        norm = float(np.linalg.norm(v))
-        path.append(q.copy()), pots.append(res.potential), norms.append(norm), dirs.append(v)
+        size = length(v, res)
+        path.append(q.copy()), pots.append(potential(res)), norms.append(size), dirs.append(v)
         if callback is not None:
             callback(k, q, res)
-        if norm <= tol:
+        if size <= tol:
             converged = True
             break
         if k == int(max_steps):
             break
         if method == "euler":
-            q = q + eps * scaled(v)
+            q = q + eps * scaled(v, res)
         else:
-            k1 = scaled(v)
-            k2 = scaled(field_at(q + 0.5 * eps * k1)[0])
-            k3 = scaled(field_at(q + 0.5 * eps * k2)[0])
-            k4 = scaled(field_at(q + eps * k3)[0])
+            k1 = scaled(v, res)
+            k2 = scaled(*field_at(q + 0.5 * eps * k1))
+            k3 = scaled(*field_at(q + 0.5 * eps * k2))
+            k4 = scaled(*field_at(q + eps * k3))
             q = q + eps / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return Descent(np.array(path), np.array(pots), np.array(norms), converged, k, np.array(dirs))

@@ -1,4 +1,4 @@
-"""Rollouts and descents: integration accuracy, stop rules, the seed's step rule, errors keep the partial run."""
+"""Rollouts and descents: integration accuracy, stop rules, the seed step rule, partial runs kept."""
 
 import numpy as np
 import pytest
@@ -33,7 +33,12 @@ def test_rk4_is_more_accurate_than_euler_and_substeps_help():
 
 def test_rollout_stops_on_a_user_rule():
     traj = rt.rollout(
-        oscillator(), [1.0], [0.0], dt=0.01, steps=1000, stop=lambda t, q, qd, res: "crossed" if q[0] < 0 else None
+        oscillator(),
+        [1.0],
+        [0.0],
+        dt=0.01,
+        steps=1000,
+        stop=lambda t, q, qd, res: "crossed" if q[0] < 0 else None,
     )
     assert traj.stopped == "crossed" and traj.q[-1, 0] < 0 <= traj.q[-2, 0]
     assert len(traj) < 100
@@ -98,3 +103,19 @@ def test_descend_rk4_reaches_the_same_minimum():
     d = tree.descend([1.0, 1.0], step=0.05, tol=1e-6, method="rk4", max_steps=5000)
     assert d.converged
     np.testing.assert_allclose(d.q[-1], [0.0, 0.0], atol=1e-5)
+
+
+def test_descend_metric_norm_makes_steps_independent_of_the_root_scale():
+    # The same bowl in x, with the root q = x/3: under norm="metric" the task-space steps are identical.
+    def tree_for(scale):
+        tree = rt.Tree(2)
+        node = tree.root.add(rt.maps.Affine(scale * np.eye(2)))
+        node.add(rt.leaves.Function(gradient=lambda x: x - np.array([1.0, 2.0])))
+        return tree
+
+    a = tree_for(1.0).descend([0.0, 0.0], step=0.05, max_steps=30, norm="metric")
+    b = tree_for(3.0).descend([0.0, 0.0], step=0.05, max_steps=30, norm="metric")
+    np.testing.assert_allclose(a.q, 3.0 * b.q, atol=1e-12)
+    assert np.isnan(a.potential).all()  # a gradient-only leaf: no potential to record, no error
+    c = tree_for(3.0).descend([0.0, 0.0], step=0.05, max_steps=30)
+    assert np.abs(a.q[-1] - 3.0 * c.q[-1]).max() > 0.1

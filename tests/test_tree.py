@@ -320,3 +320,30 @@ def test_an_empty_tree_says_so():
         rt.Tree(2).resolve([0.0, 0.0], [0.0, 0.0])
     with pytest.raises(ShapeError):
         rt.Tree(0)
+
+
+def test_each_map_is_evaluated_once_per_solve():
+    calls = {"value": 0, "jacobian": 0, "jdot": 0}
+
+    def counted(key, fn):
+        def wrapper(*args):
+            calls[key] += 1
+            return fn(*args)
+
+        return wrapper
+
+    inner = _sine_map(np.random.default_rng(0), 2, 2)
+    user = rt.maps.Function(
+        counted("value", inner._value),
+        counted("jacobian", inner._jacobian),
+        counted("jdot", inner._jdot),
+        input_dim=2,
+        output_dim=2,
+    )
+    tree = rt.Tree(2)
+    node = tree.root.add(user)
+    node.add(rt.leaves.GoalAttractor())
+    node.add(rt.maps.Distance([0.5, 0.5])).add(rt.leaves.CollisionAvoidance())
+    node.add(rt.maps.Distance([-0.5, 0.5])).add(rt.leaves.CollisionAvoidance())
+    tree.resolve([0.1, 0.2], [0.3, -0.1])
+    assert calls == {"value": 1, "jacobian": 1, "jdot": 1}
