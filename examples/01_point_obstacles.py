@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import rmptree as rt
-from rmptree.record import Recorder, default_log_dir, viewer_command
+from rmptree.record import Recorder, announce, default_log_dir
 
 # 1. The scene (m). The straight start-goal line passes 0.29-0.46 m deep through each obstacle.
 START = np.array([2.5, 2.5])
@@ -104,7 +104,7 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
         f"{np.linalg.norm(q - GOAL) * 100:.2f} cm from the goal, "
         f"min clearance {min(clearance(p) for p in traj.q):.3f} m"
     )
-    print(f"recorded to {out}\nopen it with: {viewer_command(out)}")
+    announce(out)
     return out
 
 

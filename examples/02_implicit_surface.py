@@ -24,7 +24,7 @@ import numpy as np
 
 import rmptree as rt
 from rmptree import surfaces
-from rmptree.record import Recorder, default_log_dir
+from rmptree.record import Recorder, announce, default_log_dir
 
 # 1. The torus (m), the goal and the start.
 R_MAJOR, R_MINOR = 1.0, 0.4
@@ -171,12 +171,7 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
         f"largest gap at equal arc length {np.nanmax(gap):.4f} m, implicit drift up to ‖g‖ = "
         f"{implicit.drift.max():.4f} (parametric {drift_param.max():.1e})"
     )
-    shown = out.resolve()
-    try:
-        shown = shown.relative_to(Path.cwd())
-    except ValueError:
-        pass
-    print(f"recorded to {shown}\nopen it with: .venv/bin/rerun {shown}")
+    announce(out)
     return out
 
 

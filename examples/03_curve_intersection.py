@@ -26,7 +26,7 @@ import numpy as np
 
 import rmptree as rt
 from rmptree import surfaces
-from rmptree.record import Recorder, default_log_dir
+from rmptree.record import Recorder, announce, default_log_dir
 
 # 1. The surfaces (m), the goal and the start.
 CYL_X, CYL_R = 0.3, 0.5  # the cylinder's axis (x = 0.3, y = 0) and radius
@@ -167,12 +167,7 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
         f"curve-intersection: {summary}; parametric {walks['parametric'].iterations} steps "
         f"(max ‖g‖ {drift_param.max():.1e})"
     )
-    shown = out.resolve()
-    try:
-        shown = shown.relative_to(Path.cwd())
-    except ValueError:
-        pass
-    print(f"recorded to {shown}\nopen it with: .venv/bin/rerun {shown}")
+    announce(out)
     return out
 
 

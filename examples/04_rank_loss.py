@@ -30,7 +30,7 @@ import numpy as np
 
 import rmptree as rt
 from rmptree import surfaces
-from rmptree.record import Recorder, default_log_dir
+from rmptree.record import Recorder, announce, default_log_dir
 
 # 1. The surface (m), the goal and the start.
 PINCH, TAPER = 0.5, 0.5  # the thread is |u| < PINCH; the radius outside is TAPER·(|u| − PINCH)²
@@ -147,12 +147,7 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
         f"(rank 1 on {int((walk.rank == 1).sum())}, pseudoinverse on {int(walk.singular.sum())}), "
         f"largest ‖J⁺v‖ {walk.step_norm.max():.0f}, final u = {walk.q[-1, 0]:.3f}"
     )
-    shown = out.resolve()
-    try:
-        shown = shown.relative_to(Path.cwd())
-    except ValueError:
-        pass
-    print(f"recorded to {shown}\nopen it with: .venv/bin/rerun {shown}")
+    announce(out)
     return out
 
 

@@ -73,23 +73,12 @@ class BatchNode:
 
     def run(self, X, Xd, order, store):
         """Pushforward from the parents' states X, Xd (k, n), then pull back: the per-member (M, f) in the
-        parents' spaces, shapes (k, n, n) and (k, n). Keeps every intermediate for inspection."""
+        parents' spaces, shapes (k, n, n) and (k, n). Keeps every intermediate in ``store``."""
         Y, J, A = self.map.evaluate(X, Xd)
         Yd = Xd if self.identity else np.matmul(J, Xd[:, :, None])[:, :, 0]
-        leaf_out = []
-        store[self.slot] = (Y, Yd, J, A, leaf_out)
-        M = F = None
-        for leaf in self.leaves:
-            Ml, Fl = leaf.evaluate(Y, Yd) if order == 2 else leaf.evaluate_first_order(Y)
-            leaf_out.append((Ml, Fl))
-            M, F = (Ml, Fl) if M is None else (M + Ml, F + Fl)
-        for child in self.children:
-            Mc, Fc = child.run(Y, Yd, order, store)
-            M, F = (Mc, Fc) if M is None else (M + Mc, F + Fc)
+        M, F = self._gather(Y, Yd, J, A, order, store)
         if self.identity:
             return M, F
-        if order == 2 and not self.linear:
-            F = F - np.matmul(M, A[:, :, None])[:, :, 0]
         Jt = J.transpose(0, 2, 1)
         return np.matmul(np.matmul(Jt, M), J), np.matmul(Jt, F[:, :, None])[:, :, 0]
 
@@ -101,6 +90,17 @@ class BatchNode:
         Xd = np.broadcast_to(xd, (k, xd.shape[0]))
         Y, J, A = self.map.evaluate(X, Xd)
         Yd = Xd if self.identity else np.matmul(J, xd)
+        M, F = self._gather(Y, Yd, J, A, order, store)
+        if self.identity:
+            return M.sum(axis=0), F.sum(axis=0)
+        m, n = J.shape[1], J.shape[2]
+        J_flat = J.reshape(k * m, n)
+        MJ = np.matmul(M, J).reshape(k * m, n)
+        return J_flat.T @ MJ, J_flat.T @ F.reshape(k * m)
+
+    def _gather(self, Y, Yd, J, A, order, store):
+        """This level's leaves plus its children's pullbacks, in this level's space, with the curvature term
+        folded into the force (second order): F − M·J̇ẋ."""
         leaf_out = []
         store[self.slot] = (Y, Yd, J, A, leaf_out)
         M = F = None
@@ -111,14 +111,9 @@ class BatchNode:
         for child in self.children:
             Mc, Fc = child.run(Y, Yd, order, store)
             M, F = (Mc, Fc) if M is None else (M + Mc, F + Fc)
-        if self.identity:
-            return M.sum(axis=0), F.sum(axis=0)
-        if order == 2 and not self.linear:
+        if order == 2 and not self.linear and not self.identity:
             F = F - np.matmul(M, A[:, :, None])[:, :, 0]
-        m, n = J.shape[1], J.shape[2]
-        J_flat = J.reshape(k * m, n)
-        MJ = np.matmul(M, J).reshape(k * m, n)
-        return J_flat.T @ MJ, J_flat.T @ F.reshape(k * m)
+        return M, F
 
     def scatter(self, rec, store):
         """Hand each member's state and leaf results back to the record's per-node lists (for inspection)."""

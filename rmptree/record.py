@@ -73,6 +73,11 @@ def viewer_command(path: str | Path) -> str:
     return f"{shown(rerun) if rerun.exists() else 'rerun'} {shown(Path(path).absolute())}"
 
 
+def announce(path: str | Path) -> None:
+    """Print where a recording is and the command that opens it (what every demo ends with)."""
+    print(f"recorded to {Path(path)}\nopen it with: {viewer_command(path)}")
+
+
 def lift3(points) -> np.ndarray:
     """Points of shape (N, 2) or (N, 3) (or one point) as (N, 3): planar points go to the z = 0 plane."""
     P = np.atleast_2d(np.asarray(points, dtype=float))

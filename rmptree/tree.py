@@ -38,7 +38,7 @@ def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) ->
     """
     if _dposv is not None:
         c, x, info = _dposv(M, f)
-        ok = info == 0 and _dpocon(c, M.shape[0] * M.diagonal().max())[0] > rcond
+        ok = info == 0 and _dpocon(c, M.shape[0] * max(M.diagonal().tolist()))[0] > rcond
     else:
         try:
             ok = np.linalg.cholesky(M).diagonal().min() ** 2 > rcond * M.diagonal().max()
@@ -383,6 +383,10 @@ class _Record:
             f = fs[i]
             if identity[i]:
                 pM, pf = M, f
+            elif M.shape[0] == 1:  # a scalar node (a distance, a gap): outer products in floats, 2x faster
+                j, m = Js[i][0], float(M[0, 0])
+                fi = float(f[0]) - m * float(jdx[i][0]) if order == 2 and not linear[i] else float(f[0])
+                pM, pf = j[:, None] * (m * j), fi * j
             else:
                 if order == 2 and not linear[i]:
                     f = f - M @ jdx[i]
