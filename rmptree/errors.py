@@ -41,3 +41,23 @@ class NoPotentialError(RmpTreeError, NotImplementedError):
 
 class ParameterError(RmpTreeError, ValueError):
     """A leaf's or map's parameter is out of its valid range (a negative gain, a zero radius, ...)."""
+
+
+class RobotError(RmpTreeError, ValueError):
+    """A robot that cannot be built: a URDF that does not parse, a missing mesh, an unknown joint to lock,
+    an unknown catalogue name, a joint type rmptree does not support."""
+
+
+class UnknownFrameError(RobotError, KeyError):
+    """A frame (or link, or joint) name the robot does not have; the message lists the closest names."""
+
+    def __str__(self) -> str:  # KeyError would print the message with quotes
+        return str(self.args[0]) if self.args else ""
+
+
+class SphereFileError(RobotError):
+    """A collision-sphere file that does not parse or does not match its robot."""
+
+
+class LimitError(RmpTreeError, ValueError):
+    """A state outside the robot's joint limits where it must not be (e.g. the start of a rollout)."""
