@@ -6,23 +6,26 @@ and the first-order natural-gradient step (``Tree.natural_gradient``) or the sec
 acceleration (``Tree.resolve``).
 """
 
-from . import errors, leaves, linalg, maps, surfaces
+from . import errors, leaves, linalg, maps, robots, surfaces
 from .check import MapCheck, check_map
 from .errors import RmpTreeError
 from .results import LeafTerm, NaturalGradient, Resolved
-from .rollout import Descent, Trajectory, descend, rollout
+from .robot import Robot
+from .rollout import Descent, Limits, Trajectory, descend, rollout
 from .tree import Node, Tree, TreeError
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Tree",
+    "Robot",
     "Node",
     "TreeError",
     "maps",
     "leaves",
     "linalg",
     "surfaces",
+    "robots",
     "errors",
     "RmpTreeError",
     "check_map",
@@ -30,6 +33,7 @@ __all__ = [
     "rollout",
     "descend",
     "Trajectory",
+    "Limits",
     "Descent",
     "Resolved",
     "NaturalGradient",

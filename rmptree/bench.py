@@ -1,6 +1,8 @@
 """``rmptree bench``: median timings of the hot path, printed as a table (a benchmark, never a test).
 
 Suites:
+- ``robot``: one ``Tree.resolve`` on the Panda with the ``presets.reach`` tree plus its ~50 collision spheres
+  (no obstacles), with the breakdown: kinematics, sphere map, leaves, solve.
 - ``core``: one ``Tree.resolve`` on (a) the RMPflow 2-D example (1 goal, 1 obstacle, 1 damper) and (b) a
   10-robot formation (a 20-D root, a 2-D node per robot with a GoalAttractor, one node per robot pair (45)
   with a CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1). The reference numpy RMPflow takes 113 µs and 4.3 ms.
@@ -84,7 +86,57 @@ def bench_core() -> list[tuple[str, float, float, float]]:
     return rows
 
 
-SUITES = {"core": bench_core}
+def panda_reach_tree():
+    """The Panda with ``presets.reach`` plus its collision spheres as one LinkSpheres node (no obstacles)."""
+    from . import presets, robots
+
+    robot = robots.load("panda")
+    target = maps.FramePosition(robot).value(robot.q0) + np.array([0.1, -0.2, -0.1])
+    tree = presets.reach(robot, target)
+    spheres = tree.root.add(maps.LinkSpheres(robot), name="spheres")
+    spheres.add(leaves.Damper(w=1e-3, eta=0.0))  # a leaf, so the node is evaluated (obstacles come later)
+    rng = np.random.default_rng(0)
+    q = np.clip(robot.q0 + 0.1 * rng.normal(size=robot.dof), robot.lower, robot.upper)
+    return tree, robot, q, 0.3 * rng.normal(size=robot.dof)
+
+
+def bench_robot() -> list[tuple[str, float, float, float]]:
+    """One resolve on the Panda reach tree with ~50 spheres, and where its time goes."""
+    from .tree import _Record, _solve_metric
+
+    tree, robot, q, qd = panda_reach_tree()
+    spheres = next(n.map for n in tree.nodes() if isinstance(n.map, maps.LinkSpheres))
+    total = median_us(lambda: tree.resolve(q, qd))
+
+    def kinematics():
+        robot._key = None  # force the pinocchio call and the state arrays
+        robot.state(q, qd)
+
+    kin = median_us(kinematics)
+    robot.state(q, qd)
+    sph = median_us(lambda: spheres.evaluate(q, qd))
+    rec = _Record(tree, tree._compiled(), q, qd, 2)
+    states = [(leaf, rec.xs[i], rec.xds[i]) for i, leaf in tree._compiled().leaves]
+    leaf_time = median_us(lambda: [leaf.evaluate(x, xd) for leaf, x, xd in states])
+    M, f = rec.root_metric, rec.root_force
+    solve = median_us(lambda: _solve_metric(M, f, tree.rcond, tree.damping))
+    label = f"Panda reach tree + {len(spheres.radii)} spheres"
+    return [
+        (f"{label}: resolve", total, float("nan"), 100.0),
+        ("  kinematics (pinocchio + shared state)", kin, float("nan"), float("nan")),
+        ("  LinkSpheres map (batched, state cached)", sph, float("nan"), float("nan")),
+        ("  leaves", leaf_time, float("nan"), float("nan")),
+        ("  metric solve", solve, float("nan"), float("nan")),
+        (
+            "  the rest: other maps, pullback, checks",
+            total - kin - sph - leaf_time - solve,
+            float("nan"),
+            float("nan"),
+        ),
+    ]
+
+
+SUITES = {"core": bench_core, "robot": bench_robot}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,7 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"rmptree bench {args.suite}: median time per Tree.resolve")
     print(f"{'case':<52} {'median µs':>10} {'reference µs':>13} {'target µs':>10}")
     for label, us, ref, target in rows:
-        print(f"{label:<52} {us:>10.1f} {ref:>13.0f} {target:>10.0f}")
+        ref_s = f"{ref:>13.0f}" if np.isfinite(ref) else f"{'':>13}"
+        tgt_s = f"{target:>10.0f}" if np.isfinite(target) else f"{'':>10}"
+        print(f"{label:<52} {us:>10.1f} {ref_s} {tgt_s}")
     return 0
 
 

@@ -16,9 +16,29 @@ _METHODS = ("euler", "rk4")
 
 
 @dataclass(frozen=True)
+class Limits:
+    """Box limits a rollout enforces: positions in [lower, upper] (rad or m) and |q̇ᵢ| ≤ velocity (per second);
+    any may be infinite. ``names`` label the coordinates in reports."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    names: tuple[str, ...] = ()
+
+    @classmethod
+    def of(cls, robot) -> Limits:
+        return cls(robot.lower, robot.upper, robot.velocity_limit, tuple(robot.joint_names))
+
+
+@dataclass(frozen=True)
 class Trajectory:
     """A second-order rollout: ``t`` (T,), ``q``, ``qd``, ``qdd`` (T, n); row k is the state at t[k] and the
-    acceleration the tree resolved there. ``stopped`` says why it ended ("steps", or the user rule's word)."""
+    acceleration the tree resolved there. ``stopped`` says why it ended ("steps", or the user rule's word).
+
+    With limits: ``position_limited`` and ``velocity_limited`` (T, n) say which joints the rollout clamped on
+    the way into each row (a limit that binds is a limit the tree's leaves did not keep on their own);
+    ``clearance`` (T,) is the user's clearance function at each row (NaN without one).
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -26,9 +46,24 @@ class Trajectory:
     qdd: np.ndarray
     stopped: str
     singular_steps: int = 0
+    position_limited: np.ndarray | None = None
+    velocity_limited: np.ndarray | None = None
+    clearance: np.ndarray | None = None
+    limits: Limits | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return len(self.t)
+
+    def limit_events(self) -> list[tuple[float, str, str]]:
+        """Every (time, joint, "position" or "velocity") where a limit bound."""
+        events = []
+        for kind, arr in (("position", self.position_limited), ("velocity", self.velocity_limited)):
+            if arr is None:
+                continue
+            for k, i in zip(*np.nonzero(arr)):
+                name = self.limits.names[i] if self.limits is not None and self.limits.names else f"q[{i}]"
+                events.append((float(self.t[k]), name, kind))
+        return sorted(events)
 
 
 @dataclass(frozen=True)
@@ -62,13 +97,21 @@ def rollout(
     substeps: int = 1,
     stop: Callable | None = None,
     on_step: Callable | None = None,
+    limits="auto",
+    clearance: Callable | None = None,
 ) -> Trajectory:
     """Integrate q̈ = tree.resolve(q, q̇).qdd from (q0, q̇0) for ``steps`` steps of ``dt`` seconds.
 
-    ``method``: "euler" (semi-implicit: q̇ += dt·q̈, then q += dt·q̇) or "rk4" (classical Runge-Kutta on (q, q̇)).
-    Each step is split into ``substeps`` integration sub-steps; the trajectory keeps one row per step.
-    ``stop(t, q, qd, result)`` may return a truthy value (a reason string, or True) to end early.
-    ``on_step(k, t, q, qd, result)`` is called after every recorded step (e.g. a Rerun recorder).
+    ``method``: "euler" (semi-implicit: q̇ += h·q̈, then q += h·q̇) or "rk4" (classical Runge-Kutta on (q, q̇)).
+    Each step is split into ``substeps`` integration sub-steps of h = dt/substeps (Lula integrates at
+    ≥ 200 Hz); the trajectory keeps one row per step. ``stop(t, q, qd, result)`` may return a truthy value
+    (a reason string, or True) to end early; ``on_step(k, t, q, qd, result)`` runs after every recorded step
+    (e.g. a Rerun recorder); ``clearance(q) -> float`` is recorded per step.
+
+    ``limits``: "auto" (the tree's ``robot``, if it has one), a Robot, a :class:`Limits`, or None. After
+    every sub-step, positions are clamped into their limits (the velocity into the limit is zeroed) and
+    speeds to their caps; the trajectory reports where they bound. A start outside the position limits raises
+    :class:`~rmptree.errors.LimitError`.
 
     If the tree raises an rmptree error mid-run, the error propagates with the rows computed so far attached
     as ``error.trajectory``.
@@ -81,26 +124,37 @@ def rollout(
         )
     q = tree._state(q0, "q0").copy()
     qd = np.zeros_like(q) if qd0 is None else tree._state(qd0, "qd0").copy()
+    box = _limits(tree, limits, q.size)
+    if box is not None:
+        _check_start(box, q)
     h = dt / int(substeps)
-    ts, Q, QD, QDD = [], [], [], []
+    ts, Q, QD, QDD, PL, VL, CL = [], [], [], [], [], [], []
     singular = 0
     reason = "steps"
     t = 0.0
+    hit_p = hit_v = np.zeros(q.size, dtype=bool)
 
-    def partial():
+    def result(why):
+        n = q.size
         return Trajectory(
             np.array(ts),
-            np.array(Q).reshape(-1, q.size),
-            np.array(QD).reshape(-1, q.size),
-            np.array(QDD).reshape(-1, q.size),
-            "error",
+            np.array(Q).reshape(-1, n),
+            np.array(QD).reshape(-1, n),
+            np.array(QDD).reshape(-1, n),
+            why,
             singular,
+            np.array(PL).reshape(-1, n) if box is not None else None,
+            np.array(VL).reshape(-1, n) if box is not None else None,
+            np.array(CL, dtype=float),
+            box,
         )
 
     try:
         for k in range(int(steps) + 1):
             res = tree.resolve(q, qd)
             ts.append(t), Q.append(q.copy()), QD.append(qd.copy()), QDD.append(res.qdd)
+            PL.append(hit_p), VL.append(hit_v)
+            CL.append(clearance(q) if clearance is not None else math.nan)
             singular += bool(res.singular)
             if on_step is not None:
                 on_step(k, t, q, qd, res)
@@ -111,14 +165,60 @@ def rollout(
                     break
             if k == int(steps):
                 break
+            hit_p = hit_v = np.zeros(q.size, dtype=bool)
             for s in range(int(substeps)):
                 acc = res.qdd if s == 0 else None
                 q, qd = _step(tree, q, qd, h, method, acc)
+                if box is not None:
+                    q, qd, bp, bv = _clamp(box, q, qd)
+                    hit_p, hit_v = hit_p | bp, hit_v | bv
             t += dt
     except RmpTreeError as exc:
-        exc.trajectory = partial()
+        exc.trajectory = result("error")
         raise
-    return Trajectory(np.array(ts), np.array(Q), np.array(QD), np.array(QDD), reason, singular)
+    return result(reason)
+
+
+def _limits(tree, limits, n: int) -> Limits | None:
+    if limits is None:
+        return None
+    if isinstance(limits, str):
+        if limits != "auto":
+            raise ParameterError(f"limits must be 'auto', a Robot, a Limits or None, got {limits!r}")
+        robot = getattr(tree, "robot", None)
+        return Limits.of(robot) if robot is not None else None
+    box = limits if isinstance(limits, Limits) else Limits.of(limits)
+    for name in ("lower", "upper", "velocity"):
+        if np.shape(getattr(box, name)) != (n,):
+            raise ParameterError(f"limits.{name} has shape {np.shape(getattr(box, name))}, expected ({n},)")
+    return box
+
+
+def _check_start(box: Limits, q: np.ndarray) -> None:
+    from .errors import LimitError
+
+    bad = np.flatnonzero((q < box.lower - 1e-9) | (q > box.upper + 1e-9))
+    if bad.size:
+        names = box.names or tuple(f"q[{i}]" for i in range(q.size))
+        raise LimitError(
+            "rollout start is outside the joint limits at "
+            + ", ".join(
+                f"{names[i]} ({q[i]:.4f} not in [{box.lower[i]:.4f}, {box.upper[i]:.4f}])" for i in bad
+            )
+        )
+
+
+def _clamp(box: Limits, q, qd):
+    """Clamp positions into [lower, upper] (zeroing the velocity that points out) and speeds to the caps."""
+    low, high = q < box.lower, q > box.upper
+    bound_p = low | high
+    if bound_p.any():
+        q = np.clip(q, box.lower, box.upper)
+        qd = np.where((low & (qd < 0)) | (high & (qd > 0)), 0.0, qd)
+    bound_v = np.abs(qd) > box.velocity
+    if bound_v.any():
+        qd = np.clip(qd, -box.velocity, box.velocity)
+    return q, qd, bound_p, bound_v
 
 
 def _step(tree, q, qd, h, method, acc=None):

@@ -347,3 +347,18 @@ def test_each_map_is_evaluated_once_per_solve():
     node.add(rt.maps.Distance([-0.5, 0.5])).add(rt.leaves.CollisionAvoidance())
     tree.resolve([0.1, 0.2], [0.3, -0.1])
     assert calls == {"value": 1, "jacobian": 1, "jdot": 1}
+
+
+def test_moving_a_goal_or_obstacle_between_steps_is_seen_by_fused_groups():
+    from rmptree.bench import formation
+
+    tree, q, qd = formation()
+    plain, _, _ = formation()
+    plain.fuse = False
+    plain._changed()
+    tree.resolve(q, qd)  # builds the fused plan and its stacked parameters
+    for t in (tree, plain):
+        t.root.children[0].children[0].map.b = [1.0, -2.0]  # robot0's goal
+        t.root.children[-1].children[0].map.center = [0.3, 0.1]  # the last pair's distance offset
+        t.root.children[-1].children[0].map.radius = 0.5
+    np.testing.assert_allclose(tree.resolve(q, qd).qdd, plain.resolve(q, qd).qdd, rtol=1e-9)

@@ -3,6 +3,7 @@
 from .base import Map, registered_maps
 from .distance import Distance
 from .generic import Affine, Compose, Function, Identity, Select, Stack
+from .kinematics import FrameAxis, FramePose, FramePosition, JointLimitGaps, LinkSpheres
 
 __all__ = [
     "Map",

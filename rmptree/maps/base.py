@@ -32,6 +32,9 @@ class Map:
     """
 
     input_dim: int | None = None
+    # Bumped by every parameter setter of any map (a moving goal, a moving obstacle): batched evaluations
+    # compare it to re-read their members' parameters only after a change.
+    generation: ClassVar[int] = 0
     is_linear: ClassVar[bool] = False
     identity_jacobian: bool = False
     name: str | None = None

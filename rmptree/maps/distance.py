@@ -22,10 +22,30 @@ class Distance(Map):
     """
 
     def __init__(self, center, radius: float = 1.0, name: str | None = None):
-        self.center = vector(center, "Distance.center")
-        self.radius = positive(radius, "Distance.radius")
-        self.input_dim = self.center.shape[0]
+        self._center = vector(center, "Distance.center")
+        self._radius = positive(radius, "Distance.radius")
+        self.input_dim = self._center.shape[0]
         self.name = name
+
+    @property
+    def center(self) -> np.ndarray:
+        """c (n,); set it to move the ball between steps."""
+        return self._center
+
+    @center.setter
+    def center(self, value) -> None:
+        self._center = vector(value, "Distance.center", self.input_dim)
+        Map.generation += 1
+
+    @property
+    def radius(self) -> float:
+        """R > 0."""
+        return self._radius
+
+    @radius.setter
+    def radius(self, value) -> None:
+        self._radius = positive(value, "Distance.radius")
+        Map.generation += 1
 
     def output_dim_for(self, n: int) -> int:
         self._check_input_dim(n)
@@ -58,7 +78,7 @@ class Distance(Map):
 
     @classmethod
     def batched(cls, maps):
-        return _DistanceBatch(np.stack([m.center for m in maps]), np.array([m.radius for m in maps]))
+        return _DistanceBatch(maps)
 
     @classmethod
     def example(cls, rng):
@@ -68,10 +88,15 @@ class Distance(Map):
 class _DistanceBatch:
     """k distances at once: centres C (k, n), radii R (k,)."""
 
-    def __init__(self, centers, radii):
-        self.C, self.R = centers, radii
+    def __init__(self, maps):
+        self.maps = maps
+        self.generation = -1
 
     def evaluate(self, X, Xd):
+        if self.generation != Map.generation:  # a centre or radius moved somewhere: re-read ours
+            self.C = np.stack([m.center for m in self.maps])
+            self.R = np.array([m.radius for m in self.maps])
+            self.generation = Map.generation
         diff = X - self.C
         r = np.sqrt(np.einsum("ki,ki->k", diff, diff))
         R = self.R

@@ -56,14 +56,29 @@ class Affine(Map):
     is_linear = True
 
     def __init__(self, A, b=None, name: str | None = None):
-        self.A = matrix(A, "Affine.A")
-        m, n = self.A.shape
-        self.b = np.zeros(m) if b is None else vector(b, "Affine.b", m)
+        self._A = matrix(A, "Affine.A")
+        m, n = self._A.shape
+        self._b = np.zeros(m) if b is None else vector(b, "Affine.b", m)
         self.input_dim, self.output_dim = n, m
         self.name = name
         self._zeros = np.zeros(m)
         # x − goal is the common case: skip the product and let the tree skip the pullback.
-        self.identity_jacobian = m == n and np.array_equal(self.A, np.eye(n))
+        self.identity_jacobian = m == n and np.array_equal(self._A, np.eye(n))
+
+    @property
+    def A(self) -> np.ndarray:
+        """The matrix (m, n); fixed once built (it decides the map's shape)."""
+        return self._A
+
+    @property
+    def b(self) -> np.ndarray:
+        """The offset (m,); set it to move a target between steps (``goal.map.b = -new_goal``)."""
+        return self._b
+
+    @b.setter
+    def b(self, value) -> None:
+        self._b = vector(value, "Affine.b", self.output_dim)
+        Map.generation += 1
 
     def output_dim_for(self, n: int) -> int:
         self._check_input_dim(n)
@@ -82,9 +97,7 @@ class Affine(Map):
 
     @classmethod
     def batched(cls, maps):
-        return _AffineBatch(
-            np.stack([m.A for m in maps]), np.stack([m.b for m in maps]), maps[0].identity_jacobian
-        )
+        return _AffineBatch(maps)
 
     @classmethod
     def example(cls, rng):
@@ -298,11 +311,17 @@ class _IdentityBatch:
 
 
 class _AffineBatch:
-    def __init__(self, A, b, identity):
-        self.A, self.b, self.identity = A, b, identity
-        self.zeros = np.zeros(b.shape)
+    def __init__(self, maps):
+        self.maps = maps
+        self.identity = maps[0].identity_jacobian
+        self.A = np.stack([m.A for m in maps])
+        self.zeros = np.zeros((len(maps), maps[0].output_dim))
+        self.generation = -1
 
     def evaluate(self, X, Xd):
+        if self.generation != Map.generation:  # an offset moved somewhere: re-read ours
+            self.b = np.stack([m.b for m in self.maps])
+            self.generation = Map.generation
         if self.identity:
             return X + self.b, self.A, self.zeros
         return np.matmul(self.A, X[:, :, None])[:, :, 0] + self.b, self.A, self.zeros

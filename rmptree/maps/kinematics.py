@@ -1,0 +1,259 @@
+"""Kinematic maps of a robot: frame positions, frame axes, full frame poses, all collision-sphere centres at
+once, and joint-limit gaps. Each reads the robot's shared kinematic state (one pinocchio call per (q, q̇)).
+
+Points rigidly attached to joint j, at P in the world: J[:, k] = mask[j, k]·(Jl[:, k] + Ja[:, k] × P), i.e.
+J = (Jl − [P]× Ja)·mask, and J̇q̇ = a0ⱼ + αⱼ × P + wⱼ × Ṗ with Ṗ = v0ⱼ + wⱼ × P (see ``KinematicState``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validate import vector
+from ..errors import ShapeError
+from .base import Map
+
+
+def _skew(P: np.ndarray) -> np.ndarray:
+    """[P]× for points P (..., 3): the matrices with [P]× v = P × v, shape (..., 3, 3)."""
+    S = np.zeros(P.shape[:-1] + (3, 3))
+    x, y, z = P[..., 0], P[..., 1], P[..., 2]
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -z, y, -x
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = z, -y, x
+    return S
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis, for (N, 3) arrays (4x cheaper than np.cross on small N)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+class _RobotMap(Map):
+    def _bind(self, robot) -> None:
+        from ..robot import Robot
+
+        if not isinstance(robot, Robot):
+            raise ShapeError(f"{type(self).__name__} needs an rmptree Robot, got {type(robot).__name__}")
+        self.robot = robot
+        self.input_dim = robot.dof
+
+    def output_dim_for(self, n: int) -> int:
+        self._check_input_dim(n)
+        return self.output_dim
+
+
+class _Points(_RobotMap):
+    """N points rigidly attached to joints (joint index, offset in the joint frame): R^dof → R^{3N}."""
+
+    def _set_points(self, joints: np.ndarray, offsets: np.ndarray) -> None:
+        self.joints = np.asarray(joints, dtype=np.intp)
+        self.offsets = np.asarray(offsets, dtype=float).reshape(-1, 3)
+        self.mask = self.robot.support[self.joints]  # (N, dof)
+        self.output_dim = 3 * len(self.joints)
+
+    def points(self, state) -> np.ndarray:
+        j = self.joints
+        return state.p[j] + np.einsum("nij,nj->ni", state.R[j], self.offsets)
+
+    def evaluate(self, x, xd):
+        st = self.robot.state(x, xd)
+        j = self.joints
+        P = self.points(st)
+        J = (st.Jl - _skew(P) @ st.Ja) * self.mask[:, None, :]  # (N, 3, dof)
+        w = st.w[j]
+        Pd = st.v0[j] + _cross(w, P)
+        a = st.a0[j] + _cross(st.alpha[j], P) + _cross(w, Pd)
+        return P.reshape(-1), J.reshape(-1, self.robot.dof), a.reshape(-1)
+
+
+class FramePosition(_Points):
+    """The world position (m) of a frame's origin, or of a point at ``offset`` (m, in the frame's own axes):
+    R^dof → R³, J = (Jl − [P]×Ja)·mask, J̇q̇ = a0 + α × P + w × Ṗ."""
+
+    def __init__(self, robot, frame: str | None = None, offset=None, name: str | None = None):
+        self._bind(robot)
+        self.frame = frame or robot.ee_frame
+        joint, R, t = robot.frame_on_joint(self.frame)
+        self.offset = np.zeros(3) if offset is None else vector(offset, "FramePosition.offset", 3)
+        self._set_points([joint], [t + R @ self.offset])
+        self.name = name
+
+    def __repr__(self) -> str:
+        off = "" if not self.offset.any() else f", offset={self.offset.tolist()}"
+        return f"FramePosition('{self.frame}'{off})"
+
+    @classmethod
+    def example(cls, rng):
+        from .._tiny import tiny_robot
+
+        return cls(tiny_robot(), "tip", offset=rng.normal(size=3) * 0.1), 4
+
+
+class LinkSpheres(_Points):
+    """The world centres (m) of all the robot's collision spheres in one map, R^dof → R^{3N}, batched over
+    spheres (no Python loop per sphere). ``radii`` (N,) are their radii (m), ``links`` their links."""
+
+    def __init__(self, robot, spheres=None, name: str | None = None):
+        self._bind(robot)
+        spheres = spheres if spheres is not None else robot.spheres
+        if spheres is None or len(spheres) == 0:
+            raise ShapeError(
+                f"LinkSpheres: {robot.name} has no collision spheres (give spheres= or a catalogue robot)"
+            )
+        spheres.check_links(robot.link_names())
+        joints, offsets = [], []
+        for link, c in zip(spheres.links, spheres.centers):
+            joint, R, t = robot.frame_on_joint(link)
+            joints.append(joint)
+            offsets.append(t + R @ c)
+        self._set_points(joints, offsets)
+        self.radii = np.asarray(spheres.radii, dtype=float)
+        self.links = tuple(spheres.links)
+        self.name = name
+
+    def __repr__(self) -> str:
+        return f"LinkSpheres({self.robot.name}, {len(self.radii)} spheres)"
+
+    @classmethod
+    def example(cls, rng):
+        from .._tiny import tiny_robot
+
+        return cls(tiny_robot()), 4
+
+
+class FrameAxis(_RobotMap):
+    """A frame's axis in the world, a = R·e (unit vector), for axis-alignment targets: R^dof → R³.
+    ȧ = w × a, so J = −[a]× Ja·mask and J̇q̇ = α × a + w × (w × a)."""
+
+    def __init__(self, robot, frame: str | None = None, axis="z", name: str | None = None):
+        self._bind(robot)
+        self.frame = frame or robot.ee_frame
+        self.joint, R, _ = robot.frame_on_joint(self.frame)
+        if isinstance(axis, str):
+            if axis not in ("x", "y", "z"):
+                raise ShapeError(f"FrameAxis: axis must be 'x', 'y', 'z' or a 3-vector, got {axis!r}")
+            e = np.eye(3)["xyz".index(axis)]
+        else:
+            e = vector(axis, "FrameAxis.axis", 3)
+            if np.linalg.norm(e) < 1e-12:
+                raise ShapeError("FrameAxis: the axis must not be zero")
+            e = e / np.linalg.norm(e)
+        self.axis = e
+        self._e_joint = R @ e
+        self.mask = robot.support[self.joint]
+        self.output_dim = 3
+        self.name = name
+
+    def evaluate(self, x, xd):
+        st = self.robot.state(x, xd)
+        j = self.joint
+        a = st.R[j] @ self._e_joint
+        J = -(_skew(a) @ st.Ja) * self.mask
+        w = st.w[j]
+        jdx = np.cross(st.alpha[j], a) + np.cross(w, np.cross(w, a))
+        return a, J, jdx
+
+    def __repr__(self) -> str:
+        return f"FrameAxis('{self.frame}', axis={self.axis.tolist()})"
+
+    @classmethod
+    def example(cls, rng):
+        from .._tiny import tiny_robot
+
+        return cls(tiny_robot(), "tip", axis=rng.normal(size=3)), 4
+
+
+class FramePose(_RobotMap):
+    """A frame's pose error to a target pose T_t = (R_t, p_t): y = (p − p_t, log(R_tᵀR)) ∈ R⁶ (m, rad),
+    zero at the target. The rotation part's Jacobian is Jlog(R_tᵀR)·Rᵀ·Ja (pinocchio's Jlog3, the inverse right
+    Jacobian of SO(3)); its J̇q̇ uses a central difference of Jlog3 along the motion (accurate to ~1e-9).
+    Set ``target`` (4x4) to move the target between steps."""
+
+    def __init__(self, robot, frame: str | None = None, target=None, name: str | None = None):
+        self._bind(robot)
+        self.frame = frame or robot.ee_frame
+        self.joint, self._R_jf, t = robot.frame_on_joint(self.frame)
+        self._position = FramePosition(robot, self.frame)
+        self.mask = robot.support[self.joint]
+        self.output_dim = 6
+        self.target = np.eye(4) if target is None else target
+        self.name = name
+
+    @property
+    def target(self) -> np.ndarray:
+        return self._target
+
+    @target.setter
+    def target(self, T) -> None:
+        from ..robot import _as_pose
+
+        self._target = _as_pose(T)
+
+    def evaluate(self, x, xd):
+        from ..robot import _pin
+
+        pin = _pin()
+        p, Jp, ap = self._position.evaluate(x, xd)
+        st = self.robot.state(x, xd)
+        j = self.joint
+        R = st.R[j] @ self._R_jf
+        Rt = self._target[:3, :3]
+        Re = Rt.T @ R
+        e = pin.log3(Re)
+        Jlog = pin.Jlog3(Re)
+        w = st.w[j]
+        wb = R.T @ w  # the body angular velocity of R (and of R_tᵀR)
+        Jr = Jlog @ R.T @ (st.Ja * self.mask)
+        h = 1e-6
+        dJlog = (pin.Jlog3(Re @ pin.exp3(h * wb)) - pin.Jlog3(Re @ pin.exp3(-h * wb))) / (2 * h)
+        ar = dJlog @ wb + Jlog @ (R.T @ st.alpha[j])
+        y = np.concatenate([p - self._target[:3, 3], e])
+        return y, np.vstack([Jp, Jr]), np.concatenate([ap, ar])
+
+    def __repr__(self) -> str:
+        return f"FramePose('{self.frame}')"
+
+    @classmethod
+    def example(cls, rng):
+        from .._tiny import tiny_robot
+
+        robot = tiny_robot()
+        T = robot.frame_pose("tip", robot.q0)
+        T[:3, 3] += rng.normal(size=3) * 0.1
+        return cls(robot, "tip", target=T), 4
+
+
+class JointLimitGaps(_RobotMap):
+    """Distances to the position limits, y = (q − lower, upper − q) ∈ R^{2·dof} (rad or m), positive inside the
+    limits; J = [I; −I]. Joints with an infinite limit get no row for it. ``buffer`` (per joint or scalar)
+    shifts the limits inwards."""
+
+    is_linear = True
+
+    def __init__(self, robot, buffer=0.0, name: str | None = None):
+        self._bind(robot)
+        buf = np.broadcast_to(np.asarray(buffer, dtype=float), (robot.dof,)).copy()
+        lo, hi = robot.lower + buf, robot.upper - buf
+        self.lower_rows = np.flatnonzero(np.isfinite(lo))
+        self.upper_rows = np.flatnonzero(np.isfinite(hi))
+        self.lower, self.upper = lo, hi
+        eye = np.eye(robot.dof)
+        self._J = np.vstack([eye[self.lower_rows], -eye[self.upper_rows]])
+        self._b = np.concatenate([-lo[self.lower_rows], hi[self.upper_rows]])
+        self.output_dim = self._J.shape[0]
+        self._zeros = np.zeros(self.output_dim)
+        self.name = name
+
+    def evaluate(self, x, xd):
+        return self._J @ x + self._b, self._J, self._zeros
+
+    def __repr__(self) -> str:
+        return f"JointLimitGaps({self.robot.name}, {self.output_dim} gaps)"
+
+    @classmethod
+    def example(cls, rng):
+        from .._tiny import tiny_robot
+
+        return cls(tiny_robot(), buffer=0.01), 4

@@ -1,0 +1,345 @@
+"""A robot from URDF: pinocchio's kinematic model, its limits and frames, its collision spheres, and one
+shared kinematic state per (q, q̇) that every kinematic map of the robot reads.
+
+All positions are in the world frame (m), after the robot's base pose: the base pose is folded into the
+model's placements of the joints and frames attached to the universe, so every frame, Jacobian and sphere
+moves with it.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ._validate import vector
+from .errors import RobotError, ShapeError, UnknownFrameError
+
+
+def _pin():
+    import pinocchio  # imported here: loading pinocchio costs 0.2 s, and the core does not need it
+
+    return pinocchio
+
+
+def share_dirs() -> list[Path]:
+    """Folders that ``package://`` URIs resolve against: example-robot-data's share folder, found from the
+    installed package (never a hard-coded path)."""
+    import site
+    import sysconfig
+
+    roots = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages()}
+    out = []
+    for root in sorted(roots):
+        share = Path(root) / "cmeel.prefix" / "share"
+        if (share / "example-robot-data").is_dir() and share not in out:
+            out.append(share)
+    return out
+
+
+def resolve_package_uri(uri: str, package_dirs=()) -> Path:
+    """``package://NAME/rest`` → the first existing ``DIR/NAME/rest`` over ``package_dirs`` and the share dirs;
+    a plain path is returned as it is. Raises RobotError listing where it looked."""
+    if not uri.startswith("package://"):
+        return Path(uri)
+    rest = uri[len("package://") :]
+    tried = []
+    for base in [*map(Path, package_dirs), *share_dirs()]:
+        path = base / rest
+        tried.append(str(base))
+        if path.exists():
+            return path
+    raise RobotError(f"cannot resolve {uri}: not found under {tried or 'any package folder'}")
+
+
+def _as_pose(base_pose) -> np.ndarray:
+    """A 4x4 homogeneous transform from None, a 4x4 matrix, a pinocchio SE3, or a translation (3,)."""
+    if base_pose is None:
+        return np.eye(4)
+    if hasattr(base_pose, "homogeneous"):
+        return np.array(base_pose.homogeneous, dtype=float)
+    T = np.asarray(base_pose, dtype=float)
+    if T.shape == (3,):
+        out = np.eye(4)
+        out[:3, 3] = T
+        T = out
+    if T.shape != (4, 4):
+        raise ShapeError(
+            f"base_pose: expected a 4x4 transform, a pinocchio SE3 or a translation (3,), got {T.shape}"
+        )
+    if not np.isfinite(T).all():
+        raise ShapeError("base_pose: contains NaN or infinity")
+    R = T[:3, :3]
+    if (
+        not np.allclose(R @ R.T, np.eye(3), atol=1e-6)
+        or np.linalg.det(R) < 0
+        or not np.allclose(T[3], [0, 0, 0, 1])
+    ):
+        raise ShapeError("base_pose: the rotation block is not a rotation, or the last row is not [0 0 0 1]")
+    return T
+
+
+def closest(name: str, names, n: int = 8) -> list[str]:
+    """The names most like ``name`` (for error messages that say what exists)."""
+    names = list(names)
+    best = difflib.get_close_matches(name, names, n=n, cutoff=0.0)
+    return best + [x for x in names if x not in best][: max(0, n - len(best))]
+
+
+@dataclass
+class KinematicState:
+    """The robot's kinematics at one (q, q̇), world frame: joint rotations ``R`` (nj, 3, 3) and origins
+    ``p`` (nj, 3) (index 0 is the universe); the world Jacobians ``Jl``, ``Ja`` (3, dof) (pinocchio's WORLD
+    convention: column k moves the point at the world origin); and per joint j, sums over its supporting joints
+    of the columns times q̇: ``v0``, ``w`` (velocity of the world-origin point, angular velocity) and ``a0``,
+    ``alpha`` (the same for J̇q̇, the accelerations at q̈ = 0), each (nj, 3).
+
+    A point P rigidly on joint j then has velocity v0ⱼ + wⱼ × P, Jacobian column k
+    mask[j, k]·(Jl[:, k] + Ja[:, k] × P), and J̇q̇ = a0ⱼ + αⱼ × P + wⱼ × Ṗ.
+    """
+
+    R: np.ndarray
+    p: np.ndarray
+    Jl: np.ndarray
+    Ja: np.ndarray
+    v0: np.ndarray
+    w: np.ndarray
+    a0: np.ndarray
+    alpha: np.ndarray
+
+
+class Robot:
+    """An arm (or any fixed-base chain of 1-DOF revolute/prismatic joints) from a URDF.
+
+    Attributes: ``dof``, ``q0`` (default configuration), ``ee_frame`` (the frame meant by "end-effector"),
+    ``model`` (the pinocchio model; its joints are the root's coordinates, in its order), ``joint_names``,
+    ``lower``/``upper`` (position limits, rad or m), ``velocity_limit`` (rad/s or m/s), ``base_pose`` (4x4),
+    ``spheres`` (a :class:`~rmptree.spheres.SphereSet` or None), ``urdf_path``, ``package_dirs``, ``name``.
+    """
+
+    def __init__(
+        self,
+        model,
+        *,
+        name: str = "robot",
+        urdf_path=None,
+        package_dirs=(),
+        q0=None,
+        ee_frame=None,
+        spheres=None,
+        srdf_path=None,
+        base_pose=None,
+    ):
+        pin = _pin()
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            if joint.nq != 1 or joint.nv != 1:
+                raise RobotError(
+                    f"{name}: joint '{model.names[j]}' is a {joint.shortname()} with nq={joint.nq}, nv={joint.nv}; "
+                    "rmptree supports 1-DOF revolute and prismatic joints (lock it, or use a bounded revolute)"
+                )
+        self.name = name
+        self.urdf_path = None if urdf_path is None else Path(urdf_path)
+        self.srdf_path = None if srdf_path is None else Path(srdf_path)
+        self.package_dirs = [Path(p) for p in package_dirs]
+        self.base_pose = _as_pose(base_pose)
+        if base_pose is not None:
+            _move_base(pin, model, self.base_pose)
+        self.model = model
+        self.data = model.createData()
+        self.dof = int(model.nv)
+        self.joint_names = [model.names[j] for j in range(1, model.njoints)]
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self.velocity_limit = np.array(model.velocityLimit, dtype=float)
+        self.q0 = self._default_q(q0)
+        self.ee_frame = ee_frame if ee_frame is not None else model.frames[model.nframes - 1].name
+        self.frame_id(self.ee_frame)  # fail now, naming the frames, rather than at the first map
+        # support[j, k]: joint k (a column of the Jacobian) moves joint j.
+        self.support = np.zeros((model.njoints, self.dof))
+        for j in range(1, model.njoints):
+            for k in model.supports[j]:
+                if k > 0:
+                    self.support[j, model.joints[k].idx_v] = 1.0
+        self.spheres = None
+        if spheres is not None:
+            self.set_spheres(spheres)
+        self._key: bytes | None = None
+        self._state: KinematicState | None = None
+
+    # --- construction -----------------------------------------------------------------------------------
+    @classmethod
+    def from_urdf(
+        cls,
+        path,
+        package_dirs=None,
+        locked_joints=(),
+        base_pose=None,
+        *,
+        q0=None,
+        ee_frame=None,
+        spheres=None,
+        srdf=None,
+        name=None,
+    ) -> Robot:
+        """Build a robot from a URDF file (kinematics, limits, inertias by pinocchio).
+
+        ``package_dirs`` are folders ``package://`` mesh URIs resolve against (example-robot-data's share folder
+        is always tried); ``locked_joints`` are joint names fixed at their ``q0`` value (or their neutral
+        value, clipped into the limits) and removed from the configuration; ``base_pose`` places the robot in
+        the world (4x4, SE3 or translation).
+        """
+        pin = _pin()
+        path = Path(path)
+        if not path.is_file():
+            raise RobotError(f"URDF file not found: {path}")
+        try:
+            full = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # pinocchio raises ValueError/RuntimeError with its parser's message
+            raise RobotError(f"cannot parse URDF {path}: {exc}") from exc
+        model = full
+        if locked_joints:
+            names = list(full.names)
+            ids = []
+            for joint in locked_joints:
+                if joint not in names:
+                    raise RobotError(
+                        f"{path.name}: cannot lock joint '{joint}': no such joint; joints are "
+                        f"{', '.join(closest(joint, names[1:]))}"
+                    )
+                ids.append(full.getJointId(joint))
+            q_ref = np.clip(pin.neutral(full), full.lowerPositionLimit, full.upperPositionLimit)
+            model = pin.buildReducedModel(full, ids, q_ref)
+        return cls(
+            model,
+            name=name or path.stem,
+            urdf_path=path,
+            package_dirs=package_dirs or (),
+            q0=q0,
+            ee_frame=ee_frame,
+            spheres=spheres,
+            srdf_path=srdf,
+            base_pose=base_pose,
+        )
+
+    def _default_q(self, q0) -> np.ndarray:
+        if q0 is None:
+            mid = 0.5 * (self.lower + self.upper)
+            return np.where(np.isfinite(mid), mid, 0.0)
+        q0 = vector(q0, f"{self.name} q0", self.dof)
+        outside = np.flatnonzero((q0 < self.lower) | (q0 > self.upper))
+        if outside.size:
+            raise RobotError(
+                f"{self.name}: q0 is outside the joint limits at "
+                + ", ".join(
+                    f"{self.joint_names[i]} ({q0[i]:.3f} not in [{self.lower[i]:.3f}, {self.upper[i]:.3f}])"
+                    for i in outside
+                )
+            )
+        return q0
+
+    def set_spheres(self, spheres) -> None:
+        """Attach a collision-sphere set (a SphereSet, or a path to a sphere file); checks its links exist."""
+        from .spheres import SphereSet
+
+        if not isinstance(spheres, SphereSet):
+            spheres = SphereSet.load(spheres)
+        spheres.check_links(self.link_names())
+        self.spheres = spheres
+
+    # --- names ------------------------------------------------------------------------------------------
+    def frames(self) -> list[str]:
+        """Every frame name of the model (links, joints, fixed frames), in model order."""
+        return [f.name for f in self.model.frames]
+
+    def link_names(self) -> list[str]:
+        pin = _pin()
+        return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+
+    def frame_id(self, name: str) -> int:
+        """The model index of a frame; an unknown name raises UnknownFrameError listing the closest names."""
+        if not isinstance(name, str) or not self.model.existFrame(name):
+            raise UnknownFrameError(
+                f"{self.name} has no frame {name!r}; closest: {', '.join(closest(str(name), self.frames()))}"
+            )
+        return self.model.getFrameId(name)
+
+    def frame_on_joint(self, name: str) -> tuple[int, np.ndarray, np.ndarray]:
+        """(joint index, rotation (3, 3), translation (3,)) of a frame relative to the joint it is fixed to."""
+        frame = self.model.frames[self.frame_id(name)]
+        return (
+            int(frame.parentJoint),
+            np.array(frame.placement.rotation),
+            np.array(frame.placement.translation),
+        )
+
+    # --- kinematics -------------------------------------------------------------------------------------
+    def state(self, q: np.ndarray, qd: np.ndarray) -> KinematicState:
+        """The kinematic state at (q, q̇), computed once and shared by every map of this robot (one pinocchio
+        call: ``computeJointJacobiansTimeVariation``, which also does forward kinematics)."""
+        key = q.tobytes() + qd.tobytes()
+        if key == self._key:
+            return self._state
+        pin = _pin()
+        model, data = self.model, self.data
+        pin.computeJointJacobiansTimeVariation(model, data, q, qd)
+        T = np.array([M.homogeneous for M in data.oMi])
+        J, dJ = data.J, data.dJ
+        # Per joint: Σ over supporting joints of Jacobian columns times q̇ (one product for all four).
+        sums = (self.support * qd) @ np.vstack([J, dJ]).T
+        self._state = KinematicState(
+            T[:, :3, :3], T[:, :3, 3], J[:3], J[3:], sums[:, 0:3], sums[:, 3:6], sums[:, 6:9], sums[:, 9:12]
+        )
+        self._key = key
+        return self._state
+
+    def frame_pose(self, frame: str, q) -> np.ndarray:
+        """The world pose (4x4) of a frame at q."""
+        pin = _pin()
+        q = vector(q, "q", self.dof)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        self._key = None  # the shared state no longer matches self.data
+        return np.array(self.data.oMf[self.frame_id(frame)].homogeneous)
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """The joint-space mass matrix M(q) (CRBA), kg·m² for revolute joints: the kinetic-energy metric
+        ½q̇ᵀM(q)q̇ of the seed's Section 6.2, symmetric positive definite."""
+        pin = _pin()
+        q = vector(q, "q", self.dof)
+        M = pin.crba(self.model, self.data, q)
+        self._key = None
+        return np.triu(M) + np.triu(M, 1).T  # pinocchio fills the upper triangle only
+
+    def check_within_limits(self, q, name: str = "q", tol: float = 1e-9) -> None:
+        """Raise LimitError when q lies outside the position limits, naming the joints."""
+        from .errors import LimitError
+
+        q = vector(q, name, self.dof)
+        outside = np.flatnonzero((q < self.lower - tol) | (q > self.upper + tol))
+        if outside.size:
+            raise LimitError(
+                f"{self.name}: {name} is outside the joint limits at "
+                + ", ".join(
+                    f"{self.joint_names[i]} ({q[i]:.4f} not in [{self.lower[i]:.4f}, {self.upper[i]:.4f}])"
+                    for i in outside
+                )
+            )
+
+    def __repr__(self) -> str:
+        spheres = f", {len(self.spheres)} spheres" if self.spheres is not None else ""
+        return f"Robot('{self.name}', dof={self.dof}, ee_frame='{self.ee_frame}'{spheres})"
+
+
+def _move_base(pin, model, T: np.ndarray) -> None:
+    """Fold the base pose into the placements of everything attached to the universe."""
+    base = pin.SE3(T[:3, :3], T[:3, 3])
+    for j in range(1, model.njoints):
+        if model.parents[j] == 0:
+            model.jointPlacements[j] = base * model.jointPlacements[j]
+    for f in range(model.nframes):
+        frame = model.frames[f]
+        if frame.parentJoint == 0 and frame.name != "universe":
+            frame.placement = base * frame.placement
+            model.frames[f] = frame

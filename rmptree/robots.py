@@ -1,0 +1,87 @@
+"""The robot catalogue: ``rmptree.robots.names()`` and ``rmptree.robots.load(name)``.
+
+Each entry is a JSON file in the repository's ``robots/`` folder (or the folder ``$RMPTREE_ROBOTS`` names):
+
+    {"name": "panda", "description": "...", "urdf": "package://example-robot-data/robots/.../panda.urdf",
+     "srdf": "package://..." or null, "locked_joints": [...], "q0": [...], "ee_frame": "panda_hand_tcp",
+     "spheres": "panda.spheres.json"}
+
+Paths that are not ``package://`` URIs are relative to the catalogue folder; ``package://`` resolves against
+example-robot-data's installed share folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from .errors import RobotError
+from .robot import Robot, closest, resolve_package_uri, share_dirs
+
+_REQUIRED = ("name", "urdf", "q0", "ee_frame")
+
+
+def catalogue_dir() -> Path:
+    """The folder of catalogue entries: ``$RMPTREE_ROBOTS``, else ``robots/`` beside the package."""
+    env = os.environ.get("RMPTREE_ROBOTS")
+    return Path(env) if env else Path(__file__).resolve().parent.parent / "robots"
+
+
+def _entries() -> dict[str, Path]:
+    folder = catalogue_dir()
+    if not folder.is_dir():
+        raise RobotError(f"no robot catalogue at {folder} (set RMPTREE_ROBOTS to the robots/ folder)")
+    return {
+        p.name[: -len(".json")]: p
+        for p in sorted(folder.glob("*.json"))
+        if not p.name.endswith(".spheres.json")
+    }
+
+
+def names() -> list[str]:
+    """The catalogue's robot names."""
+    return list(_entries())
+
+
+def entry(name: str) -> dict:
+    """A catalogue entry as a dict, checked; unknown names raise RobotError listing the names."""
+    entries = _entries()
+    if name not in entries:
+        raise RobotError(f"unknown robot {name!r}; the catalogue has: {', '.join(closest(name, entries))}")
+    path = entries[name]
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise RobotError(f"robot catalogue entry {path}: not readable JSON ({exc})") from exc
+    if not isinstance(data, dict):
+        raise RobotError(f"robot catalogue entry {path}: expected a JSON object")
+    missing = [k for k in _REQUIRED if k not in data]
+    if missing:
+        raise RobotError(f"robot catalogue entry {path}: missing {', '.join(missing)}")
+    data["_path"] = path
+    return data
+
+
+def _resolve(value: str, folder: Path) -> Path:
+    return resolve_package_uri(value) if value.startswith("package://") else folder / value
+
+
+def load(name: str, base_pose=None, *, spheres: bool = True) -> Robot:
+    """A catalogue robot, standing at ``base_pose`` (4x4, SE3 or translation; default the world origin)."""
+    data = entry(name)
+    folder = data["_path"].parent
+    urdf = _resolve(data["urdf"], folder)
+    srdf = _resolve(data["srdf"], folder) if data.get("srdf") else None
+    sphere_file = _resolve(data["spheres"], folder) if spheres and data.get("spheres") else None
+    return Robot.from_urdf(
+        urdf,
+        package_dirs=share_dirs(),
+        locked_joints=tuple(data.get("locked_joints", ())),
+        base_pose=base_pose,
+        q0=data["q0"],
+        ee_frame=data["ee_frame"],
+        spheres=sphere_file,
+        srdf=srdf,
+        name=data["name"],
+    )

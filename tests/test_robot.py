@@ -1,0 +1,201 @@
+"""Robots: building from URDF, frames and limits, the base pose, kinematic maps against pinocchio, the seed's
+kinetic-energy metric (Section 6.2), and bad input named where it enters."""
+
+import numpy as np
+import pytest
+
+import rmptree as rt
+from rmptree._tiny import TINY_URDF
+from rmptree.errors import LimitError, RobotError, ShapeError, UnknownFrameError
+from rmptree.robot import Robot, _pin
+
+pin = _pin()
+
+
+def tiny(base_pose=None, **kwargs):
+    kwargs.setdefault("q0", [0.2, -0.4, 0.1, 0.5])
+    kwargs.setdefault("ee_frame", "tip")
+    return Robot(pin.buildModelFromXML(TINY_URDF), name="tiny", base_pose=base_pose, **kwargs)
+
+
+def write(tmp_path, text, name="robot.urdf"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_robot_attributes(tmp_path):
+    robot = Robot.from_urdf(write(tmp_path, TINY_URDF), q0=[0.2, -0.4, 0.1, 0.5], ee_frame="tip")
+    assert robot.dof == 4 and robot.joint_names == ["j1", "j2", "j3", "j4"]
+    np.testing.assert_allclose(robot.lower, [-2.5, -2.0, -0.1, -3.0])
+    np.testing.assert_allclose(robot.velocity_limit, [2.0, 2.0, 0.5, 3.0])
+    assert "tip" in robot.frames() and "l2" in robot.link_names()
+    assert robot.ee_frame == "tip" and robot.name == "robot"
+    M = robot.mass_matrix(robot.q0)
+    np.testing.assert_allclose(M, M.T)
+    assert np.linalg.eigvalsh(M)[0] > 0
+
+
+def test_locked_joints_leave_the_configuration(tmp_path):
+    robot = Robot.from_urdf(write(tmp_path, TINY_URDF), locked_joints=["j3"], q0=[0.1, 0.2, 0.3], ee_frame="tip")
+    assert robot.dof == 3 and "j3" not in robot.joint_names
+
+
+def test_an_unknown_frame_lists_the_closest_names():
+    robot = tiny()
+    with pytest.raises(UnknownFrameError, match="closest: tip"):
+        rt.maps.FramePosition(robot, "tipp")
+    with pytest.raises(UnknownFrameError):
+        tiny(ee_frame="gripper")
+
+
+def test_bad_robot_input(tmp_path):
+    with pytest.raises(RobotError, match="not found"):
+        Robot.from_urdf(tmp_path / "missing.urdf")
+    with pytest.raises(RobotError, match="cannot parse URDF"):
+        Robot.from_urdf(write(tmp_path, "<robot name='x'><link name='a'/><joint name='j' type='revolute'>"))
+    with pytest.raises(RobotError, match="cannot lock joint 'j9'.*j1"):
+        Robot.from_urdf(write(tmp_path, TINY_URDF), locked_joints=["j9"])
+    with pytest.raises(RobotError, match="q0 is outside the joint limits at j3"):
+        tiny(q0=[0.0, 0.0, 0.9, 0.0])
+    with pytest.raises(ShapeError):
+        tiny(base_pose=np.ones((4, 4)))
+    continuous = TINY_URDF.replace('name="j4" type="revolute"', 'name="j4" type="continuous"')
+    with pytest.raises(RobotError, match="j4"):
+        Robot.from_urdf(write(tmp_path, continuous))
+
+
+def test_base_pose_moves_every_frame():
+    c, s = np.cos(0.7), np.sin(0.7)
+    T = np.array([[c, -s, 0, 0.4], [s, c, 0, -0.3], [0, 0, 1, 0.25], [0, 0, 0, 1.0]])
+    here, there = tiny(), tiny(base_pose=T)
+    q = here.q0
+    for frame in ("l2", "tip"):
+        np.testing.assert_allclose(there.frame_pose(frame, q), T @ here.frame_pose(frame, q), atol=1e-12)
+        p_here = rt.maps.FramePosition(here, frame).value(q)
+        np.testing.assert_allclose(rt.maps.FramePosition(there, frame).value(q), T[:3, :3] @ p_here + T[:3, 3])
+    # The mass matrix does not depend on where the robot stands.
+    np.testing.assert_allclose(there.mass_matrix(q), here.mass_matrix(q), atol=1e-12)
+
+
+def _frame_with_offset(robot, frame, offset):
+    """A pinocchio frame at ``offset`` in ``frame``: pinocchio's own Jacobian and acceleration of that point."""
+    model = robot.model.copy()
+    f = model.frames[model.getFrameId(frame)]
+    placement = f.placement * pin.SE3(np.eye(3), np.asarray(offset, float))
+    fid = model.addFrame(pin.Frame("probe", f.parentJoint, placement, pin.FrameType.OP_FRAME))
+    return model, model.createData(), fid
+
+
+@pytest.mark.parametrize("frame, offset", [("tip", [0.0, 0.0, 0.0]), ("l2", [0.1, -0.05, 0.2])])
+def test_frame_position_matches_pinocchio(frame, offset):
+    T = np.eye(4)
+    T[:3, 3] = [0.2, 0.1, -0.3]
+    robot = tiny(base_pose=T)
+    model, data, fid = _frame_with_offset(robot, frame, offset)
+    fp = rt.maps.FramePosition(robot, frame, offset=offset)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q, qd = rng.uniform(-1, 1, 4) * 0.5, rng.normal(size=4)
+        y, J, a = fp.evaluate(q, qd)
+        pin.forwardKinematics(model, data, q, qd, np.zeros(4))
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        np.testing.assert_allclose(y, data.oMf[fid].translation, atol=1e-12)
+        np.testing.assert_allclose(J, pin.getFrameJacobian(model, data, fid, LWA)[:3], atol=1e-12)
+        np.testing.assert_allclose(a, pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear, atol=1e-10)
+
+
+def test_kinematic_state_is_shared_and_refreshed():
+    robot = tiny()
+    q, qd = robot.q0.copy(), np.ones(4)
+    a = rt.maps.FramePosition(robot).value(q)
+    q += 0.1  # in place: the cache compares values, not identities
+    b = rt.maps.FramePosition(robot).value(q)
+    assert np.linalg.norm(a - b) > 1e-3
+
+
+def test_joint_limit_gaps():
+    robot = tiny()
+    gaps = rt.maps.JointLimitGaps(robot, buffer=0.05)
+    y = gaps.value(np.zeros(4))
+    np.testing.assert_allclose(y, np.concatenate([-robot.lower - 0.05, robot.upper - 0.05]))
+
+
+# --- the seed's Section 6.2: the kinetic-energy metric is a tree of particle maps ---------------------------
+
+POINT_MASSES = """<?xml version="1.0"?>
+<robot name="particles">
+  <link name="base"/>
+  {links}
+  {joints}
+</robot>"""
+
+
+def point_mass_robot(tmp_path):
+    """A 4-joint spatial chain whose links are point masses (zero rotational inertia), off their joint axes."""
+    specs = [  # (mass kg, centre of mass in the link frame, joint axis, joint origin)
+        (1.2, "0.0 0.1 0.2", "0 0 1", "0 0 0.1"),
+        (0.9, "0.3 0.0 0.05", "0 1 0", "0 0 0.3"),
+        (0.6, "0.25 0.05 0.0", "0 1 0", "0.4 0 0"),
+        (0.4, "0.1 -0.05 0.02", "1 0 0", "0.3 0 0"),
+    ]
+    links, joints = [], []
+    parent = "base"
+    for i, (m, com, axis, origin) in enumerate(specs):
+        links.append(
+            f'<link name="p{i}"><inertial><origin xyz="{com}"/><mass value="{m}"/>'
+            '<inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        )
+        joints.append(
+            f'<joint name="q{i}" type="revolute"><parent link="{parent}"/><child link="p{i}"/>'
+            f'<origin xyz="{origin}"/><axis xyz="{axis}"/><limit lower="-3" upper="3" effort="1" velocity="1"/>'
+            "</joint>"
+        )
+        parent = f"p{i}"
+    path = write(tmp_path, POINT_MASSES.format(links="\n".join(links), joints="\n".join(joints)))
+    robot = Robot.from_urdf(path, ee_frame="p3")
+    masses = [(f"p{i}", m, np.array([float(v) for v in com.split()])) for i, (m, com, _, _) in enumerate(specs)]
+    return robot, masses
+
+
+def test_particle_tree_metric_is_the_mass_matrix(tmp_path):
+    robot, masses = point_mass_robot(tmp_path)
+    tree = rt.Tree(robot.dof)
+    for link, m, com in masses:  # xᵢ = φᵢ(q), the particle's position, with metric mᵢI
+        tree.root.add(rt.maps.FramePosition(robot, link, offset=com)).add(
+            rt.leaves.Quadratic(stiffness=0.0, metric=m)
+        )
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q = rng.uniform(-2, 2, robot.dof)
+        A = tree.natural_gradient(q).metric  # Σ mᵢ JᵢᵀJᵢ, by the tree's pullback
+        np.testing.assert_allclose(A, robot.mass_matrix(q), rtol=1e-10, atol=1e-12)
+
+
+def test_start_outside_the_limits_is_refused():
+    robot = tiny()
+    tree = rt.Tree(robot.dof)
+    tree.robot = robot
+    tree.root.add(rt.leaves.Damper())
+    with pytest.raises(LimitError, match="j3"):
+        rt.rollout(tree, [0.0, 0.0, 0.5, 0.0], dt=0.01, steps=2)
+
+
+def test_rollout_clamps_limits_and_reports_them():
+    robot = tiny()
+    tree = rt.Tree(robot.dof)
+    tree.root.add(rt.leaves.Quadratic(stiffness=50.0, damping=0.0))  # pulls every joint to 0 hard
+    q0 = np.array([2.4, 1.9, 0.25, 2.9])
+    traj = rt.rollout(tree, q0, dt=0.01, steps=200, limits=robot)
+    assert np.all(np.abs(traj.qd) <= robot.velocity_limit + 1e-12)
+    assert traj.velocity_limited.any() and not traj.position_limited[0].any()
+    assert all(kind == "velocity" for _, _, kind in traj.limit_events())
+    # Pushed outward instead, the position limit binds and is reported.
+    tree2 = rt.Tree(robot.dof)
+    tree2.root.add(rt.maps.Affine(np.eye(4), -np.array([9.0, 0.0, 0.0, 0.0]))).add(rt.leaves.Quadratic(10.0))
+    traj2 = rt.rollout(tree2, robot.q0, dt=0.01, steps=300, limits=robot, clearance=lambda q: float(q[0]))
+    assert traj2.q[:, 0].max() <= robot.upper[0] + 1e-12 and traj2.position_limited[:, 0].any()
+    assert ("j1", "position") in {(j, k) for _, j, k in traj2.limit_events()}
+    np.testing.assert_allclose(traj2.clearance, traj2.q[:, 0])
