@@ -199,3 +199,52 @@ def test_rollout_clamps_limits_and_reports_them():
     assert traj2.q[:, 0].max() <= robot.upper[0] + 1e-12 and traj2.position_limited[:, 0].any()
     assert ("j1", "position") in {(j, k) for _, j, k in traj2.limit_events()}
     np.testing.assert_allclose(traj2.clearance, traj2.q[:, 0])
+
+
+def test_link_spheres_match_per_sphere_pinocchio_frames():
+    """The batched sphere map against pinocchio's own frame Jacobian and acceleration, sphere by sphere."""
+    T = np.eye(4)
+    T[:3, 3] = [0.5, -0.2, 0.1]
+    robot = rt.robots.load("panda", base_pose=T)
+    spheres = rt.maps.LinkSpheres(robot)
+    assert len(spheres.radii) >= 40
+    model = robot.model.copy()
+    ids = []
+    for k, (link, c) in enumerate(zip(robot.spheres.links, robot.spheres.centers)):
+        f = model.frames[model.getFrameId(link)]
+        placement = f.placement * pin.SE3(np.eye(3), c)
+        ids.append(model.addFrame(pin.Frame(f"s{k}", f.parentJoint, placement, pin.FrameType.OP_FRAME)))
+    data = model.createData()
+    rng = np.random.default_rng(1)
+    q = np.clip(robot.q0 + 0.3 * rng.normal(size=7), robot.lower, robot.upper)
+    qd = rng.normal(size=7)
+    y, J, a = spheres.evaluate(q, qd)
+    pin.forwardKinematics(model, data, q, qd, np.zeros(7))
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for k, fid in enumerate(ids):
+        rows = slice(3 * k, 3 * k + 3)
+        np.testing.assert_allclose(y[rows], data.oMf[fid].translation, atol=1e-12)
+        np.testing.assert_allclose(J[rows], pin.getFrameJacobian(model, data, fid, LWA)[:3], atol=1e-12)
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear
+        np.testing.assert_allclose(a[rows], acc, atol=1e-10)
+
+
+def test_catalogue():
+    assert {"panda", "ur5", "planar3"} <= set(rt.robots.names())
+    for name in ("panda", "ur5", "planar3"):
+        robot = rt.robots.load(name)
+        assert robot.spheres is not None and len(robot.spheres) > 0
+        robot.check_within_limits(robot.q0)
+        rt.maps.FramePosition(robot).value(robot.q0)
+    assert rt.robots.load("panda").dof == 7 and rt.robots.load("ur5").dof == 6
+    with pytest.raises(RobotError, match="unknown robot 'pandas'.*panda"):
+        rt.robots.load("pandas")
+
+
+def test_a_sphere_file_that_does_not_match_the_robot_is_refused(tmp_path):
+    robot = rt.robots.load("planar3")
+    other = rt.robots.load("panda").spheres
+    with pytest.raises(rt.errors.SphereFileError, match="panda_link"):
+        robot.set_spheres(other)
