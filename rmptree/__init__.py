@@ -9,6 +9,7 @@ acceleration (``Tree.resolve``).
 from . import errors, leaves, linalg, maps, robots, surfaces
 from .check import MapCheck, check_map
 from .errors import RmpTreeError
+from .record import Recorder
 from .results import LeafTerm, NaturalGradient, Resolved
 from .robot import Robot
 from .rollout import Descent, Limits, Trajectory, descend, rollout
@@ -19,6 +20,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Tree",
     "Robot",
+    "Recorder",
     "Node",
     "TreeError",
     "maps",

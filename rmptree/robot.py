@@ -16,42 +16,14 @@ import numpy as np
 
 from ._validate import vector
 from .errors import RobotError, ShapeError, UnknownFrameError
+from .packages import resolve_uri as resolve_package_uri  # noqa: F401  (the name users were given)
+from .packages import share_dirs  # noqa: F401
 
 
 def _pin():
     import pinocchio  # imported here: loading pinocchio costs 0.2 s, and the core does not need it
 
     return pinocchio
-
-
-def share_dirs() -> list[Path]:
-    """Folders that ``package://`` URIs resolve against: example-robot-data's share folder, found from the
-    installed package (never a hard-coded path)."""
-    import site
-    import sysconfig
-
-    roots = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages()}
-    out = []
-    for root in sorted(roots):
-        share = Path(root) / "cmeel.prefix" / "share"
-        if (share / "example-robot-data").is_dir() and share not in out:
-            out.append(share)
-    return out
-
-
-def resolve_package_uri(uri: str, package_dirs=()) -> Path:
-    """``package://NAME/rest`` → the first existing ``DIR/NAME/rest`` over ``package_dirs`` and the share dirs;
-    a plain path is returned as it is. Raises RobotError listing where it looked."""
-    if not uri.startswith("package://"):
-        return Path(uri)
-    rest = uri[len("package://") :]
-    tried = []
-    for base in [*map(Path, package_dirs), *share_dirs()]:
-        path = base / rest
-        tried.append(str(base))
-        if path.exists():
-            return path
-    raise RobotError(f"cannot resolve {uri}: not found under {tried or 'any package folder'}")
 
 
 def _as_pose(base_pose) -> np.ndarray:

@@ -15,4 +15,9 @@ __all__ = [
     "Stack",
     "Distance",
     "Function",
+    "FramePosition",
+    "FrameAxis",
+    "FramePose",
+    "LinkSpheres",
+    "JointLimitGaps",
 ]
