@@ -60,16 +60,27 @@ def closest(name: str, names, n: int = 8) -> list[str]:
     return best + [x for x in names if x not in best][: max(0, n - len(best))]
 
 
+# skew(v).reshape(9) = v @ _SKEW: the cross-product matrices of many vectors in one product.
+_SKEW = np.zeros((3, 9))
+_SKEW[2, 1], _SKEW[1, 2], _SKEW[2, 3], _SKEW[0, 5], _SKEW[1, 6], _SKEW[0, 7] = -1, 1, 1, -1, -1, 1
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """[v]× for vectors v (..., 3): matrices (..., 3, 3) with [v]× u = v × u."""
+    return (v @ _SKEW).reshape(v.shape[:-1] + (3, 3))
+
+
 @dataclass
 class KinematicState:
-    """The robot's kinematics at one (q, q̇), world frame: joint rotations ``R`` (nj, 3, 3) and origins
-    ``p`` (nj, 3) (index 0 is the universe); the world Jacobians ``Jl``, ``Ja`` (3, dof) (pinocchio's WORLD
-    convention: column k moves the point at the world origin); and per joint j, sums over its supporting joints
-    of the columns times q̇: ``v0``, ``w`` (velocity of the world-origin point, angular velocity) and ``a0``,
-    ``alpha`` (the same for J̇q̇, the accelerations at q̈ = 0), each (nj, 3).
+    """The robot's kinematics at one (q, q̇), world frame, index 0 the universe: joint rotations ``R``
+    (nj, 3, 3) and origins ``p`` (nj, 3); the world Jacobians ``Jl``, ``Ja`` (3, dof) (pinocchio's WORLD
+    convention: column k moves the point at the world origin); and per joint j, sums over its supporting
+    joints of columns times q̇: ``v0``, ``w`` (velocity of the world-origin point; angular velocity) and
+    ``a0``, ``alpha`` (the same for J̇q̇: accelerations at q̈ = 0), each (nj, 3).
 
-    A point P rigidly on joint j then has velocity v0ⱼ + wⱼ × P, Jacobian column k
-    mask[j, k]·(Jl[:, k] + Ja[:, k] × P), and J̇q̇ = a0ⱼ + αⱼ × P + wⱼ × Ṗ.
+    A point P rigidly on joint j then has Jacobian column k  mask[j, k]·(Jl[:, k] + [Ja[:, k]]× P), which
+    is ``Jl + (jac_skew @ P)`` reshaped, and J̇q̇ = a0 + α × P + w × (v0 + w × P) = ``c[j] + B[j] @ P`` with
+    c = a0 + w × v0 and B = [α]× + [w]×² (both linear in P, so computed once per joint, not per point).
     """
 
     R: np.ndarray
@@ -80,6 +91,9 @@ class KinematicState:
     w: np.ndarray
     a0: np.ndarray
     alpha: np.ndarray
+    jac_skew: np.ndarray  # (dof·3, 3): the stacked [Ja[:, k]]×
+    B: np.ndarray  # (nj, 3, 3)
+    c: np.ndarray  # (nj, 3)
 
 
 class Robot:
@@ -261,8 +275,13 @@ class Robot:
         J, dJ = data.J, data.dJ
         # Per joint: Σ over supporting joints of Jacobian columns times q̇ (one product for all four).
         sums = (self.support * qd) @ np.vstack([J, dJ]).T
+        v0, w, a0, alpha = sums[:, 0:3], sums[:, 3:6], sums[:, 6:9], sums[:, 9:12]
+        Sw = skew(w)
+        B = skew(alpha) + Sw @ Sw
+        c = a0 + (Sw @ v0[:, :, None])[:, :, 0]
+        jac_skew = skew(J[3:].T).reshape(-1, 3)
         self._state = KinematicState(
-            T[:, :3, :3], T[:, :3, 3], J[:3], J[3:], sums[:, 0:3], sums[:, 3:6], sums[:, 6:9], sums[:, 9:12]
+            T[:, :3, :3], T[:, :3, 3], J[:3], J[3:], v0, w, a0, alpha, jac_skew, B, c
         )
         self._key = key
         return self._state

@@ -1,8 +1,9 @@
 """Kinematic maps of a robot: frame positions, frame axes, full frame poses, all collision-sphere centres at
 once, and joint-limit gaps. Each reads the robot's shared kinematic state (one pinocchio call per (q, q̇)).
 
-Points rigidly attached to joint j, at P in the world: J[:, k] = mask[j, k]·(Jl[:, k] + Ja[:, k] × P), i.e.
-J = (Jl − [P]× Ja)·mask, and J̇q̇ = a0ⱼ + αⱼ × P + wⱼ × Ṗ with Ṗ = v0ⱼ + wⱼ × P (see ``KinematicState``).
+Points rigidly attached to joint j, at P in the world: J[:, k] = mask[j, k]·(Jl[:, k] + Ja[:, k] × P) and
+J̇q̇ = a0ⱼ + αⱼ × P + wⱼ × Ṗ with Ṗ = v0ⱼ + wⱼ × P; both are linear in P once per-joint terms are known
+(see ``KinematicState``), so any number of points costs a few batched products.
 """
 
 from __future__ import annotations
@@ -12,22 +13,6 @@ import numpy as np
 from .._validate import vector
 from ..errors import ShapeError
 from .base import Map
-
-
-def _skew(P: np.ndarray) -> np.ndarray:
-    """[P]× for points P (..., 3): the matrices with [P]× v = P × v, shape (..., 3, 3)."""
-    S = np.zeros(P.shape[:-1] + (3, 3))
-    x, y, z = P[..., 0], P[..., 1], P[..., 2]
-    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -z, y, -x
-    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = z, -y, x
-    return S
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis, for (N, 3) arrays (4x cheaper than np.cross on small N)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 class _RobotMap(Map):
@@ -49,23 +34,23 @@ class _Points(_RobotMap):
 
     def _set_points(self, joints: np.ndarray, offsets: np.ndarray) -> None:
         self.joints = np.asarray(joints, dtype=np.intp)
-        self.offsets = np.asarray(offsets, dtype=float).reshape(-1, 3)
-        self.mask = self.robot.support[self.joints]  # (N, dof)
+        self.offsets = np.asarray(offsets, dtype=float).reshape(-1, 3, 1)
+        self.mask = self.robot.support[self.joints][:, None, :]  # (N, 1, dof)
         self.output_dim = 3 * len(self.joints)
 
     def points(self, state) -> np.ndarray:
+        """The points' world positions (N, 3)."""
         j = self.joints
-        return state.p[j] + np.einsum("nij,nj->ni", state.R[j], self.offsets)
+        return state.p[j] + (state.R[j] @ self.offsets)[:, :, 0]
 
     def evaluate(self, x, xd):
         st = self.robot.state(x, xd)
-        j = self.joints
+        j, n, dof = self.joints, len(self.joints), self.robot.dof
         P = self.points(st)
-        J = (st.Jl - _skew(P) @ st.Ja) * self.mask[:, None, :]  # (N, 3, dof)
-        w = st.w[j]
-        Pd = st.v0[j] + _cross(w, P)
-        a = st.a0[j] + _cross(st.alpha[j], P) + _cross(w, Pd)
-        return P.reshape(-1), J.reshape(-1, self.robot.dof), a.reshape(-1)
+        # Column k of every point's Jacobian in one product: Jl[:, k] + [Ja[:, k]]× P.
+        J = (st.Jl + (st.jac_skew @ P.T).reshape(dof, 3, n).transpose(2, 1, 0)) * self.mask
+        a = st.c[j] + (st.B[j] @ P[:, :, None])[:, :, 0]
+        return P.reshape(-1), J.reshape(-1, dof), a.reshape(-1)
 
 
 class FramePosition(_Points):
@@ -125,7 +110,7 @@ class LinkSpheres(_Points):
 
 class FrameAxis(_RobotMap):
     """A frame's axis in the world, a = R·e (unit vector), for axis-alignment targets: R^dof → R³.
-    ȧ = w × a, so J = −[a]× Ja·mask and J̇q̇ = α × a + w × (w × a)."""
+    ȧ = w × a, so J[:, k] = Ja[:, k] × a (masked) and J̇q̇ = α × a + w × (w × a) = ([α]× + [w]×²) a."""
 
     def __init__(self, robot, frame: str | None = None, axis="z", name: str | None = None):
         self._bind(robot)
@@ -150,10 +135,8 @@ class FrameAxis(_RobotMap):
         st = self.robot.state(x, xd)
         j = self.joint
         a = st.R[j] @ self._e_joint
-        J = -(_skew(a) @ st.Ja) * self.mask
-        w = st.w[j]
-        jdx = np.cross(st.alpha[j], a) + np.cross(w, np.cross(w, a))
-        return a, J, jdx
+        J = (st.jac_skew @ a).reshape(-1, 3).T * self.mask  # column k: Ja[:, k] × a
+        return a, J, st.B[j] @ a
 
     def __repr__(self) -> str:
         return f"FrameAxis('{self.frame}', axis={self.axis.tolist()})"
