@@ -23,8 +23,8 @@ class LeafTerm:
     xd: np.ndarray
     metric: np.ndarray
     force: np.ndarray
-    root_metric: np.ndarray
-    root_force: np.ndarray
+    root_metric: np.ndarray | None
+    root_force: np.ndarray | None
 
     @property
     def weight(self) -> float:
@@ -34,6 +34,8 @@ class LeafTerm:
     @property
     def root_weight(self) -> float:
         """Largest eigenvalue of the leaf's pulled-back metric: how strongly it speaks at the root."""
+        if self.root_metric is None:
+            raise ValueError("this LeafTerm was made with root=False: no pulled-back metric")
         return float(np.linalg.eigvalsh(self.root_metric)[-1]) if self.root_metric.size else 0.0
 
 
@@ -54,9 +56,10 @@ class Resolved:
     method: str
     _record: object = field(repr=False, compare=False, default=None)
 
-    def leaf_terms(self) -> list[LeafTerm]:
-        """Each leaf's metric and force, in its own space and pulled back to the root (costs a pass)."""
-        return self._record.leaf_terms() if self._record is not None else []
+    def leaf_terms(self, root: bool = True) -> list[LeafTerm]:
+        """Each leaf's metric and force in its own space and, with ``root``, pulled back to the root alone
+        (a pass per leaf; ``root=False`` skips it and leaves ``root_metric``/``root_force`` None)."""
+        return self._record.leaf_terms(root) if self._record is not None else []
 
     def states(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Every node's (x, ẋ) by path: the pushforward of this evaluation."""
@@ -84,6 +87,10 @@ class NaturalGradient:
         """ψ(q) = Σ ψᵢ(xᵢ) over the leaves (computed on demand)."""
         return self._record.potential() if self._record is not None else 0.0
 
-    def leaf_terms(self) -> list[LeafTerm]:
-        """Each leaf's metric and gradient (in the ``force`` field), own space and pulled back to the root."""
-        return self._record.leaf_terms() if self._record is not None else []
+    def leaf_terms(self, root: bool = True) -> list[LeafTerm]:
+        """Each leaf's metric and gradient (in the ``force`` field), own space and (``root``) pulled back."""
+        return self._record.leaf_terms(root) if self._record is not None else []
+
+    def states(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Every node's (x, ẋ = 0) by path."""
+        return self._record.states() if self._record is not None else {}

@@ -423,16 +423,18 @@ class _Record:
             i = self.plan.parent[i]
         return chain
 
-    def leaf_terms(self) -> list[LeafTerm]:
+    def leaf_terms(self, root: bool = True) -> list[LeafTerm]:
         self._scatter()
         terms = []
         for (i, leaf), path, (M, f) in zip(self.plan.leaves, self.plan.leaf_paths, self.leaf_out):
-            rM, rf = M, f
-            for k in self._chain(i):
-                if self.order == 2 and not self.plan.linear[k]:
-                    rf = rf - rM @ self.jdx[k]
-                J = self.Js[k]
-                rM, rf = J.T @ rM @ J, J.T @ rf
+            rM = rf = None
+            if root:  # pull this leaf alone back to the root through its chain
+                rM, rf = M, f
+                for k in self._chain(i):
+                    if self.order == 2 and not self.plan.linear[k]:
+                        rf = rf - rM @ self.jdx[k]
+                    J = self.Js[k]
+                    rM, rf = J.T @ rM @ J, J.T @ rf
             terms.append(LeafTerm(path, leaf, self.xs[i], self.xds[i], M, f, rM, rf))
         return terms
 
