@@ -54,6 +54,17 @@ def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) ->
     return linalg.pinv(M, rcond) @ f, True, "pinv"
 
 
+def _add(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A + B for metrics given as matrices or as diagonals (1-D), without densifying two diagonals."""
+    if A.ndim == B.ndim:
+        return A + B
+    if A.ndim == 1:
+        A, B = B, A
+    out = A.copy()
+    out.flat[:: out.shape[0] + 1] += B
+    return out
+
+
 def _sum(x: np.ndarray) -> float:
     """Σx, a NaN/inf detector (inf − inf is NaN too): Python's sum of a short list beats a numpy call."""
     return sum(x.tolist()) if x.shape[0] <= 64 else float(x.sum())
@@ -363,14 +374,14 @@ class _Record:
                 if Ms[i] is None:
                     Ms[i], fs[i] = M, f
                 else:
-                    Ms[i], fs[i] = Ms[i] + M, fs[i] + f
+                    Ms[i], fs[i] = _add(Ms[i], M), fs[i] + f
             store = self.store = [None] * plan.batch_slots
             for p, group in plan.groups:
                 M, f = group.run_top(xs[p], xds[p], order, store)
                 if Ms[p] is None:
                     Ms[p], fs[p] = M, f
                 else:
-                    Ms[p], fs[p] = Ms[p] + M, fs[p] + f
+                    Ms[p], fs[p] = _add(Ms[p], M), fs[p] + f
         except NoPotentialError as exc:
             raise NoPotentialError(f"{exc} (the first-order solver needs a potential on every leaf)") from exc
         self.leaf_out = out
@@ -383,6 +394,11 @@ class _Record:
             f = fs[i]
             if identity[i]:
                 pM, pf = M, f
+            elif M.ndim == 1:  # a diagonal metric (many distances): Jᵀ(d·J), never the m × m matrix
+                if order == 2 and not linear[i]:
+                    f = f - M * jdx[i]
+                J = Js[i]
+                pM, pf = J.T @ (M[:, None] * J), J.T @ f
             elif M.shape[0] == 1:  # a scalar node (a distance, a gap): outer products in floats, 2x faster
                 j, m = Js[i][0], float(M[0, 0])
                 fi = float(f[0]) - m * float(jdx[i][0]) if order == 2 and not linear[i] else float(f[0])
@@ -397,8 +413,10 @@ class _Record:
             if Ms[p] is None:
                 Ms[p], fs[p] = pM, pf
             else:
-                Ms[p], fs[p] = Ms[p] + pM, fs[p] + pf
-        self.root_metric, self.root_force = Ms[0], fs[0]
+                Ms[p], fs[p] = _add(Ms[p], pM), fs[p] + pf
+        M0 = Ms[0]
+        self.root_metric = np.diag(M0) if M0 is not None and M0.ndim == 1 else M0
+        self.root_force = fs[0]
 
     # --- inspection -------------------------------------------------------------------------------------
     def _scatter(self) -> None:
@@ -427,6 +445,7 @@ class _Record:
         self._scatter()
         terms = []
         for (i, leaf), path, (M, f) in zip(self.plan.leaves, self.plan.leaf_paths, self.leaf_out):
+            M = np.diag(M) if M.ndim == 1 else M
             rM = rf = None
             if root:  # pull this leaf alone back to the root through its chain
                 rM, rf = M, f

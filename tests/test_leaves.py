@@ -72,7 +72,7 @@ def test_collision_avoidance_is_the_published_formula(x, xd, params):
 def test_collision_avoidance_vector_path_equals_scalar_path():
     leaf = rt.leaves.CollisionAvoidance(eta=0.3)
     x, xd = np.array([0.2, 1.5, -0.3, 0.7]), np.array([-1.0, 0.4, -0.2, 0.0])
-    M, f = leaf.evaluate(x, xd)
+    M, f = leaf.metric(x, xd), leaf.force(x, xd)
     for k in range(4):
         m1, f1 = leaf.evaluate(x[k : k + 1], xd[k : k + 1])
         assert M[k, k] == pytest.approx(m1[0, 0]) and f[k] == pytest.approx(f1[0])
@@ -135,7 +135,7 @@ def test_builtin_metrics_are_symmetric_psd(values):
         rt.leaves.CollisionAvoidance(eta=1.0),
         rt.leaves.Quadratic(metric=[1.0, 2.0, 0.0]),
     ):
-        M, f = leaf.evaluate(x, xd)
+        M, f = leaf.metric(x, xd), leaf.force(x, xd)
         assert np.isfinite(M).all() and np.isfinite(f).all()
         np.testing.assert_allclose(M, M.T)
         assert np.linalg.eigvalsh(M)[0] >= -1e-9 * max(1.0, np.abs(M).max())
@@ -158,8 +158,9 @@ def test_batched_leaf_equals_one_by_one(leaf):
     M, F = batch.evaluate(X, Xd)
     M1, G = batch.evaluate_first_order(X)
     for k in range(6):
-        Mk, Fk = leaf.evaluate(X[k], Xd[k])
+        Mk, Fk = leaf.metric(X[k], Xd[k]), leaf.force(X[k], Xd[k])
         Bk, Gk = leaf.evaluate_first_order(X[k])
+        Bk = np.diag(Bk) if Bk.ndim == 1 else Bk
         np.testing.assert_allclose(M[k], Mk, rtol=1e-12)
         np.testing.assert_allclose(F[k], Fk, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(M1[k], Bk, rtol=1e-12)

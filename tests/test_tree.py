@@ -76,8 +76,9 @@ def flattened(tree, q, qd):
 
     def walk(node, x, xd, J, a):
         for leaf in node.leaves:
-            B, fl = leaf.evaluate(x, xd)
+            B, fl = leaf.metric(x, xd), leaf.force(x, xd)
             B1, grad = leaf.evaluate_first_order(x)
+            B1 = np.diag(B1) if B1.ndim == 1 else B1
             M[:] += J.T @ B @ J
             f[:] += J.T @ (fl - B @ a)
             A[:] += J.T @ B1 @ J

@@ -32,7 +32,8 @@ class Leaf:
             raise ShapeError(f"{self!r} needs a {self.dim}-D node, but it was added to a {m}-D node")
 
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M, f): the metric (m × m) and force (m,) at (x, ẋ)."""
+        """(M, f): the metric (m × m, or its diagonal (m,) when it is diagonal: the tree then pulls it back
+        without forming the matrix) and the force (m,) at (x, ẋ)."""
         raise NotImplementedError
 
     def evaluate_first_order(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -40,8 +41,10 @@ class Leaf:
         return self.evaluate(x, np.zeros_like(x))[0], self.gradient(x)
 
     def metric(self, x, xd=None) -> np.ndarray:
+        """The metric B(x, ẋ) as an m × m matrix."""
         x = np.asarray(x, dtype=float)
-        return self.evaluate(x, np.zeros_like(x) if xd is None else np.asarray(xd, dtype=float))[0]
+        M = self.evaluate(x, np.zeros_like(x) if xd is None else np.asarray(xd, dtype=float))[0]
+        return np.diag(M) if M.ndim == 1 else M
 
     def force(self, x, xd=None) -> np.ndarray:
         x = np.asarray(x, dtype=float)

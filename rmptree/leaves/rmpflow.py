@@ -174,7 +174,7 @@ class CollisionAvoidance(Leaf):
             m, f = self._scalar(float(x[0]), float(xd[0]))
             return np.array([[m]]), np.array([f])
         m, f = self._arrays(x, xd)
-        return np.diag(m), f
+        return m, f  # the diagonal: the tree pulls it back without the m × m matrix
 
     def _arrays(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The formulas elementwise on arrays of any shape: (metric diagonal, force)."""
@@ -253,7 +253,7 @@ class Damper(Leaf):
     def _metric(self, n):
         M = self._eye.get(n)
         if M is None:
-            M = self._eye[n] = self.w * np.eye(n)
+            M = self._eye[n] = self.w * np.eye(n) if n <= self._DIAGONAL_FROM else np.full(n, self.w)
         return M
 
     def evaluate(self, x, xd):
@@ -261,6 +261,9 @@ class Damper(Leaf):
 
     def evaluate_first_order(self, x):
         return self._metric(x.shape[0]), np.zeros_like(x)
+
+    # Above this dimension the damper's metric w·I is handed over as its diagonal.
+    _DIAGONAL_FROM = 8
 
     def potential(self, x) -> float:
         return 0.0
@@ -282,8 +285,8 @@ class _DamperBatch:
 
     def evaluate(self, X, Xd):
         k, m = X.shape
-        return np.broadcast_to(self.leaf._metric(m), (k, m, m)), (-self.leaf.eta * self.leaf.w) * Xd
+        return np.broadcast_to(self.leaf.w * np.eye(m), (k, m, m)), (-self.leaf.eta * self.leaf.w) * Xd
 
     def evaluate_first_order(self, X):
         k, m = X.shape
-        return np.broadcast_to(self.leaf._metric(m), (k, m, m)), np.zeros_like(X)
+        return np.broadcast_to(self.leaf.w * np.eye(m), (k, m, m)), np.zeros_like(X)
