@@ -106,7 +106,12 @@ def bench_robot() -> list[tuple[str, float, float, float]]:
 
     tree, robot, q, qd = panda_reach_tree()
     spheres = next(n.map for n in tree.nodes() if isinstance(n.map, maps.LinkSpheres))
-    total = median_us(lambda: tree.resolve(q, qd))
+
+    def step():
+        robot._key = None  # a new state every control step: the kinematics is part of the cost
+        tree.resolve(q, qd)
+
+    total = median_us(step)
 
     def kinematics():
         robot._key = None  # force the pinocchio call and the state arrays
