@@ -6,7 +6,7 @@ and the first-order natural-gradient step (``Tree.natural_gradient``) or the sec
 acceleration (``Tree.resolve``).
 """
 
-from . import errors, leaves, linalg, maps, robots, surfaces
+from . import errors, leaves, linalg, maps, robots, surfaces, world
 from .check import MapCheck, check_map
 from .errors import RmpTreeError
 from .record import Recorder
@@ -14,6 +14,7 @@ from .results import LeafTerm, NaturalGradient, Resolved
 from .robot import Robot
 from .rollout import Descent, Limits, Trajectory, descend, rollout
 from .tree import Node, Tree, TreeError
+from .world import World
 
 __version__ = "0.1.0"
 
@@ -28,6 +29,8 @@ __all__ = [
     "linalg",
     "surfaces",
     "robots",
+    "world",
+    "World",
     "errors",
     "RmpTreeError",
     "check_map",

@@ -1,0 +1,384 @@
+"""The analytic obstacles: exact signed distances and normals, vectorised over points and obstacles.
+
+Each ``_evaluate(x, cols)`` takes points x (..., 3) and per-obstacle columns that broadcast against x's
+leading axes: a World passes (N, 1, 3) against (1, K, ...) for the dense N×K table, or gathered (M, ...)
+pairs for the sparse one; an obstacle alone passes (N, 3) against its own row. It returns d (...) [m]
+(negative inside) and n = ∇ₓd (..., 3), unit everywhere: where ∇ₓd does not exist (the centre of a sphere,
+the axis of a capsule, a box's medial planes, exact edges) a fixed one-sided choice is returned. For these
+exact distances the closest surface point is x − d n.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ObstacleError
+from .obstacle import Obstacle, fmt, frame_from_axis, positive, vec3
+
+_TINY = 1e-100  # below this length [m] a direction is taken as undefined (its square would underflow)
+_EZ = np.array([0.0, 0.0, 1.0])
+
+
+def _to_local(x: np.ndarray, cols) -> np.ndarray:
+    """q = Rᵀ(x − p) (..., 3), for the three layouts a kernel sees: one obstacle (R (3, 3)), gathered pairs
+    (R (M, 3, 3), x (M, 3)), or the dense block (R (1, K, 3, 3), x (N, 1, 3)). Broadcasting einsum is
+    ~10x slower than these products on the dense block."""
+    R, p = cols["rotation"], cols["position"]
+    if R.ndim == 4:
+        Rk = R[0]
+        q = (x[:, 0] @ Rk.transpose(1, 0, 2).reshape(3, -1)).reshape(x.shape[0], -1, 3)
+        q -= np.einsum("kj,kji->ki", p[0], Rk)
+        return q
+    if R.ndim == 3:
+        return np.einsum("mj,mji->mi", x - p, R)
+    return (x - p) @ R
+
+
+def _to_world(g: np.ndarray, cols) -> np.ndarray:
+    """n = R g (..., 3), in the layouts of :func:`_to_local`."""
+    R = cols["rotation"]
+    if R.ndim == 4:
+        return np.matmul(g.transpose(1, 0, 2), R[0].transpose(0, 2, 1)).transpose(1, 0, 2)
+    if R.ndim == 3:
+        return np.einsum("mij,mj->mi", R, g)
+    return g @ R.T
+
+
+_DOT = {1: "i,i->", 2: "mi,mi->m", 3: "nki,nki->nk"}  # explicit subscripts: ~2x faster than an ellipsis
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Σᵢ aᵢbᵢ over the last axis of two arrays of one shape."""
+    return np.einsum(_DOT[a.ndim], a, b)
+
+
+def _max3(a: np.ndarray) -> np.ndarray:
+    """max over the last axis of length 3 (numpy's reduction over a short last axis is ~10x slower)."""
+    return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
+
+
+class Sphere(Obstacle):
+    """A ball: d = ‖x − c‖ − r, n = (x − c)/‖x − c‖ (+z at the exact centre)."""
+
+    kind = "sphere"
+
+    def __init__(self, center, radius: float, **kwargs):
+        """center (3,) [m], radius r > 0 [m]; keywords: name, trajectory, velocity, angular_velocity."""
+        super().__init__(center, None, **kwargs)
+        self._r = positive(radius, self._what("radius"))
+
+    center = Obstacle.position
+
+    @property
+    def radius(self) -> float:
+        """r [m]."""
+        return self._r
+
+    @radius.setter
+    def radius(self, value) -> None:
+        self._r = positive(value, self._what("radius"))
+        self._changed()
+
+    @property
+    def bounding_radius(self) -> float:
+        return self._r
+
+    def _row(self):
+        return {"position": self._p, "radius": np.asarray(self._r)}
+
+    @classmethod
+    def _evaluate(cls, x, cols):
+        diff = x - cols["position"]
+        r = np.sqrt(_dot(diff, diff))
+        n = diff / np.maximum(r, _TINY)[..., None]
+        centre = r < _TINY
+        if centre.any():
+            n[centre] = _EZ
+        return r - cols["radius"], n
+
+    def _shape_repr(self):
+        return [f"center={fmt(self._p)}", f"radius={fmt(self._r)}"]
+
+
+class Box(Obstacle):
+    """An oriented box of full side lengths s, half sizes h = s/2, in its own frame q = Rᵀ(x − c):
+    with a = |q| − h, d = ‖max(a, 0)‖ + min(maxᵢ aᵢ, 0).
+
+    Outside, ∇d = R (sign(q) ⊙ max(a, 0)) / ‖max(a, 0)‖; inside (and on the surface) it is R sign(qᵢ) eᵢ for
+    the face i = argmax aᵢ (the lowest axis index on a tie; at qᵢ = ±0 the sign bit of qᵢ picks the side).
+    """
+
+    kind = "box"
+
+    def __init__(self, center, size, rotation=None, **kwargs):
+        """center (3,) [m], size (3,) full side lengths > 0 [m], rotation (3, 3) or None (axis-aligned)."""
+        super().__init__(center, rotation, **kwargs)
+        self._h = self._check_size(size) / 2.0
+
+    def _check_size(self, value) -> np.ndarray:
+        s = vec3(value, self._what("size"))
+        if (s <= 0).any():
+            raise ObstacleError(f"{self._what('size')}: every side must be > 0, got {fmt(s)}")
+        return s
+
+    center = Obstacle.position
+
+    @property
+    def size(self) -> np.ndarray:
+        """s (3,) [m]: the full side lengths along the box's own axes."""
+        return 2.0 * self._h
+
+    @size.setter
+    def size(self, value) -> None:
+        self._h = self._check_size(value) / 2.0
+        self._changed()
+
+    @property
+    def bounding_radius(self) -> float:
+        return float(np.linalg.norm(self._h))
+
+    def _row(self):
+        return {"position": self._p, "rotation": self._R, "half": self._h}
+
+    @classmethod
+    def _evaluate(cls, x, cols):
+        q = _to_local(x, cols)
+        a = np.abs(q) - cols["half"]
+        o = np.maximum(a, 0.0)
+        out = np.sqrt(_dot(o, o))
+        d = out + np.minimum(_max3(a), 0.0)
+        inside = out <= 0.0
+        g = o / np.where(inside, 1.0, out)[..., None]
+        if inside.any():
+            ai = a[inside]  # the nearest face: the largest aᵢ, the lowest index on a tie
+            first = (ai[:, 0] >= ai[:, 1]) & (ai[:, 0] >= ai[:, 2])
+            face = np.where(first, 0, np.where(ai[:, 1] >= ai[:, 2], 1, 2))
+            gi = np.zeros(ai.shape)
+            gi[np.arange(len(face)), face] = 1.0
+            g[inside] = gi
+        return d, _to_world(np.copysign(g, q), cols)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
+
+    def _shape_repr(self):
+        parts = [f"center={fmt(self._p)}", f"size={fmt(2 * self._h)}"]
+        if not np.array_equal(self._R, np.eye(3)):
+            parts.append(f"rotation={fmt(self._R)}")
+        return parts
+
+
+class Capsule(Obstacle):
+    """The points within r of the segment [a, b]. Its frame: origin the midpoint, z along b − a, half
+    length L, so q = Rᵀ(x − p), t = clip(q_z, −L, L), d = ‖q − t e_z‖ − r and n = R (q − t e_z)/‖q − t e_z‖
+    (R e_x on the segment itself). a = b is allowed (a ball).
+    """
+
+    kind = "capsule"
+
+    def __init__(self, a, b, radius: float, **kwargs):
+        """a, b (3,) [m] the segment's ends, radius r > 0 [m]."""
+        a = vec3(a, "Capsule.a")
+        b = vec3(b, "Capsule.b")
+        super().__init__((a + b) / 2.0, self._frame(a, b), **kwargs)
+        self._L = float(np.linalg.norm(b - a)) / 2.0
+        self._r = positive(radius, self._what("radius"))
+
+    @staticmethod
+    def _frame(a, b) -> np.ndarray:
+        axis = b - a
+        length = np.linalg.norm(axis)
+        return frame_from_axis(axis / length) if length > 0 else np.eye(3)
+
+    def _set_segment(self, a, b) -> None:
+        self._p, self._R, self._L = (a + b) / 2.0, self._frame(a, b), float(np.linalg.norm(b - a)) / 2.0
+        self._changed()
+
+    @property
+    def a(self) -> np.ndarray:
+        """The first end (3,) [m]; setting it keeps b."""
+        return self._p - self._L * self._R[:, 2]
+
+    @a.setter
+    def a(self, value) -> None:
+        self._set_segment(vec3(value, self._what("a")), self.b)
+
+    @property
+    def b(self) -> np.ndarray:
+        """The second end (3,) [m]; setting it keeps a."""
+        return self._p + self._L * self._R[:, 2]
+
+    @b.setter
+    def b(self, value) -> None:
+        self._set_segment(self.a, vec3(value, self._what("b")))
+
+    @property
+    def radius(self) -> float:
+        """r [m]."""
+        return self._r
+
+    @radius.setter
+    def radius(self, value) -> None:
+        self._r = positive(value, self._what("radius"))
+        self._changed()
+
+    @property
+    def bounding_radius(self) -> float:
+        return self._L + self._r
+
+    def _row(self):
+        return {
+            "position": self._p,
+            "rotation": self._R,
+            "half_length": np.asarray(self._L),
+            "radius": np.asarray(self._r),
+        }
+
+    @classmethod
+    def _evaluate(cls, x, cols):
+        q = _to_local(x, cols)
+        L = cols["half_length"]
+        q[..., 2] -= np.clip(q[..., 2], -L, L)
+        r = np.sqrt(_dot(q, q))
+        g = q / np.maximum(r, _TINY)[..., None]
+        axis = r < _TINY
+        if axis.any():
+            g[axis] = (1.0, 0.0, 0.0)
+        return r - cols["radius"], _to_world(g, cols)
+
+    def _shape_repr(self):
+        return [f"a={fmt(self.a)}", f"b={fmt(self.b)}", f"radius={fmt(self._r)}"]
+
+
+class Cylinder(Obstacle):
+    """A finite solid cylinder with flat caps, axis its own z. With q = Rᵀ(x − c), ρ = ‖(q_x, q_y)‖,
+    a_r = ρ − r, a_z = |q_z| − h/2: d = ‖(max(a_r, 0), max(a_z, 0))‖ + min(max(a_r, a_z), 0).
+
+    ∇d = R (w_r u + w_z sign(q_z) e_z), u = (q_x, q_y, 0)/ρ (e_x on the axis): outside (w_r, w_z) =
+    max((a_r, a_z), 0)/‖·‖; inside (and on the surface) the nearer of side (a_r ≥ a_z) or cap.
+    """
+
+    kind = "cylinder"
+
+    def __init__(self, center, radius: float, height: float, rotation=None, **kwargs):
+        """center (3,) [m], radius r > 0 [m], height h > 0 [m] (cap to cap), rotation (3, 3) or None (axis z)."""
+        super().__init__(center, rotation, **kwargs)
+        self._r = positive(radius, self._what("radius"))
+        self._hh = positive(height, self._what("height")) / 2.0
+
+    center = Obstacle.position
+
+    @property
+    def radius(self) -> float:
+        """r [m]."""
+        return self._r
+
+    @radius.setter
+    def radius(self, value) -> None:
+        self._r = positive(value, self._what("radius"))
+        self._changed()
+
+    @property
+    def height(self) -> float:
+        """h [m], cap to cap."""
+        return 2.0 * self._hh
+
+    @height.setter
+    def height(self, value) -> None:
+        self._hh = positive(value, self._what("height")) / 2.0
+        self._changed()
+
+    @property
+    def axis(self) -> np.ndarray:
+        """The unit axis R e_z (3,)."""
+        return self._R[:, 2].copy()
+
+    @property
+    def bounding_radius(self) -> float:
+        return float(np.hypot(self._r, self._hh))
+
+    def _row(self):
+        return {
+            "position": self._p,
+            "rotation": self._R,
+            "radius": np.asarray(self._r),
+            "half_height": np.asarray(self._hh),
+        }
+
+    @classmethod
+    def _evaluate(cls, x, cols):
+        q = _to_local(x, cols)
+        rho = np.hypot(q[..., 0], q[..., 1])
+        ar, az = rho - cols["radius"], np.abs(q[..., 2]) - cols["half_height"]
+        orr, oz = np.maximum(ar, 0.0), np.maximum(az, 0.0)
+        out = np.hypot(orr, oz)
+        d = out + np.minimum(np.maximum(ar, az), 0.0)
+        inside = out <= 0.0
+        side = (ar >= az).astype(float)
+        safe = np.where(inside, 1.0, out)
+        wr = np.where(inside, side, orr / safe)
+        wz = np.where(inside, 1.0 - side, oz / safe)
+        g = np.empty(q.shape)
+        on_axis = rho < _TINY
+        scale = wr / np.where(on_axis, 1.0, rho)
+        g[..., 0] = np.where(on_axis, wr, q[..., 0] * scale)
+        g[..., 1] = np.where(on_axis, 0.0, q[..., 1] * scale)
+        g[..., 2] = np.copysign(wz, q[..., 2])
+        return d, _to_world(g, cols)
+
+    def _shape_repr(self):
+        parts = [f"center={fmt(self._p)}", f"radius={fmt(self._r)}", f"height={fmt(2 * self._hh)}"]
+        if not np.array_equal(self._R, np.eye(3)):
+            parts.append(f"rotation={fmt(self._R)}")
+        return parts
+
+
+class Plane(Obstacle):
+    """The half-space behind a plane: d = (x − p)·n̂, normal n̂ everywhere; the solid is d < 0.
+
+    Its frame has z = n̂ (so ``rotation`` and ``pose`` turn the normal). It is never pruned by bounding
+    spheres (its bounding radius is infinite): each point pays one dot product per plane.
+    """
+
+    kind = "plane"
+
+    def __init__(self, point, normal, **kwargs):
+        """point (3,) [m] on the plane; normal (3,), any non-zero length, pointing out of the solid."""
+        super().__init__(point, None, **kwargs)
+        self._set_rotation(frame_from_axis(self._unit(normal)))
+
+    def _unit(self, value) -> np.ndarray:
+        n = vec3(value, self._what("normal"))
+        length = float(np.linalg.norm(n))
+        if not length > 1e-12 or not np.isfinite(length):
+            raise ObstacleError(f"{self._what('normal')}: must be a non-zero vector, got {fmt(n)}")
+        return n / length
+
+    point = Obstacle.position
+
+    def _set_rotation(self, R) -> None:
+        self._R = R
+        self._n = R[:, 2].copy()
+
+    @property
+    def normal(self) -> np.ndarray:
+        """n̂ (3,), unit, pointing out of the solid."""
+        return self._n.copy()
+
+    @normal.setter
+    def normal(self, value) -> None:
+        self._set_rotation(frame_from_axis(self._unit(value)))
+        self._changed()
+
+    @property
+    def bounding_radius(self) -> float:
+        return float("inf")
+
+    def _row(self):
+        return {"position": self._p, "normal": self._n}
+
+    @classmethod
+    def _evaluate(cls, x, cols):
+        diff = x - cols["position"]
+        n = np.broadcast_to(cols["normal"], diff.shape)
+        return _dot(diff, n), n
+
+    def _shape_repr(self):
+        return [f"point={fmt(self._p)}", f"normal={fmt(self._n)}"]

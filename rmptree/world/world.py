@@ -1,0 +1,383 @@
+"""The World: obstacles packed by kind, and batched signed distances from many points to all of them.
+
+A query evaluates each kind of obstacle for all its (point, obstacle) pairs in one vectorised call (no
+Python loop per obstacle or per point, meshes excepted: fcl is called per pair). The packed arrays are
+built once and then rewritten only for the obstacles that changed since the last query.
+
+Cost (50 points, spheres and boxes, 2-core machine, medians, ±30 %): with ``max_distance=0.3`` ~20–50 µs
+for 10 obstacles, ~100 µs for 100, ~150 µs for 1000 mostly far ones (~350 µs if all are near); the dense
+table ~70 µs for 10, ~250 µs for 100, ~3.5 ms for 1000. Moving one obstacle by a setter adds ~13 µs;
+``set_positions`` moves 1000 in ~0.2 ms; ``update(t)`` costs ~8 µs per trajectory (a Python call each).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import NonFiniteError, ShapeError
+from .errors import UnknownObstacleError, WorldError
+from .obstacle import LIMIT, Obstacle
+
+# Bounding-sphere pruning compares ‖x‖² − 2x·c + ‖c‖² (one matrix product) with (ρ + m)²; this relative slack
+# covers the rounding of that expansion so that no pair within reach is ever dropped.
+_PRUNE_SLACK = 1e-12
+_COARSE_FROM = 300  # obstacles: from here on, a first O(K) pass against the points' bounding sphere pays off
+
+
+def as_points(points) -> np.ndarray:
+    """Points as a float array (N, 3) (a single point (3,) becomes (1, 3)), finite and within ±1e100 m; else
+    ShapeError or NonFiniteError."""
+    try:
+        x = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"points: expected an (N, 3) array of numbers, got {points!r}") from exc
+    if x.shape == (3,):
+        x = x[None]
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ShapeError(f"points: expected shape (N, 3), got {x.shape}")
+    if x.size and not np.abs(x).max() <= LIMIT:  # one reduction: also False for NaN
+        if not np.isfinite(x).all():
+            raise NonFiniteError("points: contain NaN or infinity")
+        raise ShapeError(f"points: coordinates beyond ±{LIMIT:g} m")
+    return x
+
+
+class SignedDistance(NamedTuple):
+    """Every point against every obstacle (obstacles in world order)."""
+
+    distance: np.ndarray  # (N, K) [m], negative inside
+    normal: np.ndarray  # (N, K, 3) unit ∇ₓd, from the obstacle towards the point
+    witness: np.ndarray  # (N, K, 3) [m] the closest surface point, x − d n
+    velocity: np.ndarray  # (N, K, 3) [m/s] the obstacle's velocity at the witness point, v + ω × (w − p)
+
+    def rate(self, point_velocities) -> np.ndarray:
+        """ḋ (N, K) [m/s] = nᵀ(ẋ − v_w) for the points' velocities ẋ (N, 3)."""
+        xd = np.asarray(point_velocities, dtype=float)
+        return np.einsum("nkj,nkj->nk", self.normal, xd[:, None, :] - self.velocity)
+
+
+class Proximity(NamedTuple):
+    """The (point, obstacle) pairs with d < max_distance, ordered by obstacle kind (in order of first
+    appearance in the world), then obstacle, then point."""
+
+    point: np.ndarray  # (M,) int, row of the query points
+    obstacle: np.ndarray  # (M,) int, index of the obstacle in the world
+    distance: np.ndarray  # (M,) [m], negative inside
+    normal: np.ndarray  # (M, 3) unit ∇ₓd, from the obstacle towards the point
+    witness: np.ndarray  # (M, 3) [m] the closest surface point, x − d n
+    velocity: np.ndarray  # (M, 3) [m/s] the obstacle's velocity at the witness point
+
+    def rate(self, point_velocities) -> np.ndarray:
+        """ḋ (M,) [m/s] = nᵀ(ẋ_point − v_w) for the points' velocities ẋ (N, 3)."""
+        xd = np.asarray(point_velocities, dtype=float)
+        return np.einsum("mj,mj->m", self.normal, xd[self.point] - self.velocity)
+
+
+class World:
+    """Obstacles (``Sphere``, ``Box``, ``Capsule``, ``Cylinder``, ``Plane``, ``Mesh``) and their signed
+    distances. Move obstacles by setting their pose between steps, or give them ``trajectory=`` and call
+    :meth:`update`. ``world[i]``, ``world["name"]``, ``len(world)``, iteration and ``in`` work as for a list.
+    """
+
+    def __init__(self, obstacles=()):
+        self._obstacles: list[Obstacle] = []
+        self._kinds = None  # packed arrays, built at the first query after a change of membership
+        self._dirty: dict[int, Obstacle] = {}
+        self.time: float | None = None  # the t of the last update(t)
+        for obstacle in obstacles:
+            self.add(obstacle)
+
+    # -- membership ------------------------------------------------------------------------------------------
+
+    def add(self, *obstacles: Obstacle) -> Obstacle:
+        """Add obstacles (the last one is returned). One without a name gets ``<kind>_<i>``, i counting that
+        kind in this world; names must be unique within a world."""
+        for obstacle in obstacles:
+            if not isinstance(obstacle, Obstacle):
+                raise WorldError(f"World.add: expected an obstacle (Sphere, Box, ...), got {obstacle!r}")
+            if any(o is obstacle for o in self._obstacles):
+                raise WorldError(f"World.add: {obstacle!r} is already in this world")
+            names = self.names
+            if obstacle.name is None:
+                i = sum(type(o) is type(obstacle) for o in self._obstacles)
+                while f"{obstacle.kind}_{i}" in names:
+                    i += 1
+                obstacle.name = f"{obstacle.kind}_{i}"
+            elif obstacle.name in names:
+                raise WorldError(f"World.add: the name {obstacle.name!r} is taken (names: {names})")
+            self._obstacles.append(obstacle)
+            obstacle._owners.append(self)
+            self._kinds = None
+        return obstacle
+
+    def remove(self, key) -> Obstacle:
+        """Remove an obstacle (given itself, its name or its index) and return it."""
+        obstacle = key if isinstance(key, Obstacle) else self[key]
+        for i, o in enumerate(self._obstacles):
+            if o is obstacle:
+                del self._obstacles[i]
+                obstacle._owners = [w for w in obstacle._owners if w is not self]
+                self._kinds = None
+                return obstacle
+        raise UnknownObstacleError(f"World.remove: {obstacle!r} is not in this world (names: {self.names})")
+
+    @property
+    def names(self) -> list[str]:
+        """The obstacles' names, in world order."""
+        return [o.name for o in self._obstacles]
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        return tuple(self._obstacles)
+
+    def index(self, key) -> int:
+        """The world index of an obstacle, given its name or itself."""
+        for i, o in enumerate(self._obstacles):
+            if o is key or o.name == key:
+                return i
+        raise UnknownObstacleError(f"World: no obstacle {key!r} (names: {self.names})")
+
+    def __getitem__(self, key) -> Obstacle:
+        if isinstance(key, int | np.integer):
+            try:
+                return self._obstacles[key]
+            except IndexError:
+                raise UnknownObstacleError(
+                    f"World: no obstacle at index {key} ({len(self)} obstacles)"
+                ) from None
+        return self._obstacles[self.index(key)]
+
+    def __len__(self) -> int:
+        return len(self._obstacles)
+
+    def __iter__(self):
+        return iter(tuple(self._obstacles))
+
+    def __contains__(self, key) -> bool:
+        return any(o is key or o.name == key for o in self._obstacles)
+
+    def __repr__(self) -> str:
+        if not self._obstacles:
+            return "World([])"
+        return "World([\n" + "".join(f"    {o!r},\n" for o in self._obstacles) + "])"
+
+    # -- motion ----------------------------------------------------------------------------------------------
+
+    def update(self, t: float) -> None:
+        """Move every obstacle that has a trajectory to ``trajectory(t)`` (t [s]). A bad trajectory raises
+        TrajectoryError naming the obstacle; the obstacles already moved stay moved, the rest keep their
+        last valid state."""
+        try:
+            t = float(t)
+        except (TypeError, ValueError) as exc:
+            raise WorldError(f"World.update: t must be a number, got {t!r}") from exc
+        if not np.isfinite(t):
+            raise WorldError(f"World.update: t must be finite, got {t}")
+        for obstacle in self._obstacles:
+            if obstacle._trajectory is not None:
+                obstacle.update(t)
+        self.time = t
+
+    def set_positions(self, positions, velocities=None) -> None:
+        """Move every obstacle at once (as from a perception loop): ``positions`` (K, 3) [m], each obstacle's
+        ``position`` in world order, and optionally ``velocities`` (K, 3) [m/s]; rotations and shapes are
+        kept. One vectorised write instead of K checked setter calls (~10 µs each)."""
+        K = len(self._obstacles)
+        P = self._batch(positions, "positions", K)
+        V = None if velocities is None else self._batch(velocities, "velocities", K)
+        for k, o in enumerate(self._obstacles):
+            o._p = P[k]
+            if V is not None:
+                o._v = V[k]
+            for world in o._owners:
+                if world is not self:
+                    world._touch(o)
+        if self._kinds is None:
+            return
+        slots = self._slot_of_world
+        self._pos[slots] = P
+        if V is not None:
+            self._vel[slots] = V
+        self._bc = self._pos + self._bc_offset
+        for _, s0, s1, pack in self._kinds:
+            pack["position"][:] = self._pos[s0:s1]
+        self._derive()
+
+    @staticmethod
+    def _batch(value, what: str, K: int) -> np.ndarray:
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise WorldError(f"World.set_positions: {what} must be a ({K}, 3) array of numbers") from exc
+        if arr.shape != (K, 3):
+            raise WorldError(f"World.set_positions: {what} must have shape ({K}, 3), got {arr.shape}")
+        if arr.size and not np.abs(arr).max() <= LIMIT:
+            raise WorldError(f"World.set_positions: {what} contain NaN, infinity or values beyond ±{LIMIT:g}")
+        return arr
+
+    def _touch(self, obstacle: Obstacle) -> None:
+        if self._kinds is not None:
+            self._dirty[id(obstacle)] = obstacle
+
+    # -- packing ---------------------------------------------------------------------------------------------
+
+    def _build(self) -> None:
+        by_kind: dict[type, list[int]] = {}
+        for k, o in enumerate(self._obstacles):
+            by_kind.setdefault(type(o), []).append(k)
+        K = len(self._obstacles)
+        self._world_of_slot = np.array([k for ks in by_kind.values() for k in ks], dtype=np.intp)
+        self._slot_of_world = np.argsort(self._world_of_slot)
+        self._in_world_order = bool((self._world_of_slot == np.arange(K)).all())
+        self._pos, self._vel, self._omega, self._bc, self._bc_offset = (np.empty((K, 3)) for _ in range(5))
+        self._br = np.empty(K)
+        # Per obstacle, the parts of the pruning product that max_distance does not change (see _sparse).
+        self._prune_lhs = np.empty((K, 5))
+        self._prune_lhs[:, 3] = 1.0 - _PRUNE_SLACK
+        self._kinds, self._where = [], {}
+        start = 0
+        for cls, ks in by_kind.items():
+            sample = self._obstacles[ks[0]]._row()
+            pack = {c: np.empty((len(ks),) + v.shape, dtype=v.dtype) for c, v in sample.items()}
+            self._kinds.append((cls, start, start + len(ks), pack))
+            for row, k in enumerate(ks):
+                self._where[id(self._obstacles[k])] = (start + row, pack, row)
+            start += len(ks)
+        self._kind_starts = np.array([s0 for _, s0, _, _ in self._kinds] + [K], dtype=np.intp)
+        for o in self._obstacles:
+            self._write(o)
+        self._dirty.clear()
+        self._flags()
+
+    def _write(self, o: Obstacle) -> None:
+        slot, pack, row = self._where[id(o)]
+        for c, v in o._row().items():
+            pack[c][row] = v[()] if v.dtype == object else v
+        self._pos[slot], self._vel[slot], self._omega[slot] = o._p, o._v, o._w
+        bc = o.bounding_center
+        self._bc[slot], self._br[slot], self._bc_offset[slot] = bc, o.bounding_radius, bc - o._p
+        self._prune_lhs[slot, :3] = -2.0 * bc
+        self._prune_lhs[slot, 4] = (1.0 - _PRUNE_SLACK) * float(bc @ bc)
+
+    def _derive(self) -> None:
+        """The pruning product's rows from all bounding centres (after a vectorised move), and the flags."""
+        self._prune_lhs[:, :3] = -2.0 * self._bc
+        self._prune_lhs[:, 4] = (1.0 - _PRUNE_SLACK) * np.einsum("ki,ki->k", self._bc, self._bc)
+        self._flags()
+
+    def _flags(self) -> None:
+        self._spinning = bool(self._omega.any())
+        self._moving = self._spinning or bool(self._vel.any())
+
+    def _sync(self) -> None:
+        if self._kinds is None:
+            self._build()
+        elif self._dirty:
+            for o in self._dirty.values():
+                self._write(o)
+            self._dirty.clear()
+            self._flags()
+
+    def bounding_spheres(self) -> tuple[np.ndarray, np.ndarray]:
+        """(centres (K, 3) [m], radii (K,) [m]) in world order; a plane's radius is inf."""
+        self._sync()
+        order = self._slot_of_world
+        return self._bc[order].copy(), self._br[order].copy()
+
+    # -- queries ---------------------------------------------------------------------------------------------
+
+    def signed_distance(self, points, max_distance: float | None = None) -> SignedDistance | Proximity:
+        """Signed distances of points (N, 3) [m] to every obstacle: d < 0 inside, n = ∇ₓd unit.
+
+        Without ``max_distance``: the dense :class:`SignedDistance` (N × K arrays, world order). With it
+        (m [m], any real or inf): the sparse :class:`Proximity` of the pairs with d < m only; pairs are first
+        pruned by the obstacles' bounding spheres (‖x − c‖ ≥ ρ + m implies d ≥ m), so far obstacles cost one
+        multiply-add per pair. The time derivative of a distance is ḋ = nᵀ(ẋ − v_w): see ``rate``.
+        """
+        x = as_points(points)
+        self._sync()
+        if max_distance is None:
+            return self._dense(x)
+        try:
+            m = float(max_distance)
+        except (TypeError, ValueError) as exc:
+            raise WorldError(f"signed_distance: max_distance must be a number, got {max_distance!r}") from exc
+        if np.isnan(m) or m == -np.inf:
+            raise WorldError(f"signed_distance: max_distance must be a number or +inf, got {max_distance!r}")
+        return self._sparse(x, m)
+
+    def _velocity(self, w: np.ndarray, slot) -> np.ndarray:
+        """v + ω × (w − p) for witness points w (..., 3) on the obstacles of ``slot`` (index or slice)."""
+        if not self._moving:
+            return np.zeros(w.shape)
+        v = np.broadcast_to(self._vel[slot], w.shape)
+        if not self._spinning:
+            return v.copy()
+        return v + np.cross(self._omega[slot], w - self._pos[slot])
+
+    def _dense(self, x: np.ndarray) -> SignedDistance:
+        N, K = len(x), len(self._obstacles)
+        d, n = np.empty((N, K)), np.empty((N, K, 3))
+        xb = x[:, None, :]
+        for cls, s0, s1, pack in self._kinds:
+            d[:, s0:s1], n[:, s0:s1] = cls._evaluate(xb, {c: a[None] for c, a in pack.items()})
+        if not self._in_world_order:
+            d, n = np.take(d, self._slot_of_world, axis=1), np.take(n, self._slot_of_world, axis=1)
+        w = np.empty(n.shape)
+        for i in range(3):  # per component: broadcasting d over a last axis of 3 is ~3x slower
+            np.multiply(n[..., i], d, out=w[..., i])
+            np.subtract(xb[..., i], w[..., i], out=w[..., i])
+        if self._moving and not self._in_world_order:
+            order = self._slot_of_world
+            v = self._velocity(w, order)
+        else:
+            v = self._velocity(w, slice(None))
+        return SignedDistance(d, n, w, v)
+
+    def _sparse(self, x: np.ndarray, m: float) -> Proximity:
+        if not len(x) or not self._obstacles:
+            e = np.empty((0, 3))
+            return Proximity(np.empty(0, np.intp), np.empty(0, np.intp), np.empty(0), e, e.copy(), e.copy())
+        # (K,): d < m needs ‖x − c‖ < ρ + m. Capped, as an inf in the product below can turn into NaN (a plane's
+        # ρ, or m = inf); (1e150)² still exceeds any ‖x − c‖² of finite points.
+        reach = np.clip(self._br + m, 0.0, 1e150)
+        if len(self._obstacles) > _COARSE_FROM:
+            # Coarse: the obstacles within reach of the points' bounding sphere (O(K)).
+            cx = (x.min(axis=0) + x.max(axis=0)) / 2.0
+            rx = np.sqrt(np.einsum("ni,ni->n", x - cx, x - cx).max())
+            dc = self._bc - cx
+            cand = np.flatnonzero(np.einsum("ki,ki->k", dc, dc) <= ((reach + rx) * (1.0 + _PRUNE_SLACK)) ** 2)
+            lhs, reach = self._prune_lhs.take(cand, axis=0), reach.take(cand)
+        else:
+            cand, lhs = None, self._prune_lhs.copy()
+        # Fine: ‖x − c‖² ≤ (ρ + m)² per (obstacle, point), as one product of [−2c, 1 − ε, (1 − ε)‖c‖² − (ρ + m)²]
+        # and [x, ‖x‖², 1].
+        lhs[:, 4] -= reach * reach
+        rhs = np.empty((5, len(x)))
+        rhs[:3] = x.T
+        rhs[3] = np.einsum("ni,ni->n", x, x)
+        rhs[4] = 1.0
+        kk, ii = np.nonzero(lhs @ rhs <= 0.0)  # kk ascending: one run of pairs per kind
+        slots = kk if cand is None else cand.take(kk)
+        bounds = np.searchsorted(slots, self._kind_starts)
+        parts = []
+        for (cls, s0, _, pack), a, b in zip(self._kinds, bounds[:-1], bounds[1:]):
+            if a == b:
+                continue
+            rows, pi = slots[a:b] - s0, ii[a:b]
+            d, n = cls._evaluate(x.take(pi, axis=0), {c: col.take(rows, axis=0) for c, col in pack.items()})
+            keep = d < m
+            if not keep.all():
+                rows, pi, d, n = rows[keep], pi[keep], d[keep], n[keep]
+            parts.append((pi, rows + s0, d, n))
+        if not parts:
+            return self._sparse(x[:0], m)
+        if len(parts) == 1:
+            ii, slots, d, n = parts[0]
+            n = np.array(n)  # a plane's normals may be a broadcast view
+        else:
+            ii, slots, d, n = (np.concatenate(p) for p in zip(*parts))
+        w = x[ii] - d[:, None] * n
+        return Proximity(ii, self._world_of_slot[slots], d, n, w, self._velocity(w, slots))
