@@ -193,8 +193,9 @@ def test_lift3_puts_planar_points_in_z0():
 def test_default_log_dir_is_the_checkouts_logs():
     folder = record.default_log_dir()
     assert folder.is_dir()
-    if (Path(record.__file__).resolve().parents[1] / "pyproject.toml").is_file():
-        assert folder == Path(record.__file__).resolve().parents[1] / "logs"
+    checkout = Path(rt.__file__).resolve().parents[1]
+    if (checkout / "pyproject.toml").is_file():
+        assert folder == checkout / "logs"
 
 
 def test_import_rmptree_does_not_import_rerun():

@@ -1,0 +1,78 @@
+"""Recording runs to Rerun ``.rrd`` files: the tree, each leaf's weight, force and metric, and the scene.
+
+Rerun is imported only when a :class:`Recorder` is made, so ``import rmptree`` stays fast (rerun takes ~0.7 s
+to import). A recording is saved to a file (no viewer, no network); open it with ``rmptree replay FILE.rrd``
+(or ``rerun FILE.rrd``).
+
+>>> with Recorder("logs/run.rrd", every=4) as recorder:
+...     recorder.log_tree(tree)
+...     rollout(tree, q0, on_step=recorder.log_step)
+
+A robot's run, with its meshes, spheres and the leaves drawn where they act:
+
+>>> with Recorder("logs/reach.rrd", every=display_every(dt)) as rec:
+...     rollout(tree, robot.q0, dt=dt, steps=n, on_step=rec.robot_logger(robot, tree))
+
+Entity layout: ``tree`` holds the declared tree as text, ``tree/<leaf path>/weight`` each leaf's largest
+metric eigenvalue, ``tree/<leaf path>/force`` and ``.../metric`` its root-space force arrow and metric
+ellipse (:meth:`Recorder.log_leaf_geometry`), ``state/q``, ``state/qd`` the root state. Timelines: ``step``
+(the rollout's step index) and ``sim_time`` (simulated seconds).
+
+Robots (:meth:`Recorder.log_robot`, :meth:`Recorder.log_robot_state`): ``world/robot/<link>/visual`` each link's
+mesh from the URDF (static, in the link frame), ``world/robot/<link>`` the link's world transform at every
+recorded step, ``world/robot/spheres`` the collision spheres, ``robot/limits/margin`` and ``.../active`` the
+distance of each joint to its nearer limit and how many joints are within a threshold of one. A robot's tree
+draws in task space (:meth:`Recorder.log_task_geometry`): each leaf under a frame's position, axis or pose
+gets ``tree/<leaf path>/force`` (an arrow at the frame) and ``tree/<leaf path>/metric`` (an ellipsoid).
+
+What changes every recorded step is buffered and sent as columns (``send_columns``), not logged call by call:
+a ``log`` call costs 25-50 µs, a buffered row ~1 µs; eigendecompositions, quaternions and poses are computed
+when the rows are sent, batched over the frames. Record at a display rate (:func:`display_every`: ~30 frames
+per simulated second): on the Panda reach (240 Hz) the recording adds ~7 % to the control loop, plus ~5 % at
+close, when the columns are sent and the file written.
+
+The package: :mod:`.recorder` (the Recorder: stream, timelines, steps, scalars), :mod:`.columns` (buffers sent
+as columns), :mod:`.drawing` (points, lines, ellipses, leaf geometry, layout), :mod:`.robot` (robots and
+targets), :mod:`.task` (a robot's tree in task space), :mod:`.meshes` (URDF link meshes), :mod:`.geometry`
+(helpers without rerun), :mod:`.files` (where recordings go, how to open them), :mod:`.errors`.
+"""
+
+from .drawing import DrawingMixin
+from .errors import RecorderError
+from .files import announce, default_log_dir, viewer_command
+from .geometry import PALETTE, compress, ellipse_points, lift3
+from .geometry import _ellipsoid_fields as _ellipsoid_fields
+from .geometry import _quaternion_xyzw as _quaternion_xyzw
+from .geometry import _quaternions_xyzw as _quaternions_xyzw
+from .meshes import LinkMesh, link_meshes
+from .recorder import DISPLAY_FPS, Recorder, display_every
+from .robot import RobotMixin
+from .task import TaskGeometryMixin
+
+__all__ = [
+    "DISPLAY_FPS",
+    "PALETTE",
+    "DrawingMixin",
+    "LinkMesh",
+    "Recorder",
+    "RecorderError",
+    "RobotMixin",
+    "TaskGeometryMixin",
+    "announce",
+    "compress",
+    "default_log_dir",
+    "display_every",
+    "ellipse_points",
+    "lift3",
+    "link_meshes",
+    "viewer_command",
+]
+
+# The batch sizes live here, on the package, and the recorder reads them when it uses them: setting
+# ``rmptree.record._BLOCK_BATCH`` (as the tests do, to send rows in several batches) takes effect.
+
+# Buffered scalar rows are sent as columns once this many are pending (or on flush/close): one
+# ``send_columns`` of 1000 rows costs about as much as two or three single ``log`` calls (25-100 µs each).
+_SCALAR_BATCH = 2048
+# Frames of buffered robot and task-space rows (transforms, spheres, arrows, ...) sent at once.
+_BLOCK_BATCH = 1024

@@ -1,0 +1,361 @@
+"""The recorder: its stream and timelines, the steps it records (root state, leaf weights) and the buffers it
+sends as columns. Drawing, robots and task-space geometry come from its mixins."""
+
+from __future__ import annotations
+
+import atexit
+import math
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError
+from .columns import _Block, _Series
+from .drawing import DrawingMixin, _entity
+from .errors import RecorderError
+from .files import default_log_dir
+from .geometry import PALETTE
+from .robot import RobotMixin, _RobotView
+from .task import TaskGeometryMixin
+
+# The package (rmptree.record), whose batch sizes _SCALAR_BATCH and _BLOCK_BATCH are read when used.
+_package = sys.modules[__name__.rpartition(".")[0]]
+
+DISPLAY_FPS = 30.0  # frames per simulated second that recordings aim for (the viewer plays ~60)
+
+
+def display_every(dt: float, fps: float = DISPLAY_FPS) -> int:
+    """The ``every`` that records a run of time step ``dt`` (s) at about ``fps`` frames per simulated
+    second: round(1 / (fps·dt)), at least 1 (dt = 0.01 s: every 3rd step; dt = 1/300 s: every 10th)."""
+    if not (dt > 0 and math.isfinite(dt)) or not (fps > 0 and math.isfinite(fps)):
+        raise ParameterError(f"display_every needs dt > 0 and fps > 0, got dt={dt!r}, fps={fps!r}")
+    return max(1, round(1.0 / (fps * dt)))
+
+
+class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin):
+    """Record a run to a Rerun ``.rrd`` file.
+
+    ``path``: the file (default ``default_log_dir() / f"{app_id}.rrd"``); its folder is created.
+    ``every``: :meth:`log_step` records steps k with k % every == 0 (and the last step seen, at close), so
+    logging stays small next to the run. ``deterministic``: a fixed recording id (``recording_id`` or
+    ``app_id``), no recording properties and no wall-clock log time, so two identical runs give recordings
+    that ``rerun rrd compare`` finds equal (for tests).
+
+    ``rec`` is the underlying ``rerun.RecordingStream`` for anything the helpers do not cover. Use the
+    recorder as a context manager, or call :meth:`close`: it sends buffered scalars, flushes and closes the
+    file, also when the run raised, so every step logged before an error is kept.
+    """
+
+    def __init__(
+        self,
+        path: str | Path | None = None,
+        *,
+        app_id: str = "rmptree",
+        recording_id: str | None = None,
+        every: int = 1,
+        deterministic: bool = False,
+    ):
+        import rerun as rr
+
+        if not isinstance(every, (int, np.integer)) or every < 1:
+            raise ParameterError(f"Recorder(every=...) must be a positive integer, got {every!r}")
+        self.every = int(every)
+        self.path = Path(path) if path is not None else default_log_dir() / f"{app_id}.rrd"
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if deterministic and recording_id is None:
+            recording_id = app_id
+        self._rr = rr
+        self._stream = rr.RecordingStream(
+            app_id, recording_id=recording_id, send_properties=not deterministic
+        )
+        if deterministic:
+            rr.set_log_time_enabled(False, recording=self._stream)
+        self._stream.save(self.path)
+        self._unsynced: set[str] = set()  # timelines set here but not yet on the stream
+        self.step: int | None = None
+        self.time: float | None = None
+        self._series: dict[str, _Series] = {}
+        self._buffered = 0
+        self._named: set[str] = set()
+        self._trails: dict[str, list[np.ndarray]] = {}
+        self._terms_of: tuple[object, list] | None = None
+        self._paths: tuple[str, ...] = ()
+        self._pending: tuple[tuple, Callable | None] | None = None
+        self._blocks: dict[tuple, _Block] = {}
+        self._styled: set[str] = set()
+        self._robots: dict[str, _RobotView] = {}
+        self._joint_names: list[str] | None = None
+        self._tree = None
+        self._weights_plan: tuple | None = None
+        self._task_plan: tuple | None = None
+        self._closed = False
+        self.steps_logged = 0
+        # Buffered scalars live in Python until sent: make sure a script that never closes keeps them.
+        atexit.register(self.close)
+
+    # --- lifecycle ----------------------------------------------------------------------------------------
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def flush(self) -> None:
+        """Send buffered scalars and rows and flush the stream to the file (blocks until written)."""
+        self._check_open()
+        self._send_buffered()
+        self.rec.flush()
+
+    def close(self) -> None:
+        """Log the last step skipped by ``every``, send buffered scalars, flush and close the file.
+        Safe to call twice; the recorder refuses to log afterwards."""
+        if self._closed:
+            return
+        try:
+            if self._pending is not None:
+                args, extra = self._pending
+                self._log_step(*args, extra=extra)
+        finally:
+            try:
+                self._send_buffered()
+            finally:
+                self._closed = True
+                atexit.unregister(self.close)
+                self.rec.flush()
+                self.rec.disconnect()  # writes the file's footer (its index of chunks)
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RecorderError(f"the recorder for {self.path} is closed")
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else f"{self.steps_logged} steps logged"
+        return f"Recorder('{self.path}', every={self.every}, {state})"
+
+    # --- time ---------------------------------------------------------------------------------------------
+    def due(self, k: int) -> bool:
+        """Whether step k is one that :meth:`log_step` records (k % every == 0)."""
+        return int(k) % self.every == 0
+
+    def set_time(self, step: int | None = None, sim_time: float | None = None) -> None:
+        """Set the ``step`` sequence and the ``sim_time`` timeline (seconds) for what is logged next.
+
+        Buffered rows carry their own times; the stream's clock is set only when something is logged to it
+        directly (through :attr:`rec`), which saves two rerun calls per recorded step."""
+        self._check_open()
+        if step is not None:
+            self.step = int(step)
+            self._unsynced.add("step")
+        if sim_time is not None:
+            self.time = float(sim_time)
+            self._unsynced.add("sim_time")
+
+    @property
+    def rec(self):
+        """The underlying ``rerun.RecordingStream``, its clock set to the recorder's current step and time."""
+        if self._unsynced:
+            if "step" in self._unsynced:
+                self._stream.set_time("step", sequence=self.step)
+            if "sim_time" in self._unsynced:
+                self._stream.set_time("sim_time", duration=self.time)
+            self._unsynced.clear()
+        return self._stream
+
+    # --- the tree -----------------------------------------------------------------------------------------
+    def log_tree(self, tree, entity: str = "tree") -> None:
+        """The declared tree (``str(tree)``: maps, leaves and their parameters) as static text. The recorder
+        keeps the tree for :meth:`log_task_geometry`."""
+        self._tree = tree
+        # A markdown code block: the viewer's monospace font has the box-drawing characters of str(tree); its
+        # proportional font, used for plain text, does not, and the viewer 0.41 panics on them.
+        self.text(entity, f"```\n{tree}\n```", static=True)
+
+    def log_step(self, k: int, t: float | None, q, qd, result, *, force: bool = False) -> bool:
+        """Record step k at time t (s): the root state ``state/q``, ``state/qd`` and each leaf's metric weight
+        (largest eigenvalue, :attr:`LeafTerm.weight`) under ``tree/<leaf path>/weight``.
+
+        The signature is rollout's ``on_step``. Steps that are not :meth:`due` are skipped (unless ``force``)
+        but the last one is kept, and logged at close if no later step was. Returns whether it logged.
+        """
+        return self._maybe_log(k, t, q, qd, result, force=force, extra=None)
+
+    def step_logger(self, extra: Callable | None = None) -> Callable:
+        """An ``on_step(k, t, q, qd, result)`` for rollout that runs :meth:`log_step` and then, on the steps
+        it records, ``extra(k, t, q, qd, result)`` (a demo's own drawing: the scene, leaf arrows, ...)."""
+
+        every = self.every
+
+        def on_step(k, t, q, qd, result):
+            # The fast path of a skipped rollout step: its arrays are the result's own, nothing to copy.
+            if k % every and result is not None and q is result.q and qd is getattr(result, "qd", 0):
+                if not self._closed:
+                    self._pending = ((k, t, q, qd, result), extra)
+                    return
+            self._maybe_log(k, t, q, qd, result, force=False, extra=extra)
+
+        return on_step
+
+    def _maybe_log(self, k, t, q, qd, result, *, force: bool, extra: Callable | None) -> bool:
+        if self._closed:
+            self._check_open()
+        if not force and k % self.every:
+            # The state logged at close if the run ends here. Copies, as the caller may reuse its arrays, unless
+            # they are the result's own (rollout's: fresh every step), which the result keeps anyway.
+            if q is not getattr(result, "q", None):
+                q = np.array(q, dtype=float)
+            if qd is not None and qd is not getattr(result, "qd", None):
+                qd = np.array(qd, dtype=float)
+            self._pending = ((k, t, q, qd, result), extra)
+            return False
+        self._log_step(k, t, q, qd, result, extra=extra)
+        return True
+
+    def _log_step(self, k, t, q, qd, result, *, extra: Callable | None) -> None:
+        self._pending = None
+        self.set_time(k, t)
+        if "state/q" not in self._named:  # the series' names, once: the robot's joint names if it has one
+            n = np.size(q)
+            joints = self._joint_names if self._joint_names and len(self._joint_names) == n else None
+            self.scalar("state/q", q, names=joints or [f"q{i}" for i in range(n)])
+            if qd is not None:
+                self.scalar(
+                    "state/qd", qd, names=[f"{j} velocity" for j in joints or [f"q{i}" for i in range(n)]]
+                )
+        else:
+            self.scalar("state/q", q)
+            if qd is not None:
+                self.scalar("state/qd", qd)
+        if result is not None:
+            terms = self._terms(result)
+            # The leaves' metrics, copied into one row; their largest eigenvalues are taken, batched, when sent.
+            block = self._weights_block(terms)
+            self._append(block, [np.concatenate([term.metric.ravel() for term in terms])])
+        self.steps_logged += 1
+        if extra is not None:
+            extra(k, t, q, qd, result)
+
+    def _weights_block(self, terms) -> _Block:
+        """The block of the leaves' weights for this tree's leaves (one per leaf-path list). At send time the
+        leaves are grouped by metric size, so one batched eigvalsh per group gives every frame's weights."""
+        paths = self._paths
+        if self._weights_plan is not None and self._weights_plan[0] == paths:
+            return self._weights_plan[1]
+        groups: dict[int, list[int]] = {}  # metric size m → leaves
+        starts, start = [], 0
+        for i, term in enumerate(terms):
+            m = int(np.shape(term.metric)[0])
+            groups.setdefault(m, []).append(i)
+            starts.append(start)
+            start += m * m
+        entities = {i: "/".join(["tree", *term.path.split("/"), "weight"]) for i, term in enumerate(terms)}
+        rr = self._rr
+        for i, term in enumerate(terms):
+            # Named by the leaf's path and coloured as its arrow and ellipse: one plot can hold them all.
+            self._style(entities[i], rr.SeriesLines(names=[term.path], colors=[PALETTE[i % len(PALETTE)]]))
+
+        def send(_, indexes, items):
+            A = np.stack(items)  # (frames, Σ m²): every leaf's metric, row by row
+            for m, idx in groups.items():
+                stacked = np.stack(
+                    [A[:, starts[i] : starts[i] + m * m].reshape(-1, m, m) for i in idx], axis=1
+                )
+                lam = (
+                    stacked[..., 0, 0] if m == 1 else np.linalg.eigvalsh(stacked)[..., -1]
+                )  # (frames, leaves)
+                for j, i in enumerate(idx):
+                    columns = rr.Scalars.columns(scalars=np.ascontiguousarray(lam[:, j]))
+                    self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
+
+        block = self._blocks[("weights", paths)] = _Block([0], send)
+        self._weights_plan = (paths, block)
+        return block
+
+    def _append(self, block: _Block, items) -> None:
+        block.append(self.step, self.time, items)
+        if len(block.rows) >= _package._BLOCK_BATCH:
+            block.flush(self._rr)
+
+    def _style(self, entity: str, archetype) -> None:
+        """Static styling of an entity whose data comes in columns (names, colours, radii), once."""
+        if entity not in self._styled:
+            self._styled.add(entity)
+            self.rec.log(entity, archetype, static=True)
+
+    def _send_buffered(self) -> None:
+        self._send_scalars()
+        for block in self._blocks.values():
+            block.flush(self._rr)
+
+    def _terms(self, result, root: bool = False) -> list:
+        # leaf_terms() is shared between the step's loggers; the pull-back to the root (a pass per leaf, the
+        # largest recording cost) only when a logger draws root-space terms.
+        cached = self._terms_of
+        if (
+            cached is None
+            or cached[0] is not result
+            or (root and cached[1] and cached[1][0].root_metric is None)
+        ):
+            terms = result.leaf_terms(root=root)
+            self._paths = tuple(t.path for t in terms)  # the leaves' paths: the key of the blocks' plans
+            self._terms_of = (result, terms)
+        return self._terms_of[1]
+
+    # --- scalars ------------------------------------------------------------------------------------------
+    def scalar(
+        self, entity: str | Sequence[str], value, *, names: Sequence[str] | None = None, colors=None
+    ) -> None:
+        """One scalar, or a vector of them (one series each), at the current step and sim_time.
+
+        Values are buffered and sent as columns (cheap: ~1 µs a value instead of ~50 µs a log call); ``names``
+        and ``colors`` style the series, once. Without a current step (no :meth:`set_time` yet) the value is
+        logged at once.
+        """
+        self._check_open()
+        v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        key = entity if isinstance(entity, str) else "/".join(entity)
+        if (names is not None or colors is not None) and key not in self._named:
+            self._named.add(key)
+            style = self._rr.SeriesLines(names=None if names is None else list(names), colors=colors)
+            self.rec.log(_entity(entity), style, static=True)
+        if self.step is None:
+            self.rec.log(_entity(entity), self._rr.Scalars(v))
+            return
+        series = self._series.get(key)
+        if series is None or series.width != v.size:
+            if series is not None:
+                self._send_scalars()
+            series = self._series[key] = _Series(v.size)
+        series.steps.append(self.step)
+        series.times.append(self.time if self.time is not None else np.nan)
+        series.values.append(v)
+        self._buffered += 1
+        if self._buffered >= _package._SCALAR_BATCH:
+            self._send_scalars()
+
+    def scalars(self, values: Mapping[str, float], prefix: str = "") -> None:
+        """Several named scalars at once: ``{"distance_to_goal": 0.3, ...}`` under ``prefix``."""
+        for name, value in values.items():
+            self.scalar(f"{prefix}/{name}" if prefix else name, value)
+
+    def _send_scalars(self) -> None:
+        rr = self._rr
+        for key, s in self._series.items():
+            if not s.steps:
+                continue
+            times = np.asarray(s.times)
+            indexes = [rr.TimeColumn("step", sequence=np.asarray(s.steps, dtype=np.int64))]
+            if not np.isnan(times).any():
+                indexes.append(rr.TimeColumn("sim_time", duration=times))
+            values = np.concatenate(s.values)
+            columns = rr.Scalars.columns(scalars=values)
+            if s.width > 1:
+                columns = columns.partition(lengths=[s.width] * len(s.steps))
+            self.rec.send_columns(key, indexes=indexes, columns=columns)
+            s.steps, s.times, s.values = [], [], []
+        self._buffered = 0
