@@ -6,7 +6,7 @@ and the first-order natural-gradient step (``Tree.natural_gradient``) or the sec
 acceleration (``Tree.resolve``).
 """
 
-from . import errors, leaves, linalg, maps, robots, surfaces, world
+from . import errors, leaves, linalg, maps, presets, robots, surfaces, world
 from .check import MapCheck, check_map
 from .errors import RmpTreeError
 from .record import Recorder
@@ -29,6 +29,7 @@ __all__ = [
     "linalg",
     "surfaces",
     "robots",
+    "presets",
     "world",
     "World",
     "errors",

@@ -1,0 +1,321 @@
+"""Leaves for arms in the RMPflow family: a posture target, joint-limit avoidance, a joint-velocity cap and an
+axis target. The position target is :class:`~rmptree.leaves.GoalAttractor` on ``Affine(I, −target)`` under
+a ``FramePosition`` node.
+
+All four are geometric dynamical systems (GDS): f = −∇Φ − Bẋ − ξ, with the curvature term ξ of a metric
+that depends on x, and M = G + Ξ for a metric G that depends on ẋ (RMPflow, Cheng et al. 2018, Sec. 3 and
+appendix D: Ξ = ½Σᵢẋᵢ∂gᵢ/∂ẋ, ξ = G̊ẋ − ½∇ₓ(ẋᵀGẋ)). Their metric weights only set priorities: each leaf's
+own acceleration M⁻¹f does not depend on its weight.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._validate import positive, vector
+from ..errors import ParameterError, ShapeError
+from .base import Leaf
+
+# Up to this many gaps the joint-limit formulas run in Python floats.
+_SMALL = 32
+
+
+def _gain(value, name: str, *, allow_zero: bool = True) -> float:
+    return positive(value, name, allow_zero=allow_zero)
+
+
+class PostureTarget(Leaf):
+    """Pulls a configuration q (the root, or an Identity node) to a posture q*, robustly.
+
+    With δ = q − q*, r = ‖δ‖ and the robust threshold θ:
+
+    - potential Φ = w·k·θ²(√(1 + r²/θ²) − 1): ½w·k·r² near q*, growing as w·k·θ·r beyond θ
+      (``threshold=None``: exactly ½w·k·r²)
+    - ∇Φ = w·k·δ/√(1 + r²/θ²); metric M = w·I (constant, so ξ = 0); damping B = w·d·I
+    - force f = −∇Φ − Bq̇; the leaf's acceleration −kδ/√(1 + r²/θ²) − dq̇ saturates at k·θ far away
+
+    Units: q in rad (m for prismatic joints); ``gain`` k [1/s²], ``damping`` d [1/s], ``threshold`` θ [rad],
+    ``weight`` w dimensionless. Defaults: weight 0.1, gain 4, damping 4, threshold 0.5.
+    ``target`` is settable between steps.
+    """
+
+    def __init__(self, target, weight=0.1, gain=4.0, damping=4.0, threshold=0.5, name=None):
+        self._target = vector(target, "PostureTarget.target")
+        self.dim = self._target.shape[0]
+        self.weight = positive(weight, "PostureTarget.weight")
+        self.gain = _gain(gain, "PostureTarget.gain")
+        self.damping = _gain(damping, "PostureTarget.damping")
+        self.threshold = None if threshold is None else positive(threshold, "PostureTarget.threshold")
+        self.name = name
+        self._M = self.weight * np.eye(self.dim)
+
+    @property
+    def target(self) -> np.ndarray:
+        """q* (dof,), rad; set it to move the posture between steps."""
+        return self._target
+
+    @target.setter
+    def target(self, value) -> None:
+        self._target = vector(value, "PostureTarget.target", self.dim)
+
+    def _params(self):
+        return dict(weight=self.weight, gain=self.gain, damping=self.damping, threshold=self.threshold)
+
+    def _scale(self, delta: np.ndarray) -> float:
+        if self.threshold is None:
+            return 1.0
+        return 1.0 / math.sqrt(1.0 + float(delta @ delta) / self.threshold**2)
+
+    def gradient(self, x):
+        delta = np.asarray(x, dtype=float) - self._target
+        return (self.weight * self.gain * self._scale(delta)) * delta
+
+    def potential(self, x) -> float:
+        delta = np.asarray(x, dtype=float) - self._target
+        r2 = float(delta @ delta)
+        if self.threshold is None:
+            return 0.5 * self.weight * self.gain * r2
+        th2 = self.threshold**2
+        return self.weight * self.gain * th2 * (math.sqrt(1.0 + r2 / th2) - 1.0)
+
+    def evaluate(self, x, xd):
+        delta = x - self._target
+        w = self.weight
+        return self._M, (-w * self.gain * self._scale(delta)) * delta - (w * self.damping) * xd
+
+    def evaluate_first_order(self, x):
+        return self._M, self.gradient(x)
+
+
+class JointLimitAvoidance(Leaf):
+    """A barrier on joint-limit gaps (``JointLimitGaps``: x = q − lower and upper − q, rad, positive inside),
+    elementwise with a diagonal metric, acting mostly while a gap closes: RMPflow's collision form
+    (Cheng et al. 2018, appendix D) with a length scale and a softened, finite wall.
+
+    With s = x/ℓ and, for x ≥ 0, the position weight w(x) = μ/(s + δ)⁴ (continued linearly in x below 0,
+    past the limit, so that every term stays finite and keeps pushing back in):
+
+    - velocity gate u(ẋ) = ε + min(0, ẋ)² (ẋ in rad/s), g = w·u
+    - metric m = g + ½ẋ·∂g/∂ẋ = w·(ε + 2·min(0, ẋ)²)
+    - potential Φ = ¼κ·ℓ²·ε·w, so ∇Φ = ¼κ·ℓ²·ε·w'(x) = −κ·ℓ·ε·w/(s + δ): at rest the leaf alone asks for
+      ẍ = κ·ℓ/(s + δ) away from the limit
+    - curvature ξ = ½ẋ²·u·w'(x) (it brakes an approach: −ξ ≈ ẋ²/(x + δℓ) per unit metric),
+      damping Bẋ = η·g·ẋ
+    - force f = −∇Φ − ξ − Bẋ
+
+    Units: ``length_scale`` ℓ [rad or m] (where the barrier starts to matter; scalar or one per gap),
+    ``gain`` κ [1/s²], ``damping`` η [1/s], ``epsilon`` ε [rad²/s²] (the metric at rest), ``weight`` μ and
+    ``soften`` δ dimensionless (w(0) = μ/δ⁴ is the metric scale at the wall).
+    Defaults: length_scale 0.1, weight 1, epsilon 0.2, gain 20, damping 0, soften 0.1.
+    """
+
+    def __init__(
+        self, length_scale=0.1, weight=1.0, epsilon=0.2, gain=20.0, damping=0.0, soften=0.1, name=None
+    ):
+        ell = np.asarray(length_scale, dtype=float)
+        if ell.ndim > 1 or ell.size == 0 or not np.all(np.isfinite(ell)) or np.any(ell <= 0):
+            raise ParameterError(
+                f"JointLimitAvoidance.length_scale must be a positive number or vector, got {length_scale!r}"
+            )
+        self.length_scale = ell if ell.ndim == 1 else float(ell)
+        self.dim = ell.shape[0] if ell.ndim == 1 else None
+        self.weight = positive(weight, "JointLimitAvoidance.weight")
+        self.epsilon = positive(epsilon, "JointLimitAvoidance.epsilon")
+        self.gain = _gain(gain, "JointLimitAvoidance.gain")
+        self.damping = _gain(damping, "JointLimitAvoidance.damping")
+        self.soften = positive(soften, "JointLimitAvoidance.soften")
+        self.name = name
+
+    def _params(self):
+        ell = self.length_scale
+        return dict(
+            length_scale=ell if isinstance(ell, float) else [round(float(v), 4) for v in ell],
+            weight=self.weight,
+            epsilon=self.epsilon,
+            gain=self.gain,
+            damping=self.damping,
+            soften=self.soften,
+        )
+
+    def _weights(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(w, ∂w/∂x, s + δ) elementwise; below x = 0, w continues along its tangent at 0."""
+        ell = self.length_scale
+        sd = np.maximum(x, 0.0) * (1.0 / ell) + self.soften
+        sd2 = sd * sd
+        w = self.weight / (sd2 * sd2)
+        dw = (-4.0 / ell) * w / sd
+        if x.min() < 0.0:  # dw is the slope at 0 there
+            w = np.where(x < 0.0, w + dw * x, w)
+        return w, dw, sd
+
+    def _phi_scale(self):
+        """¼κℓ²ε: Φ = this·w (a float or one per gap)."""
+        return (0.25 * self.gain * self.epsilon) * self.length_scale * self.length_scale
+
+    def evaluate(self, x, xd):
+        if x.shape[0] <= _SMALL and not self.damping:
+            return self._evaluate_floats(x, xd)
+        w, dw, _ = self._weights(x)
+        eps = self.epsilon
+        approach = np.minimum(xd, 0.0)
+        a2 = approach * approach
+        u = eps + a2
+        m = w * (u + a2)  # = w·(ε + 2·min(0, ẋ)²)
+        # f = −∇Φ − ξ − Bẋ with ∇Φ = ¼κℓ²ε·w', ξ = ½ẋ²u·w', Bẋ = η·w·u·ẋ.
+        f = -(self._phi_scale() + 0.5 * xd * xd * u) * dw
+        if self.damping:
+            f = f - self.damping * w * u * xd
+        return np.diag(m), f
+
+    def _evaluate_floats(self, x, xd):
+        """The same formulas in Python floats: 2x faster than numpy on the ~14 gaps of an arm."""
+        mu, d, eps = self.weight, self.soften, self.epsilon
+        n = x.shape[0]
+        ells = [self.length_scale] * n if isinstance(self.length_scale, float) else self.length_scale.tolist()
+        c = 0.25 * self.gain * eps
+        m, f = [], []
+        for xi, vi, ell in zip(x.tolist(), xd.tolist(), ells):
+            sd = (xi if xi > 0.0 else 0.0) / ell + d
+            s2 = sd * sd
+            w = mu / (s2 * s2)
+            dw = -4.0 * w / (ell * sd)
+            if xi < 0.0:
+                w += dw * xi
+            a2 = vi * vi if vi < 0.0 else 0.0
+            u = eps + a2
+            m.append(w * (u + a2))
+            f.append(-(c * ell * ell + 0.5 * vi * vi * u) * dw)
+        return np.diag(m), np.array(f)
+
+    def evaluate_first_order(self, x):
+        w, dw, _ = self._weights(np.asarray(x, dtype=float))
+        return np.diag(self.epsilon * w), self._phi_scale() * dw
+
+    def gradient(self, x):
+        return self.evaluate_first_order(x)[1]
+
+    def potential(self, x) -> float:
+        w, _, _ = self._weights(np.asarray(x, dtype=float))
+        return float(np.sum(self._phi_scale() * w))
+
+
+# Past this fraction of the damping region the cap's metric continues linearly (finite, C¹).
+_CAP_KNEE = 0.95
+
+
+class VelocityCap(Leaf):
+    """Caps joint speeds (c-space, on the root): a damper whose metric rises steeply as |q̇ᵢ| nears its cap.
+
+    Per joint, with the onset v₀ = ``onset``·v_max and σ = max(0, |q̇ᵢ| − v₀)/(v_max − v₀):
+
+    - g(σ) = μ·σ²/(1 − σ) (it diverges at the cap; continued linearly past σ = 0.95 to stay finite)
+    - metric m = g + ½q̇ᵢ·∂g/∂q̇ᵢ = g + ½|q̇ᵢ|·g'(σ)/(v_max − v₀)  (Ξ of a velocity-dependent metric)
+    - force f = −k·g·q̇ᵢ: damping only (Φ = 0, and ξ = 0 as g does not depend on q), so the leaf only removes
+      energy ½q̇ᵀGq̇; its pull −k·g·q̇ᵢ outgrows any bounded force before |q̇ᵢ| reaches v_max
+
+    Below the onset the leaf is silent (metric and force zero). Units: ``max_velocity`` v_max [rad/s] (scalar
+    or per joint; the preset uses the robot's ``velocity_limit``), ``gain`` k [1/s], ``onset`` a fraction in
+    (0, 1), ``weight`` μ dimensionless. Defaults: onset 0.7, weight 10, gain 20. Potential: 0 (like Damper).
+    """
+
+    def __init__(self, max_velocity, onset=0.7, weight=10.0, gain=20.0, name=None):
+        vmax = np.asarray(max_velocity, dtype=float)
+        if vmax.ndim > 1 or vmax.size == 0 or not np.all(np.isfinite(vmax)) or np.any(vmax <= 0):
+            raise ParameterError(
+                f"VelocityCap.max_velocity must be a positive number or vector, got {max_velocity!r}"
+            )
+        self.max_velocity = vmax if vmax.ndim == 1 else float(vmax)
+        self.dim = vmax.shape[0] if vmax.ndim == 1 else None
+        self.onset = positive(onset, "VelocityCap.onset", allow_zero=True)
+        if self.onset >= 1.0:
+            raise ParameterError(f"VelocityCap.onset must be in [0, 1), got {onset!r}")
+        self.weight = positive(weight, "VelocityCap.weight")
+        self.gain = _gain(gain, "VelocityCap.gain")
+        self.name = name
+
+    def _params(self):
+        vmax = self.max_velocity
+        shown = vmax if isinstance(vmax, float) else [round(float(v), 4) for v in vmax]
+        return dict(max_velocity=shown, onset=self.onset, weight=self.weight, gain=self.gain)
+
+    def evaluate(self, x, xd):
+        vmax = self.max_velocity
+        v0 = self.onset * vmax
+        speed = np.abs(xd)
+        if not np.any(speed > v0):  # the common case: every joint below its onset
+            n = x.shape[0]
+            return np.zeros((n, n)), np.zeros(n)
+        span = vmax - v0
+        sigma = np.maximum(speed - v0, 0.0) / span
+        s = np.minimum(sigma, _CAP_KNEE)
+        g = self.weight * s * s / (1.0 - s)
+        dg = self.weight * s * (2.0 - s) / (1.0 - s) ** 2  # ∂g/∂σ
+        g = g + dg * (sigma - s)  # the tangent continuation past the knee
+        m = g + 0.5 * speed * dg / span
+        return np.diag(m), -self.gain * g * xd
+
+    def evaluate_first_order(self, x):
+        n = np.asarray(x).shape[0]
+        return np.zeros((n, n)), np.zeros(n)
+
+    def potential(self, x) -> float:
+        return 0.0
+
+    def gradient(self, x):
+        return np.zeros_like(np.asarray(x, dtype=float))
+
+
+class AxisTarget(Leaf):
+    """Turns a frame's axis a (a ``FrameAxis`` node, unit vector in R³) towards a target axis t.
+
+    - potential Φ = ½w·k·‖a − t‖² (= w·k·(1 − aᵀt) on unit vectors), ∇Φ = w·k·(a − t)
+    - metric M = w·I (constant: ξ = 0), damping B = w·d·I; force f = −∇Φ − Bȧ
+
+    Only the part of ∇Φ normal to a moves the robot (the map's Jᵀ annihilates a), so the pull is
+    w·k·sin∠(a, t); a = −t is an unstable equilibrium. Units: a, t dimensionless; ``gain`` k [1/s²],
+    ``damping`` d [1/s], ``weight`` w dimensionless. Defaults: weight 3, gain 40, damping 12.
+    ``target`` (3,) is settable between steps and normalised.
+    """
+
+    dim = 3
+
+    def __init__(self, target=(0.0, 0.0, 1.0), weight=3.0, gain=40.0, damping=12.0, name=None):
+        self.target = target
+        self.weight = positive(weight, "AxisTarget.weight")
+        self.gain = _gain(gain, "AxisTarget.gain")
+        self.damping = _gain(damping, "AxisTarget.damping")
+        self.name = name
+        self._M = self.weight * np.eye(3)
+
+    @property
+    def target(self) -> np.ndarray:
+        """The target axis t (3,), a unit vector in the world."""
+        return self._target
+
+    @target.setter
+    def target(self, value) -> None:
+        t = vector(value, "AxisTarget.target", 3)
+        norm = float(np.linalg.norm(t))
+        if norm < 1e-12:
+            raise ShapeError("AxisTarget.target must not be the zero vector")
+        self._target = t / norm
+
+    def _params(self):
+        target = [round(float(v), 4) for v in self._target]
+        return dict(target=target, weight=self.weight, gain=self.gain, damping=self.damping)
+
+    def gradient(self, x):
+        return (self.weight * self.gain) * (np.asarray(x, dtype=float) - self._target)
+
+    def potential(self, x) -> float:
+        d = np.asarray(x, dtype=float) - self._target
+        return 0.5 * self.weight * self.gain * float(d @ d)
+
+    def evaluate(self, x, xd):
+        w = self.weight
+        return self._M, (-w * self.gain) * (x - self._target) - (w * self.damping) * xd
+
+    def evaluate_first_order(self, x):
+        return self._M, self.gradient(x)
