@@ -50,6 +50,7 @@ def test_rollout_calls_on_step_for_every_recorded_row():
     assert seen == list(range(6))
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the NaN is the point
 def test_an_error_mid_rollout_keeps_the_rows_computed_so_far():
     tree = rt.Tree(1)
     tree.root.add(rt.leaves.Quadratic(stiffness=1.0))

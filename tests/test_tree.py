@@ -288,6 +288,7 @@ def test_non_finite_state_is_refused():
         tree.natural_gradient([np.inf, 0.0])
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the NaN is the point
 def test_a_map_producing_nan_is_named():
     tree = rt.Tree(2)
     bad = rt.maps.Function(
