@@ -46,6 +46,11 @@ class _Points(_RobotMap):
     def evaluate(self, x, xd):
         st = self.robot.state(x, xd)
         j, n, dof = self.joints, len(self.joints), self.robot.dof
+        if n == 1:  # one point (a frame position): the same formulas on vectors, half the calls
+            k = int(j[0])
+            P = st.p[k] + st.R[k] @ self.offsets[0, :, 0]
+            J = (st.Jl + (st.jac_skew @ P).reshape(dof, 3).T) * self.mask[0]
+            return P, J, st.c[k] + st.B[k] @ P
         P = self.points(st)
         # Column k of every point's Jacobian in one product: Jl[:, k] + [Ja[:, k]]× P.
         J = (st.Jl + (st.jac_skew @ P.T).reshape(dof, 3, n).transpose(2, 1, 0)) * self.mask
