@@ -37,7 +37,9 @@ def test_robot_attributes(tmp_path):
 
 
 def test_locked_joints_leave_the_configuration(tmp_path):
-    robot = Robot.from_urdf(write(tmp_path, TINY_URDF), locked_joints=["j3"], q0=[0.1, 0.2, 0.3], ee_frame="tip")
+    robot = Robot.from_urdf(
+        write(tmp_path, TINY_URDF), locked_joints=["j3"], q0=[0.1, 0.2, 0.3], ee_frame="tip"
+    )
     assert robot.dof == 3 and "j3" not in robot.joint_names
 
 
@@ -73,7 +75,9 @@ def test_base_pose_moves_every_frame():
     for frame in ("l2", "tip"):
         np.testing.assert_allclose(there.frame_pose(frame, q), T @ here.frame_pose(frame, q), atol=1e-12)
         p_here = rt.maps.FramePosition(here, frame).value(q)
-        np.testing.assert_allclose(rt.maps.FramePosition(there, frame).value(q), T[:3, :3] @ p_here + T[:3, 3])
+        np.testing.assert_allclose(
+            rt.maps.FramePosition(there, frame).value(q), T[:3, :3] @ p_here + T[:3, 3]
+        )
     # The mass matrix does not depend on where the robot stands.
     np.testing.assert_allclose(there.mass_matrix(q), here.mass_matrix(q), atol=1e-12)
 
@@ -104,7 +108,9 @@ def test_frame_position_matches_pinocchio(frame, offset):
         LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         np.testing.assert_allclose(y, data.oMf[fid].translation, atol=1e-12)
         np.testing.assert_allclose(J, pin.getFrameJacobian(model, data, fid, LWA)[:3], atol=1e-12)
-        np.testing.assert_allclose(a, pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear, atol=1e-10)
+        np.testing.assert_allclose(
+            a, pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear, atol=1e-10
+        )
 
 
 def test_kinematic_state_is_shared_and_refreshed():
@@ -156,7 +162,9 @@ def point_mass_robot(tmp_path):
         parent = f"p{i}"
     path = write(tmp_path, POINT_MASSES.format(links="\n".join(links), joints="\n".join(joints)))
     robot = Robot.from_urdf(path, ee_frame="p3")
-    masses = [(f"p{i}", m, np.array([float(v) for v in com.split()])) for i, (m, com, _, _) in enumerate(specs)]
+    masses = [
+        (f"p{i}", m, np.array([float(v) for v in com.split()])) for i, (m, com, _, _) in enumerate(specs)
+    ]
     return robot, masses
 
 
@@ -248,3 +256,14 @@ def test_a_sphere_file_that_does_not_match_the_robot_is_refused(tmp_path):
     other = rt.robots.load("panda").spheres
     with pytest.raises(rt.errors.SphereFileError, match="panda_link"):
         robot.set_spheres(other)
+
+
+def test_a_missing_mesh_is_named_when_the_geometry_is_loaded(tmp_path):
+    urdf = TINY_URDF.replace(
+        '<link name="l2">',
+        '<link name="l2"><visual><geometry><mesh filename="package://nowhere/arm.stl"/></geometry></visual>',
+    )
+    robot = Robot.from_urdf(write(tmp_path, urdf), q0=[0, 0, 0, 0], ee_frame="tip")  # kinematics need no mesh
+    with pytest.raises(RobotError, match="package://nowhere/arm.stl"):
+        with rt.Recorder(tmp_path / "run.rrd") as rec:
+            rec.log_robot(robot)
