@@ -61,3 +61,7 @@ class SphereFileError(RobotError):
 
 class LimitError(RmpTreeError, ValueError):
     """A state outside the robot's joint limits where it must not be (e.g. the start of a rollout)."""
+
+
+class NotSupportedError(RmpTreeError, NotImplementedError):
+    """A feature that is not offered yet (e.g. obstacles in ``presets.reach`` before the world issue)."""

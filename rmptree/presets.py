@@ -31,7 +31,7 @@ import numpy as np
 
 from . import leaves, maps
 from ._validate import matrix, positive, vector
-from .errors import ParameterError, RmpTreeError, ShapeError
+from .errors import NotSupportedError, ParameterError, RmpTreeError, ShapeError  # noqa: F401
 from .robot import Robot
 from .tree import Tree
 
@@ -77,10 +77,6 @@ LULA_DEFAULTS = {
 # (metric up to 10⁶, switched on and off by a 0.01 rad/s velocity gate) chatters at 240 Hz and can then be
 # pushed past a limit by the boosted target metrics; at ≥ 960 Hz it holds (Lula integrates at ≥ 300 Hz).
 MAX_STEP = {"rmpflow": 0.01, "lula": 1 / 960}
-
-
-class NotSupportedError(RmpTreeError, NotImplementedError):
-    """A feature a preset does not offer yet (e.g. obstacles in ``reach``)."""
 
 
 def _rotation(value, name: str) -> np.ndarray:

@@ -94,7 +94,7 @@ def rollout(
     steps: int = 100,
     *,
     method: str = "euler",
-    substeps: int = 1,
+    substeps: int | None = None,
     stop: Callable | None = None,
     on_step: Callable | None = None,
     limits="auto",
@@ -104,7 +104,8 @@ def rollout(
 
     ``method``: "euler" (semi-implicit: q̇ += h·q̈, then q += h·q̇) or "rk4" (classical Runge-Kutta on (q, q̇)).
     Each step is split into ``substeps`` integration sub-steps of h = dt/substeps (Lula integrates at
-    ≥ 200 Hz); the trajectory keeps one row per step. ``stop(t, q, qd, result)`` may return a truthy value
+    ≥ 200 Hz; by default, the tree's ``substeps_for(dt)`` when it has one, as ``presets.reach`` trees do,
+    else 1); the trajectory keeps one row per step. ``stop(t, q, qd, result)`` may return a truthy value
     (a reason string, or True) to end early; ``on_step(k, t, q, qd, result)`` runs after every recorded step
     (e.g. a Rerun recorder); ``clearance(q) -> float`` is recorded per step.
 
@@ -118,6 +119,8 @@ def rollout(
     """
     _check_method(method)
     dt = positive(dt, "rollout dt")
+    if substeps is None:
+        substeps = tree.substeps_for(dt) if hasattr(tree, "substeps_for") else 1
     if int(steps) < 0 or int(substeps) < 1:
         raise ParameterError(
             f"rollout needs steps >= 0 and substeps >= 1, got steps={steps}, substeps={substeps}"

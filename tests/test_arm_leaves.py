@@ -15,6 +15,17 @@ from rmptree.leaves import lula
 RNG_STATES = 20
 
 
+def ev(leaf, x, xd):
+    """leaf.evaluate with the metric as a matrix (leaves may hand over a diagonal)."""
+    M, f = leaf.evaluate(x, xd)
+    return (np.diag(M) if np.ndim(M) == 1 else M), f
+
+
+def ev1(leaf, x):
+    B, g = leaf.evaluate_first_order(x)
+    return (np.diag(B) if np.ndim(B) == 1 else B), g
+
+
 def states(dim, seed=0, n=RNG_STATES, scale=1.0):
     rng = np.random.default_rng(seed)
     return [(scale * rng.normal(size=dim), rng.normal(size=dim)) for _ in range(n)]
@@ -34,7 +45,7 @@ def test_posture_target_is_its_formula(threshold):
     target = np.linspace(-1, 1, 5)
     leaf = leaves.PostureTarget(target, weight=0.7, gain=3.0, damping=2.0, threshold=threshold)
     for q, qd in states(5):
-        M, f = leaf.evaluate(q, qd)
+        M, f = ev(leaf, q, qd)
         M_ref, f_ref = posture_by_hand(q, qd, target, 0.7, 3.0, 2.0, threshold)
         np.testing.assert_allclose(M, M_ref)
         np.testing.assert_allclose(f, f_ref, rtol=1e-12, atol=1e-12)
@@ -42,7 +53,7 @@ def test_posture_target_is_its_formula(threshold):
 
 def test_posture_acceleration_saturates_at_gain_times_threshold():
     leaf = leaves.PostureTarget(np.zeros(3), weight=5.0, gain=4.0, damping=0.0, threshold=0.5)
-    M, f = leaf.evaluate(np.array([100.0, 0, 0]), np.zeros(3))
+    M, f = ev(leaf, np.array([100.0, 0, 0]), np.zeros(3))
     np.testing.assert_allclose(np.linalg.solve(M, f), [-2.0, 0, 0], rtol=1e-4)  # k·θ, whatever the weight
 
 
@@ -75,7 +86,7 @@ def test_joint_limit_avoidance_is_its_formula(params):
     )
     leaf = leaves.JointLimitAvoidance(**params)
     for x, xd in states(6, seed=1, scale=0.2):  # gaps on both sides of zero, approaching and receding
-        M, f = leaf.evaluate(x, xd)
+        M, f = ev(leaf, x, xd)
         M_ref, f_ref = joint_limit_by_hand(x, xd, **by_hand)
         np.testing.assert_allclose(M, M_ref, rtol=1e-12)
         np.testing.assert_allclose(f, f_ref, rtol=1e-10, atol=1e-12)
@@ -84,8 +95,8 @@ def test_joint_limit_avoidance_is_its_formula(params):
 def test_joint_limit_avoidance_acts_mostly_while_approaching():
     leaf = leaves.JointLimitAvoidance()
     x = np.array([0.05])
-    m_in, f_in = leaf.evaluate(x, np.array([-1.0]))
-    m_out, f_out = leaf.evaluate(x, np.array([1.0]))
+    m_in, f_in = ev(leaf, x, np.array([-1.0]))
+    m_out, f_out = ev(leaf, x, np.array([1.0]))
     assert m_in[0, 0] > 5 * m_out[0, 0]
     assert f_in[0] > f_out[0] > 0.0  # always pushes inwards; harder while closing the gap
 
@@ -110,11 +121,11 @@ def test_velocity_cap_is_its_formula_and_silent_below_onset():
     rng = np.random.default_rng(2)
     for _ in range(RNG_STATES):
         qd = rng.uniform(-1.2, 1.2, 4) * vmax  # below onset, in the region, and past the cap
-        M, f = leaf.evaluate(np.zeros(4), qd)
+        M, f = ev(leaf, np.zeros(4), qd)
         M_ref, f_ref = velocity_cap_by_hand(qd, vmax, 0.6, 4.0, 7.0)
         np.testing.assert_allclose(M, M_ref, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(f, f_ref, rtol=1e-12, atol=1e-14)
-    M, f = leaf.evaluate(np.zeros(4), 0.5 * vmax)
+    M, f = ev(leaf, np.zeros(4), 0.5 * vmax)
     assert not M.any() and not f.any()
 
 
@@ -123,7 +134,7 @@ def test_axis_target_is_its_formula_and_normalises_its_target():
     np.testing.assert_allclose(leaf.target, [0, 0, 1])
     for a, ad in states(3, seed=3):
         a = a / np.linalg.norm(a)
-        M, f = leaf.evaluate(a, ad)
+        M, f = ev(leaf, a, ad)
         np.testing.assert_allclose(M, 2.0 * np.eye(3))
         np.testing.assert_allclose(f, -2.0 * 10.0 * (a - [0, 0, 1]) - 2.0 * 3.0 * ad)
     leaf.target = [1, 0, 0]
@@ -149,11 +160,11 @@ def lula_target_by_hand(x, xd):
 def test_lula_target_attractor_is_its_formula():
     leaf = lula.TargetAttractor()
     for x, xd in states(3, seed=4, scale=0.05):
-        M, f = leaf.evaluate(x, xd)
+        M, f = ev(leaf, x, xd)
         M_ref, f_ref = lula_target_by_hand(x, xd)
         np.testing.assert_allclose(M, M_ref, rtol=1e-12)
         np.testing.assert_allclose(f, f_ref, rtol=1e-10)
-    M, f = leaf.evaluate(np.zeros(3), np.zeros(3))  # at the goal: isotropic, boosted, no pull
+    M, f = ev(leaf, np.zeros(3), np.zeros(3))  # at the goal: isotropic, boosted, no pull
     np.testing.assert_allclose(M, 20 * 10000 * np.eye(3))
     np.testing.assert_allclose(f, 0.0)
 
@@ -162,12 +173,12 @@ def test_lula_axis_target_boost_follows_the_position_error():
     leaf = lula.AxisTarget([0, 0, 1])
     a, ad = np.array([1.0, 0, 0]), np.array([0.0, 0.3, 0])
     acc = 210 * (np.array([0, 0, 1]) - a) - 60 * ad
-    M3, f3 = leaf.evaluate(a, ad)
+    M3, f3 = ev(leaf, a, ad)
     np.testing.assert_allclose(M3, 10 * np.eye(3))
     np.testing.assert_allclose(f3, 10 * acc)
     for dist in (0.0, 0.05, 1.0):
         x = np.concatenate([[dist, 0, 0], a])
-        M6, f6 = leaf.evaluate(x, np.concatenate([np.zeros(3), ad]))
+        M6, f6 = ev(leaf, x, np.concatenate([np.zeros(3), ad]))
         beta = math.exp(-0.5 * (dist / 0.08) ** 2)
         m = 10 * (beta * 3000 + 1 - beta)
         np.testing.assert_allclose(M6[3:, 3:], m * np.eye(3))
@@ -181,7 +192,7 @@ def test_lula_cspace_target_is_robust_beyond_its_threshold():
     q_star = np.array(lula.FRANKA_DEFAULT_Q)
     leaf = lula.CSpaceTarget(q_star)
     for q, qd in states(7, seed=5, scale=0.4):
-        M, f = leaf.evaluate(q_star + q, qd)
+        M, f = ev(leaf, q_star + q, qd)
         r = np.linalg.norm(q)
         pull = -100 * q if r <= 0.5 else -100 * 0.5 * q / r
         np.testing.assert_allclose(M, 51 * np.eye(7))
@@ -191,7 +202,7 @@ def test_lula_cspace_target_is_robust_beyond_its_threshold():
 def test_lula_joint_limits_is_its_formula():
     leaf = lula.JointLimits()
     for x, xd in states(5, seed=6, scale=0.05):
-        M, f = leaf.evaluate(x, 0.02 * xd)
+        M, f = ev(leaf, x, 0.02 * xd)
         xp, v = np.maximum(x, 0), 0.02 * xd
         m = 1000 / (xp / 0.01 + 1e-3) / (1 + np.exp(v / 0.01))
         a = 1.0 / ((xp / 0.1) ** 2 + 1e-2) - 200 * v
@@ -202,7 +213,7 @@ def test_lula_joint_limits_is_its_formula():
 def test_lula_velocity_cap_and_damping_are_their_formulas():
     cap = lula.VelocityCap()
     qd = np.array([0.0, 2.4, -2.6, 3.2, -3.99, 4.5, 1.0])
-    M, f = cap.evaluate(np.zeros(7), qd)
+    M, f = ev(cap, np.zeros(7), qd)
     excess = np.maximum(np.abs(qd) - 2.5, 0)
     rho = np.minimum(excess, 0.999 * 1.5) / 1.5
     m = 100 * rho**2 / (1 - rho**2)
@@ -210,7 +221,7 @@ def test_lula_velocity_cap_and_damping_are_their_formulas():
     np.testing.assert_allclose(f, m * (-1000 * excess * np.sign(qd)))
     assert M[0, 0] == M[1, 1] == M[6, 6] == 0.0
     damping = lula.Damping()
-    M, f = damping.evaluate(np.zeros(7), qd)
+    M, f = ev(damping, np.zeros(7), qd)
     np.testing.assert_allclose(M, 150 * np.eye(7))
     np.testing.assert_allclose(f, -50 * 30 * qd)
 
@@ -241,7 +252,7 @@ def all_leaves():
 def test_metrics_are_symmetric_psd_and_outputs_finite(leaf, dim):
     for x, xd in states(dim, seed=7, scale=0.3):
         for v in (xd, 3 * xd):  # also fast, into the velocity caps
-            M, f = leaf.evaluate(x, v)
+            M, f = ev(leaf, x, v)
             assert M.shape == (dim, dim) and f.shape == (dim,)
             assert np.isfinite(M).all() and np.isfinite(f).all()
             np.testing.assert_allclose(M, M.T, atol=1e-9 * max(1.0, np.abs(M).max()))
@@ -252,7 +263,7 @@ def test_metrics_are_symmetric_psd_and_outputs_finite(leaf, dim):
 def test_joint_limit_forces_are_finite_at_and_past_the_limits(leaf):
     x = np.array([0.0, -0.0, 1e-12, -1e-3, -0.1, -1.0, 1e-300])
     for v in (0.0, -10.0, 10.0, -1e3):
-        M, f = leaf.evaluate(x, np.full(7, v))
+        M, f = ev(leaf, x, np.full(7, v))
         assert np.isfinite(M).all() and np.isfinite(f).all()
         assert np.all(np.diag(M) >= 0.0)
         if v <= 0:  # at rest or closing: every push is inwards
@@ -262,7 +273,7 @@ def test_joint_limit_forces_are_finite_at_and_past_the_limits(leaf):
 @pytest.mark.parametrize("leaf", [leaves.VelocityCap(2.0), lula.VelocityCap()], ids=["rmpflow", "lula"])
 def test_velocity_caps_are_finite_at_and_past_the_cap(leaf):
     for v in (4.0, 10.0, 1e4):  # at and past both caps
-        M, f = leaf.evaluate(np.zeros(3), np.array([v, -v, 0.0]))
+        M, f = ev(leaf, np.zeros(3), np.array([v, -v, 0.0]))
         assert np.isfinite(M).all() and np.isfinite(f).all()
         assert f[0] < 0 < f[1]  # brakes
 
@@ -288,7 +299,7 @@ def test_potential_gradient_is_the_gradient_of_the_potential(leaf, dim, scale):
             [(leaf.potential(x + h * e) - leaf.potential(x - h * e)) / (2 * h) for e in np.eye(dim)]
         )
         np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7 * max(1.0, np.abs(g).max()))
-        B, g1 = leaf.evaluate_first_order(x)
+        B, g1 = ev1(leaf, x)
         np.testing.assert_allclose(g1, g)
         np.testing.assert_allclose(B, leaf.metric(x))
         # The second-order force at rest is −∇Φ (no damping, no curvature at ẋ = 0).
@@ -302,7 +313,7 @@ def test_velocity_cap_has_zero_potential_and_lula_leaves_none():
         if type(leaf).__module__.endswith("lula"):
             assert not leaf.has_potential
             with pytest.raises(NoPotentialError):
-                leaf.evaluate_first_order(np.zeros(dim))
+                ev1(leaf, np.zeros(dim))
 
 
 def test_joint_limit_avoidance_is_a_gds_its_energy_is_conserved():

@@ -167,7 +167,7 @@ class JointLimitAvoidance(Leaf):
         f = -(self._phi_scale() + 0.5 * xd * xd * u) * dw
         if self.damping:
             f = f - self.damping * w * u * xd
-        return np.diag(m), f
+        return m, f  # the diagonal
 
     def _evaluate_floats(self, x, xd):
         """The same formulas in Python floats: 2x faster than numpy on the ~14 gaps of an arm."""
@@ -187,11 +187,11 @@ class JointLimitAvoidance(Leaf):
             u = eps + a2
             m.append(w * (u + a2))
             f.append(-(c * ell * ell + 0.5 * vi * vi * u) * dw)
-        return np.diag(m), np.array(f)
+        return np.asarray(m), np.array(f)
 
     def evaluate_first_order(self, x):
         w, dw, _ = self._weights(np.asarray(x, dtype=float))
-        return np.diag(self.epsilon * w), self._phi_scale() * dw
+        return np.asarray(self.epsilon * w), self._phi_scale() * dw
 
     def gradient(self, x):
         return self.evaluate_first_order(x)[1]
