@@ -25,13 +25,14 @@ integration sub-steps of ≤ 1/960 s (``tree.max_step``; ``rollout(..., substeps
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
 
 from . import leaves, maps
 from ._validate import matrix, positive, vector
-from .errors import NotSupportedError, ParameterError, RmpTreeError, ShapeError  # noqa: F401
+from .errors import NotSupportedError, ParameterError, ShapeError  # noqa: F401  (NotSupportedError: re-exported)
 from .robot import Robot
 from .tree import Tree
 
@@ -52,24 +53,27 @@ RMPFLOW_DEFAULTS = {
     "damping": dict(w=0.05, eta=2.0),
 }
 
-# The Franka values of Isaac Sim's RMPflow YAML (the lula leaves' own defaults, repeated to be overridable).
+
+def _defaults(cls) -> dict:
+    """A leaf class's keyword defaults (its documented values), read from its signature."""
+    params = inspect.signature(cls).parameters.values()
+    return {
+        p.name: p.default for p in params if p.default is not p.empty and p.name not in ("name", "target")
+    }
+
+
+# The Franka values of Isaac Sim's RMPflow YAML: the lula leaves' own defaults, gathered here so a user sees
+# (and can override, through ``params=``) every value in one place.
 LULA_DEFAULTS = {
-    "target": dict(
-        kp=30.0,
-        kd=85.0,
-        eps=0.075,
-        alpha_length=0.05,
-        min_alpha=0.01,
-        max_metric=10000.0,
-        min_metric=2500.0,
-        boost=20.0,
-        boost_length=0.02,
-    ),
-    "orientation": dict(kp=210.0, kd=60.0, metric=10.0, boost=3000.0, boost_length=0.08),
-    "posture": dict(metric=50.0, kp=100.0, kd=50.0, robust_threshold=0.5, inertia=1.0),
-    "joint_limits": dict(metric=1000.0, length_scale=0.01, damper=200.0),
-    "velocity_cap": dict(max_velocity=4.0, region=1.5, gain=1000.0, weight=100.0),
-    "damping": dict(kd=30.0, metric=50.0, inertia=100.0),
+    part: _defaults(cls)
+    for part, cls in (
+        ("target", leaves.lula.TargetAttractor),
+        ("orientation", leaves.lula.AxisTarget),
+        ("posture", leaves.lula.CSpaceTarget),
+        ("joint_limits", leaves.lula.JointLimits),
+        ("velocity_cap", leaves.lula.VelocityCap),
+        ("damping", leaves.lula.Damping),
+    )
 }
 
 
