@@ -113,13 +113,23 @@ def test_frame_position_matches_pinocchio(frame, offset):
         )
 
 
-def test_kinematic_state_is_shared_and_refreshed():
-    robot = tiny()
+def test_kinematic_state_is_shared_and_refreshed(monkeypatch):
+    calls = []
+    original = pin.computeJointJacobiansTimeVariation
+    monkeypatch.setattr(pin, "computeJointJacobiansTimeVariation", lambda *a: (calls.append(1), original(*a)))
+    from rmptree._tiny import tiny_robot
+
+    robot = tiny_robot()
+    tree = rt.Tree(robot.dof)
+    for frame in ("l2", "l3", "tip"):  # three kinematic maps of one robot: one pinocchio call per solve
+        tree.root.add(rt.maps.FramePosition(robot, frame)).add(rt.leaves.Quadratic())
+    tree.root.add(rt.maps.LinkSpheres(robot)).add(rt.leaves.Damper())
     q, qd = robot.q0.copy(), np.ones(4)
-    a = rt.maps.FramePosition(robot).value(q)
+    a = tree.resolve(q, qd).states()["root/FramePosition#3"][0]
+    assert len(calls) == 1
     q += 0.1  # in place: the cache compares values, not identities
-    b = rt.maps.FramePosition(robot).value(q)
-    assert np.linalg.norm(a - b) > 1e-3
+    b = tree.resolve(q, qd).states()["root/FramePosition#3"][0]
+    assert len(calls) == 2 and np.linalg.norm(a - b) > 1e-3
 
 
 def test_joint_limit_gaps():
