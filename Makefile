@@ -32,6 +32,7 @@ format: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/rmptree bench core
+	$(BIN)/rmptree bench robot
 
 clean-venv:
 	rm -rf $(VENV)
