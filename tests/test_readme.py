@@ -19,3 +19,14 @@ def test_readme_example_runs_and_reaches_its_goal():
     assert np.linalg.norm(scope["traj"].q[-1] - scope["goal"]) < 0.01
     printed = re.findall(r"`print\(tree\)` shows the tree as declared:\n\n```\n(.*?)```", README, re.S)[0]
     assert out.getvalue().strip() == printed.strip()
+
+
+def test_readme_robot_example_runs_and_reaches_its_target():
+    code = re.findall(r"```python\n(.*?)```", README, re.S)[1]
+    scope: dict = {}
+    with contextlib.redirect_stdout(io.StringIO()):
+        exec(compile(code, "README.md", "exec"), scope)
+    tree, traj = scope["tree"], scope["traj"]
+    reached = scope["rt"].maps.FramePosition(tree.robot).value(traj.q[-1])
+    assert np.linalg.norm(reached - np.array([0.5, 0.2, 0.4])) < 0.01
+    np.testing.assert_allclose(tree.target, [0.4, -0.2, 0.5])  # the README's last line moved the goal
