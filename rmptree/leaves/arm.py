@@ -49,7 +49,7 @@ class PostureTarget(Leaf):
         self.damping = _gain(damping, "PostureTarget.damping")
         self.threshold = None if threshold is None else positive(threshold, "PostureTarget.threshold")
         self.name = name
-        self._M = self.weight * np.eye(self.dim)
+        self._M = np.full(self.dim, self.weight)  # w·I, handed over as its diagonal
 
     @property
     def target(self) -> np.ndarray:
@@ -246,7 +246,7 @@ class VelocityCap(Leaf):
         speed = np.abs(xd)
         if not np.any(speed > v0):  # the common case: every joint below its onset
             n = x.shape[0]
-            return np.zeros((n, n)), np.zeros(n)
+            return np.zeros(n), np.zeros(n)
         span = vmax - v0
         sigma = np.maximum(speed - v0, 0.0) / span
         s = np.minimum(sigma, _CAP_KNEE)
@@ -254,7 +254,7 @@ class VelocityCap(Leaf):
         dg = self.weight * s * (2.0 - s) / (1.0 - s) ** 2  # ∂g/∂σ
         g = g + dg * (sigma - s)  # the tangent continuation past the knee
         m = g + 0.5 * speed * dg / span
-        return np.diag(m), -self.gain * g * xd
+        return m, -self.gain * g * xd  # the diagonal
 
     def evaluate_first_order(self, x):
         n = np.asarray(x).shape[0]

@@ -263,7 +263,7 @@ class Damper(Leaf):
         return self._metric(x.shape[0]), np.zeros_like(x)
 
     # Above this dimension the damper's metric w·I is handed over as its diagonal.
-    _DIAGONAL_FROM = 8
+    _DIAGONAL_FROM = 3
 
     def potential(self, x) -> float:
         return 0.0
