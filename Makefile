@@ -33,6 +33,7 @@ format: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/rmptree bench core
 	$(BIN)/rmptree bench robot
+	$(BIN)/rmptree bench record
 
 clean-venv:
 	rm -rf $(VENV)

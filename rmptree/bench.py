@@ -1,6 +1,7 @@
 """``rmptree bench``: median timings of the hot path, printed as a table (a benchmark, never a test).
 
 Suites:
+- ``record``: what recording a Panda rollout at the default display rate adds to its control loop.
 - ``robot``: one ``Tree.resolve`` on the Panda with the ``presets.reach`` tree plus its ~50 collision spheres
   (no obstacles), with the breakdown: kinematics, sphere map, leaves, solve.
 - ``core``: one ``Tree.resolve`` on (a) the RMPflow 2-D example (1 goal, 1 obstacle, 1 damper) and (b) a
@@ -141,7 +142,51 @@ def bench_robot() -> list[tuple[str, float, float, float]]:
     ]
 
 
-SUITES = {"core": bench_core, "robot": bench_robot}
+def bench_record(runs: int = 5) -> list[tuple[str, float, float, float]]:
+    """What recording costs a robot rollout: the Panda reach tree, 1440 steps at 1/240 s, with and without a
+    Recorder at the default display rate (30 frames per simulated second); medians of paired runs."""
+    import tempfile
+    import time
+    from pathlib import Path
+
+    from . import presets, robots
+    from .record import Recorder, display_every
+    from .rollout import rollout
+
+    robot = robots.load("panda")
+    target = maps.FramePosition(robot).value(robot.q0) + np.array([0.1, -0.2, -0.1])
+    dt, steps = 1 / 240, 1440
+    plain, loop, close = [], [], []
+    with tempfile.TemporaryDirectory() as folder:
+        for k in range(runs):
+            tree = presets.reach(robot, target)
+            start = time.perf_counter()
+            rollout(tree, robot.q0, dt=dt, steps=steps)
+            plain.append(time.perf_counter() - start)
+            tree = presets.reach(robot, target)
+            rec = Recorder(Path(folder) / f"run{k}.rrd", every=display_every(dt))
+            on_step = rec.robot_logger(robot, tree)  # the static meshes go out here, before the loop
+            start = time.perf_counter()
+            rollout(tree, robot.q0, dt=dt, steps=steps, on_step=on_step)
+            mid = time.perf_counter()
+            rec.close()
+            loop.append(mid - start)
+            close.append(time.perf_counter() - mid)
+    per_step = 1e6 / (steps + 1)
+    base, rec_loop, rec_close = (statistics.median(v) * per_step for v in (plain, loop, close))
+    return [
+        ("Panda reach rollout step, not recorded", base, float("nan"), float("nan")),
+        (f"  recorded at 30 fps (+{(rec_loop / base - 1) * 100:.1f} %)", rec_loop, float("nan"), 1.1 * base),
+        (
+            f"  closing the recording, per step (+{rec_close / base * 100:.1f} %)",
+            rec_close,
+            float("nan"),
+            float("nan"),
+        ),
+    ]
+
+
+SUITES = {"core": bench_core, "robot": bench_robot, "record": bench_record}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -151,7 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("suite", nargs="?", default="core", choices=sorted(SUITES))
     args = parser.parse_args(argv)
     rows = SUITES[args.suite]()
-    print(f"rmptree bench {args.suite}: median time per Tree.resolve")
+    what = "median time per rollout step" if args.suite == "record" else "median time per Tree.resolve"
+    print(f"rmptree bench {args.suite}: {what}")
     print(f"{'case':<52} {'median µs':>10} {'reference µs':>13} {'target µs':>10}")
     for label, us, ref, target in rows:
         ref_s = f"{ref:>13.0f}" if np.isfinite(ref) else f"{'':>13}"
