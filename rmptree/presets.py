@@ -77,6 +77,9 @@ LULA_DEFAULTS = {
 }
 
 
+# rad/s²: the Franka YAML's ``max_acceleration_norm`` for the resolved q̈.
+LULA_MAX_ACCELERATION = 50.0
+
 # The longest explicit-Euler sub-step (s) each family's leaves tolerate on the Panda. Lula's joint-limit leaf
 # (metric up to 10⁶, switched on and off by a 0.01 rad/s velocity gate) chatters at 240 Hz and can then be
 # pushed past a limit by the boosted target metrics; at ≥ 960 Hz it holds (Lula integrates at ≥ 300 Hz).
@@ -291,6 +294,8 @@ def reach(
     tree = ReachTree(robot, family, frame)
     defaults = RMPFLOW_DEFAULTS if family == "rmpflow" else LULA_DEFAULTS
     lula = family == "lula"
+    if lula:  # Isaac's resolve caps the acceleration norm (its YAML's max_acceleration_norm)
+        tree.max_acceleration = LULA_MAX_ACCELERATION
 
     def add_leaf(node, leaf, name):
         node.add(leaf, name=name)

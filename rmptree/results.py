@@ -44,7 +44,8 @@ class Resolved:
     """The second-order (RMPflow) solve at (q, q̇).
 
     ``metric`` M = Σ JᵢᵀMᵢJᵢ, ``force`` f = Σ Jᵢᵀ(fᵢ − MᵢJ̇ᵢq̇), ``qdd`` = M⁺f (``singular`` says whether M
-    needed the pseudoinverse or damped fallback; ``method`` which one ran).
+    needed the pseudoinverse or damped fallback; ``method`` which one ran; ``clamped`` whether the tree's
+    ``max_acceleration`` scaled q̈ down).
     """
 
     q: np.ndarray
@@ -55,6 +56,7 @@ class Resolved:
     singular: bool
     method: str
     _record: object = field(repr=False, compare=False, default=None)
+    clamped: bool = False
 
     def leaf_terms(self, root: bool = True) -> list[LeafTerm]:
         """Each leaf's metric and force in its own space and, with ``root``, pulled back to the root alone

@@ -240,6 +240,8 @@ class Tree:
         self.root = Node(self, None, None, self.dim, name)
         self.rcond, self.damping = float(rcond), float(damping)
         self.fuse = bool(fuse)
+        # ‖q̈‖ cap (rad/s² for a revolute root), None for none; resolve reports when it binds.
+        self.max_acceleration: float | None = None
         self._plan: _Plan | None = None
 
     # --- structure --------------------------------------------------------------------------------------
@@ -306,7 +308,14 @@ class Tree:
         qdd, singular, method = _solve_metric(M, f, self.rcond, self.damping)
         if not math.isfinite(_sum(qdd)) and not np.isfinite(qdd).all():
             rec.diagnose()
-        return Resolved(q, qd, M, f, qdd, singular, method, rec)
+        clamped = False
+        if (
+            self.max_acceleration is not None
+        ):  # Lula's "max acceleration norm": scale q̈ down, keep its direction
+            norm = math.sqrt(float(qdd @ qdd))
+            if norm > self.max_acceleration:
+                qdd, clamped = qdd * (self.max_acceleration / norm), True
+        return Resolved(q, qd, M, f, qdd, singular, method, rec, clamped)
 
     # --- first order ------------------------------------------------------------------------------------
     def natural_gradient(self, q) -> NaturalGradient:

@@ -364,3 +364,15 @@ def test_moving_a_goal_or_obstacle_between_steps_is_seen_by_fused_groups():
         t.root.children[-1].children[0].map.center = [0.3, 0.1]  # the last pair's distance offset
         t.root.children[-1].children[0].map.radius = 0.5
     np.testing.assert_allclose(tree.resolve(q, qd).qdd, plain.resolve(q, qd).qdd, rtol=1e-9)
+
+
+def test_max_acceleration_scales_qdd_and_says_so():
+    tree = rt.Tree(2)
+    tree.root.add(rt.leaves.Quadratic(stiffness=100.0))
+    free = tree.resolve([1.0, 1.0], [0.0, 0.0])
+    tree.max_acceleration = 50.0
+    capped = tree.resolve([1.0, 1.0], [0.0, 0.0])
+    assert not free.clamped and capped.clamped
+    assert np.linalg.norm(capped.qdd) == pytest.approx(50.0)
+    np.testing.assert_allclose(capped.qdd / 50.0, free.qdd / np.linalg.norm(free.qdd))
+    assert not tree.resolve([0.1, 0.0], [0.0, 0.0]).clamped  # below the cap: untouched
