@@ -30,3 +30,12 @@ def test_readme_robot_example_runs_and_reaches_its_target():
     reached = scope["rt"].maps.FramePosition(tree.robot).value(traj.q[-1])
     assert np.linalg.norm(reached - np.array([0.5, 0.2, 0.4])) < 0.01
     np.testing.assert_allclose(tree.target, [0.4, -0.2, 0.5])  # the README's last line moved the goal
+
+
+def test_readme_world_example_runs():
+    code = re.findall(r"```python\n(.*?)```", README, re.S)[2]
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    expected = [[0.1, np.hypot(0.25, 0.2)], [np.sqrt(0.1**2 + 0.3**2 + 0.2**2) - 0.1, -0.05]]  # by hand
+    np.testing.assert_allclose(scope["dense"].distance, expected, atol=1e-12)
+    assert list(scope["near"].point) == [0] and list(scope["near"].obstacle) == [0]
