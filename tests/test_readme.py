@@ -38,4 +38,5 @@ def test_readme_world_example_runs():
     exec(compile(code, "README.md", "exec"), scope)
     expected = [[0.1, np.hypot(0.25, 0.2)], [np.sqrt(0.1**2 + 0.3**2 + 0.2**2) - 0.1, -0.05]]  # by hand
     np.testing.assert_allclose(scope["dense"].distance, expected, atol=1e-12)
-    assert list(scope["near"].point) == [0] and list(scope["near"].obstacle) == [0]
+    near = scope["near"]
+    assert set(zip(near.point.tolist(), near.obstacle.tolist())) == {(0, 0), (1, 1)}  # 0.1 m and −0.05 m
