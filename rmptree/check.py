@@ -89,6 +89,8 @@ def check_map(map_: Map, x, xd, *, tol: float = 1e-5, h: float = 1e-6) -> MapChe
     m = map_.output_dim_for(x.shape[0])
     y, J, a = map_.evaluate(x, xd)
     y, J, a = np.asarray(y, float), np.asarray(J, float), np.asarray(a, float)
+    if m is None:  # a map of varying output (active pairs): check it where its output keeps its size
+        m = y.shape[0]
     if y.shape != (m,) or J.shape != (m, x.shape[0]) or a.shape != (m,):
         raise ShapeError(
             f"{map_!r}: evaluate() returned shapes {y.shape}, {J.shape}, {a.shape}; expected "
@@ -100,18 +102,25 @@ def check_map(map_: Map, x, xd, *, tol: float = 1e-5, h: float = 1e-6) -> MapChe
         and np.allclose(map_.jdot_xdot(x, xd), a, atol=1e-10, rtol=1e-10)
     )
     n = x.shape[0]
+
+    def value(z):
+        v = map_.value(z)
+        if v.shape != (m,):
+            raise ShapeError(f"check_map: {map_!r} changed its output size near x (from {m} to {v.shape[0]})")
+        return v
+
     J_fd = np.empty((m, n))
     for j in range(n):
         step = h * max(1.0, abs(x[j]))
         e = np.zeros(n)
         e[j] = step
-        J_fd[:, j] = (map_.value(x + e) - map_.value(x - e)) / (2 * step)
+        J_fd[:, j] = (value(x + e) - value(x - e)) / (2 * step)
     speed = float(np.linalg.norm(xd))
     if speed == 0.0:
         a_fd = np.zeros(m)
     else:
         t = 1e-4 * max(1.0, float(np.linalg.norm(x))) / speed
-        a_fd = (map_.value(x + t * xd) - 2.0 * y + map_.value(x - t * xd)) / (t * t)
+        a_fd = (value(x + t * xd) - 2.0 * y + value(x - t * xd)) / (t * t)
     # Scale J̇ẋ's error by the velocity's size too: it is quadratic in ẋ.
     jerr = _relative(J, J_fd)
     aerr = np.abs(a - a_fd) / np.maximum(max(1.0, speed**2), np.abs(a_fd))

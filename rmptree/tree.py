@@ -54,6 +54,10 @@ def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) ->
     return linalg.pinv(M, rcond) @ f, True, "pinv"
 
 
+def _space(dim: int | None) -> str:
+    return "R^K (varies)" if dim is None else f"R^{dim}"
+
+
 def _add(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """A + B for metrics given as matrices or as diagonals (1-D), without densifying two diagonals."""
     if A.ndim == B.ndim:
@@ -98,18 +102,28 @@ class Node:
     def add(self, item, name: str | None = None):
         """Add a child map (returns the child node) or a leaf (returns the leaf)."""
         if isinstance(item, Map):
+            if self.dim is None:
+                raise TreeError(
+                    f"cannot add {item!r} under node '{self.path}': its dimension varies per evaluation "
+                    "(active pairs), so only elementwise leaves can sit on it"
+                )
             try:
                 dim = item.output_dim_for(self.dim)
             except ShapeError as exc:
                 raise ShapeError(
                     f"cannot add {item!r} under node '{self.path}' (R^{self.dim}): {exc}"
                 ) from exc
-            child = Node(self.tree, self, item, int(dim), name or item._label())
+            child = Node(self.tree, self, item, None if dim is None else int(dim), name or item._label())
             self.children.append(child)
             self._declared.append(child)
             self.tree._changed()
             return child
         if isinstance(item, Leaf):
+            if self.dim is None and item.dim is not None:
+                raise ShapeError(
+                    f"cannot add {item!r} to node '{self.path}': the node's dimension varies per evaluation, "
+                    f"and the leaf needs exactly {item.dim}"
+                )
             try:
                 item.check_dim(self.dim)
             except ShapeError as exc:
@@ -129,7 +143,7 @@ class Node:
         return self.tree._paths().get(id(self), self.name)
 
     def __repr__(self) -> str:
-        return f"Node('{self.path}', R^{self.dim}, {len(self.children)} children, {len(self.leaves)} leaves)"
+        return f"Node('{self.path}', {_space(self.dim)}, {len(self.children)} children, {len(self.leaves)} leaves)"
 
 
 class _Plan:
@@ -148,6 +162,8 @@ class _Plan:
         # Maps whose Jacobian is the identity (Identity, Affine(I, b)) pass metrics and forces up unchanged.
         self.identity = [m is not None and m.identity_jacobian for m in self.maps]
         self.linear = [m is not None and m.is_linear for m in self.maps]
+        # Maps of a moving world add ∂y/∂t to the pushed-forward velocity (evaluate_with_rate).
+        self.moving = [hasattr(m, "evaluate_with_rate") for m in self.maps]
         self.leaves = [(i, leaf) for i, n in enumerate(self.nodes) for leaf in n.leaves]
         # Nodes with no leaf anywhere below carry nothing up: skip them in both passes.
         alive = [bool(n.leaves) for n in self.nodes]
@@ -277,7 +293,7 @@ class Tree:
                     lines.append(f"{prefix}{branch}{item!r}")
                 else:
                     label = f"{item.name}: " if item.name != item.map._label() else ""
-                    lines.append(f"{prefix}{branch}{label}{item.map!r} → R^{item.dim}")
+                    lines.append(f"{prefix}{branch}{label}{item.map!r} → {_space(item.dim)}")
                     walk(item, prefix + extend)
 
         walk(self.root, "")
@@ -366,9 +382,14 @@ class _Record:
         xs, xds, Js, jdx = [None] * n, [None] * n, [None] * n, [None] * n
         xs[0], xds[0] = q, qd
         # Pushforward: x_child = φ(x), ẋ_child = J ẋ.
-        identity = plan.identity
+        identity, moving = plan.identity, plan.moving
         for i in plan.order:
             p = parent[i]
+            if moving[i]:
+                y, J, a, y_t = maps[i].evaluate_with_rate(xs[p], xds[p])
+                xs[i], Js[i], jdx[i] = y, J, a
+                xds[i] = J @ xds[p] + y_t
+                continue
             y, J, a = maps[i].evaluate(xs[p], xds[p])
             xs[i], Js[i], jdx[i] = y, J, a
             xds[i] = xds[p] if identity[i] else J @ xds[p]

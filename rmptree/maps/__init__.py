@@ -4,6 +4,7 @@ from .base import Map, registered_maps
 from .distance import Distance
 from .generic import Affine, Compose, Function, Identity, Select, Stack
 from .kinematics import FrameAxis, FramePose, FramePosition, JointLimitGaps, LinkSpheres
+from .obstacles import ObstacleDistances
 
 __all__ = [
     "Map",
@@ -20,4 +21,5 @@ __all__ = [
     "FramePose",
     "LinkSpheres",
     "JointLimitGaps",
+    "ObstacleDistances",
 ]

@@ -1,0 +1,104 @@
+"""Distances from a robot's collision spheres to the obstacles of a World, for the pairs that matter."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validate import positive
+from ..errors import ShapeError
+from .kinematics import LinkSpheres, _RobotMap
+
+
+class ObstacleDistances(_RobotMap):
+    """Sphere-surface-to-obstacle distances d_k = sd_o(c_i) − r_i (m) for the (sphere i, obstacle o) pairs with
+    d_k < ``influence``: R^dof → R^K, where K is the number of such pairs at this evaluation (a node of varying
+    dimension: its leaves must act elementwise, like ``CollisionAvoidance``). Cost grows with the pairs that
+    matter, not with spheres × obstacles (the world prunes far pairs by bounding spheres).
+
+    With n the obstacle's outward normal at the sphere centre c and v_w its velocity at the witness point:
+    J_k = nᵀ J_c (1 × dof), ḋ = nᵀ(ċ − v_w) (the obstacle's own motion enters through ``evaluate_with_rate``),
+    and J̇q̇ = nᵀ(J̇q̇)_c + ṅᵀ(ċ − v_w), where ṅ = ∇n·(ċ − v_w) (the surface's curvature) is a central
+    difference of the normal along the relative motion (one query per active obstacle, ~1e-8 relative);
+    the obstacle's own acceleration is left out. ``pairs`` holds the last evaluation's (sphere, obstacle)
+    indices, so leaves and recordings can say which pair each coordinate is.
+    """
+
+    def __init__(self, robot, world, influence: float = 0.3, spheres=None, name: str | None = None):
+        from ..world import World
+
+        self._bind(robot)
+        if not isinstance(world, World):
+            raise ShapeError(f"ObstacleDistances needs an rmptree World, got {type(world).__name__}")
+        self.world = world
+        self.influence = positive(influence, "ObstacleDistances.influence")
+        self.spheres = LinkSpheres(robot, spheres)
+        self.radii = self.spheres.radii
+        self.output_dim = None
+        self.name = name
+        self.pairs = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
+
+    def output_dim_for(self, n: int) -> None:
+        self._check_input_dim(n)
+        return None  # varies with the active pairs
+
+    def evaluate(self, x, xd):
+        return self.evaluate_with_rate(x, xd)[:3]
+
+    def evaluate_with_rate(self, x, xd):
+        """(d, J, J̇q̇, ∂d/∂t): the map's value, Jacobian and curvature term, and the part of ḋ that comes from
+        the obstacles' motion (−nᵀv_w), which the tree adds to J q̇."""
+        dof, radii = self.robot.dof, self.radii
+        P, Js, As = self.spheres.evaluate(x, xd)
+        N = radii.shape[0]
+        P3, J3, A3 = P.reshape(N, 3), Js.reshape(N, 3, dof), As.reshape(N, 3)
+        near = self.world.signed_distance(P3, max_distance=self.influence + float(radii.max()))
+        d = near.distance - radii[near.point]
+        keep = d < self.influence
+        i, o, n, v_w = near.point[keep], near.obstacle[keep], near.normal[keep], near.velocity[keep]
+        d = d[keep]
+        self.pairs = (i, o)
+        J = np.einsum("kj,kjd->kd", n, J3[i])
+        v_rel = (Js @ xd).reshape(N, 3)[i] - v_w
+        jdx = np.einsum("kj,kj->k", n, A3[i]) + self._normal_rate(P3[i], o, v_rel)
+        return d, J, jdx, -np.einsum("kj,kj->k", n, v_w)
+
+    def _normal_rate(self, points: np.ndarray, obstacles: np.ndarray, v_rel: np.ndarray) -> np.ndarray:
+        """ṅᵀv_rel per pair: the normal's central difference along v_rel, one query per active obstacle."""
+        out = np.zeros(len(obstacles))
+        speed = np.linalg.norm(v_rel, axis=1)
+        moving = speed > 1e-12
+        if not moving.any():
+            return out
+        h = np.where(moving, 1e-6 / np.maximum(speed, 1e-12), 0.0)[:, None]  # a 1 µm step along v_rel
+        for o in np.unique(obstacles[moving]):
+            sel = np.flatnonzero((obstacles == o) & moving)
+            obstacle = self.world[int(o)]
+            n_plus = obstacle.signed_distance(points[sel] + h[sel] * v_rel[sel])[1]
+            n_minus = obstacle.signed_distance(points[sel] - h[sel] * v_rel[sel])[1]
+            out[sel] = np.einsum("kj,kj->k", (n_plus - n_minus) / (2 * h[sel]), v_rel[sel])
+        return out
+
+    def __repr__(self) -> str:
+        return (
+            f"ObstacleDistances({self.robot.name}, {len(self.world)} obstacles, influence={self.influence:g})"
+        )
+
+    @classmethod
+    def example(cls, rng):
+        from .._tiny import tiny_robot
+        from ..world import Box, Capsule, Sphere, World
+
+        world = World(
+            [
+                Sphere(rng.normal(size=3) * 0.3 + [0.4, 0, 0.6], 0.1),
+                Box([0.2, 0.5, 0.3], [0.2, 0.3, 0.25], rotation=_rotation(rng)),
+                Capsule([-0.4, 0.1, 0.2], [-0.3, -0.3, 0.5], 0.07),
+            ]
+        )
+        return cls(tiny_robot(), world, influence=50.0), 4  # every pair active: a fixed output for the check
+
+
+def _rotation(rng) -> np.ndarray:
+    Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q * np.sign(np.diag(R))
+    return Q if np.linalg.det(Q) > 0 else -Q
