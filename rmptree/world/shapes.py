@@ -57,6 +57,19 @@ def _max3(a: np.ndarray) -> np.ndarray:
     return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
 
 
+def _get_radius(self) -> float:
+    return self._r
+
+
+def _set_radius(self, value) -> None:
+    self._r = positive(value, self._what("radius"))
+    self._changed()
+
+
+# The radius of a sphere, capsule or cylinder: validated, and the world told when it changes.
+_radius = property(_get_radius, _set_radius, doc="r [m].")
+
+
 class Sphere(Obstacle):
     """A ball: d = ‖x − c‖ − r, n = (x − c)/‖x − c‖ (+z at the exact centre)."""
 
@@ -69,15 +82,7 @@ class Sphere(Obstacle):
 
     center = Obstacle.position
 
-    @property
-    def radius(self) -> float:
-        """r [m]."""
-        return self._r
-
-    @radius.setter
-    def radius(self, value) -> None:
-        self._r = positive(value, self._what("radius"))
-        self._changed()
+    radius = _radius
 
     @property
     def bounding_radius(self) -> float:
@@ -209,15 +214,7 @@ class Capsule(Obstacle):
     def b(self, value) -> None:
         self._set_segment(self.a, vec3(value, self._what("b")))
 
-    @property
-    def radius(self) -> float:
-        """r [m]."""
-        return self._r
-
-    @radius.setter
-    def radius(self, value) -> None:
-        self._r = positive(value, self._what("radius"))
-        self._changed()
+    radius = _radius
 
     @property
     def bounding_radius(self) -> float:
@@ -265,15 +262,7 @@ class Cylinder(Obstacle):
 
     center = Obstacle.position
 
-    @property
-    def radius(self) -> float:
-        """r [m]."""
-        return self._r
-
-    @radius.setter
-    def radius(self, value) -> None:
-        self._r = positive(value, self._what("radius"))
-        self._changed()
+    radius = _radius
 
     @property
     def height(self) -> float:
