@@ -35,9 +35,10 @@ from ._validate import matrix, positive, vector
 from .errors import NotSupportedError, ParameterError, ShapeError  # noqa: F401  (NotSupportedError: re-exported)
 from .robot import Robot
 from .tree import Tree
+from .world import World
 
 FAMILIES = ("rmpflow", "lula")
-PARTS = ("target", "orientation", "posture", "joint_limits", "velocity_cap", "damping")
+PARTS = ("target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles")
 
 # The RMPflow family's defaults for an arm of about a metre, tuned on the Panda: random targets across its
 # workspace are reached within 1 cm in 1-4 s of simulated time, joint speeds stay below the URDF limits.
@@ -51,7 +52,12 @@ RMPFLOW_DEFAULTS = {
     "joint_limits": dict(length_scale=0.1, weight=1.0, epsilon=0.2, gain=20.0, damping=0.0, soften=0.1),
     "velocity_cap": dict(onset=0.7, weight=10.0, gain=20.0),
     "damping": dict(w=0.05, eta=2.0),
+    # The barrier on sphere-to-obstacle distances: it matters within ~5 cm and is silent beyond the influence.
+    "obstacles": dict(length_scale=0.05, weight=1.0, epsilon=0.2, gain=50.0, damping=0.0, soften=0.1),
 }
+
+# m: how far from an obstacle a collision sphere's pair becomes active (the avoidance leaf's range).
+OBSTACLE_INFLUENCE = {"rmpflow": 0.3, "lula": 0.5}
 
 
 def _defaults(cls) -> dict:
@@ -73,6 +79,7 @@ LULA_DEFAULTS = {
         ("joint_limits", leaves.lula.JointLimits),
         ("velocity_cap", leaves.lula.VelocityCap),
         ("damping", leaves.lula.Damping),
+        ("obstacles", leaves.lula.CollisionAvoidance),
     )
 }
 
@@ -147,6 +154,7 @@ class ReachTree(Tree):
         self._goal_maps: list[maps.Affine] = []  # every Affine(I, −p_goal) that must follow the position
         self._target = np.zeros(3)
         self._axes: dict[str, np.ndarray] = {}
+        self.world = None  # the World the tree avoids (reach(world=...)), for rollouts' contact checks
 
     # --- the goal -------------------------------------------------------------------------------------
     @property
@@ -253,6 +261,7 @@ def reach(
     damping: bool = True,
     joint_limit_buffer=None,
     params: dict[str, dict] | None = None,
+    influence: float | None = None,
 ) -> ReachTree:
     """The standard arm tree: reach ``target`` with ``frame`` (default ``robot.ee_frame``).
 
@@ -266,9 +275,13 @@ def reach(
     - ``joint_limits``, ``velocity_cap``, ``damping``: False drops that part
     - ``joint_limit_buffer``: rad, scalar or per joint, by which the limits are moved in (default: 0 for
       "rmpflow"; the Franka buffers for "lula" on the Panda, else 0.01)
+    - ``world``: a :class:`~rmptree.World` to avoid: an ``obstacles`` node ``ObstacleDistances(robot, world,
+      influence)`` (the robot's collision spheres to the obstacles, over the pairs within ``influence``)
+      with one elementwise avoidance leaf (``ObstacleAvoidance``, cut off at the influence, or
+      ``lula.CollisionAvoidance``, modulated to zero there); the world may move and change between steps
+    - ``influence``: m, the range of obstacle avoidance (default ``OBSTACLE_INFLUENCE[family]``)
     - ``params``: {part: {leaf argument: value}} overrides of the family's defaults, for the parts
-      "target", "orientation", "posture", "joint_limits", "velocity_cap", "damping"
-    - ``world``: obstacles are not supported yet; anything but None raises NotSupportedError
+      "target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles"
 
     Returns a :class:`ReachTree`.
     """
@@ -276,14 +289,20 @@ def reach(
         raise ParameterError(f"reach needs an rmptree Robot, got {type(robot).__name__}")
     if family not in FAMILIES:
         raise ParameterError(f"reach: family must be one of {FAMILIES}, got {family!r}")
-    if world is not None:
-        raise NotSupportedError("reach(world=...): obstacle avoidance is not available in reach yet")
+    if world is not None and not isinstance(world, World):
+        raise ParameterError(f"reach: world must be an rmptree World, got {type(world).__name__}")
+    if world is not None and robot.spheres is None:
+        raise ParameterError(f"reach(world=...): {robot.name} has no collision spheres (robot.set_spheres)")
     if axis not in ("x", "y", "z"):
         raise ParameterError(f"reach: axis must be 'x', 'y' or 'z', got {axis!r}")
     if params is not None:
         unknown = sorted(set(params) - set(PARTS))
         if unknown:
             raise ParameterError(f"reach: unknown params part(s) {unknown}; the parts are {PARTS}")
+    if world is None and (influence is not None or "obstacles" in (params or {})):
+        raise ParameterError(
+            "reach: influence and params['obstacles'] configure obstacle avoidance: give world="
+        )
     frame = frame or robot.ee_frame
     robot.frame_id(frame)  # an unknown frame raises here, listing the frames that exist
     if target is None:
@@ -379,4 +398,19 @@ def reach(
     if damping:
         kwargs = _merged(defaults, params, "damping")
         add_leaf(tree.root, leaves.lula.Damping(**kwargs) if lula else leaves.Damper(**kwargs), "damping")
+
+    # Obstacles: one node for all sphere-obstacle pairs within reach, one elementwise leaf on it.
+    if world is not None:
+        reach_m = OBSTACLE_INFLUENCE[family] if influence is None else positive(influence, "reach influence")
+        node = tree.root.add(maps.ObstacleDistances(robot, world, influence=reach_m), "obstacles")
+        tree.nodes_by_name["obstacles"] = node
+        kwargs = _merged(defaults, params, "obstacles")
+        if lula:
+            if "modulation_radius" not in (params or {}).get("obstacles", {}):
+                kwargs["modulation_radius"] = reach_m
+            leaf = leaves.lula.CollisionAvoidance(**kwargs)
+        else:
+            leaf = leaves.ObstacleAvoidance(cutoff=reach_m, **kwargs)
+        add_leaf(node, leaf, "obstacles")
+        tree.world = world
     return tree

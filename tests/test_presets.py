@@ -180,10 +180,12 @@ def test_integration_hint_per_family(panda):
 
 
 def test_reach_refuses_what_it_cannot_do(panda):
-    with pytest.raises(presets.NotSupportedError):
+    with pytest.raises(ParameterError):
         presets.reach(panda, [0.5, 0, 0.4], world=object())
-    with pytest.raises(NotImplementedError):  # the same error, as the builtin it also is
-        presets.reach(panda, [0.5, 0, 0.4], world=object())
+    with pytest.raises(ParameterError):  # this fixture's Panda was loaded without its spheres
+        presets.reach(panda, [0.5, 0, 0.4], world=rt.World())
+    with pytest.raises(ParameterError):
+        presets.reach(panda, [0.5, 0, 0.4], influence=0.3, params={"obstacles": {"gain": -1.0}})
     with pytest.raises(ParameterError):
         presets.reach(panda, [0.5, 0, 0.4], family="fabrics")
     with pytest.raises(ParameterError):

@@ -7,6 +7,7 @@ Two arm families: the RMPflow leaves (``GoalAttractor`` and ``arm``'s ``PostureT
 
 from . import lula
 from .arm import AxisTarget, JointLimitAvoidance, PostureTarget, VelocityCap
+from .avoidance import ObstacleAvoidance
 from .base import Leaf
 from .generic import Function, Quadratic
 from .rmpflow import CollisionAvoidance, Damper, GoalAttractor
@@ -22,5 +23,6 @@ __all__ = [
     "JointLimitAvoidance",
     "VelocityCap",
     "AxisTarget",
+    "ObstacleAvoidance",
     "lula",
 ]

@@ -14,6 +14,7 @@ the formulas are rmptree's reading of the public descriptions and reimplementati
     lula.JointLimits      joint_limit_rmp       on JointLimitGaps(robot, buffer=joint_limit_buffers)
     lula.VelocityCap      joint_velocity_cap_rmp on the root
     lula.Damping          damping_rmp           on the root
+    lula.CollisionAvoidance collision_rmp       on ObstacleDistances (or any distances, m)
 """
 
 from __future__ import annotations
@@ -395,3 +396,80 @@ class Damping(_Acceleration):
         if M is None:
             M = self._M[n] = (self.metric_scalar + self.inertia) * np.eye(n)
         return M, (-self.metric_scalar * self.kd) * xd
+
+
+class CollisionAvoidance(_Acceleration):
+    """``collision_rmp``: pushes distances x (m, e.g. ``ObstacleDistances``) away from zero; elementwise with a
+    diagonal metric, so one leaf serves every active pair. With x⁺ = max(x, 0):
+
+    - a = κ_r·exp(−½(x⁺/σ_r)²) + κ_d·exp(−½(x⁺/σ_d)²)·max(0, −ẋ): a short-range push, and a damper that
+      only brakes an approach
+    - metric m = μ·(1 − x⁺/r)²₊ / (x⁺/σ_m + ε_m) · (1 − sigmoid(ẋ/ℓ_v)): it grows as 1/x near the obstacle,
+      vanishes at the modulation radius r (beyond it the pair is silent) and while moving away; f = m·a
+
+    Arguments (YAML key, Franka value, unit): ``repulsion_gain`` repulsion_gain 800 [m/s²],
+    ``repulsion_length`` repulsion_std_dev 0.01 [m], ``damping_gain`` damping_gain 50 [1/s],
+    ``damping_length`` damping_std_dev 0.04 [m], ``velocity_gate_length``
+    damping_velocity_gate_length_scale 0.01 [m/s], ``modulation_radius`` metric_modulation_radius 0.5 [m],
+    ``metric`` metric_scalar 10000, ``exploder_length`` metric_exploder_std_dev 0.02 [m], ``exploder_eps``
+    metric_exploder_eps 0.001. ``presets.reach`` sets the modulation radius to its obstacle influence, so no
+    pair is cut off while its metric is non-zero.
+    The YAML's damping_robustness_eps has no counterpart in this form.
+    """
+
+    def __init__(
+        self,
+        repulsion_gain=800.0,
+        repulsion_length=0.01,
+        damping_gain=50.0,
+        damping_length=0.04,
+        velocity_gate_length=0.01,
+        modulation_radius=0.5,
+        metric=10000.0,
+        exploder_length=0.02,
+        exploder_eps=0.001,
+        name=None,
+    ):
+        self.repulsion_gain = _nonneg(repulsion_gain, "lula.CollisionAvoidance.repulsion_gain")
+        self.repulsion_length = positive(repulsion_length, "lula.CollisionAvoidance.repulsion_length")
+        self.damping_gain = _nonneg(damping_gain, "lula.CollisionAvoidance.damping_gain")
+        self.damping_length = positive(damping_length, "lula.CollisionAvoidance.damping_length")
+        self.velocity_gate_length = positive(
+            velocity_gate_length, "lula.CollisionAvoidance.velocity_gate_length"
+        )
+        self.modulation_radius = positive(modulation_radius, "lula.CollisionAvoidance.modulation_radius")
+        self.metric_scalar = _nonneg(metric, "lula.CollisionAvoidance.metric")
+        self.exploder_length = positive(exploder_length, "lula.CollisionAvoidance.exploder_length")
+        self.exploder_eps = positive(exploder_eps, "lula.CollisionAvoidance.exploder_eps")
+        self.name = name
+
+    def _params(self):
+        return dict(
+            repulsion_gain=self.repulsion_gain,
+            repulsion_length=self.repulsion_length,
+            damping_gain=self.damping_gain,
+            damping_length=self.damping_length,
+            velocity_gate_length=self.velocity_gate_length,
+            modulation_radius=self.modulation_radius,
+            metric=self.metric_scalar,
+            exploder_length=self.exploder_length,
+            exploder_eps=self.exploder_eps,
+        )
+
+    def evaluate(self, x, xd):
+        xp = np.maximum(x, 0.0)
+        zr, zd = xp / self.repulsion_length, xp / self.damping_length
+        closing = np.maximum(-xd, 0.0)
+        a = (
+            self.repulsion_gain * np.exp(-0.5 * zr * zr)
+            + self.damping_gain * np.exp(-0.5 * zd * zd) * closing
+        )
+        fade = np.maximum(1.0 - xp / self.modulation_radius, 0.0)
+        m = (
+            self.metric_scalar
+            * fade
+            * fade
+            / (xp / self.exploder_length + self.exploder_eps)
+            * _sigmoid_neg(xd / self.velocity_gate_length)
+        )
+        return m, m * a  # the diagonal

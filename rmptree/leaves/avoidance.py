@@ -1,0 +1,130 @@
+"""Obstacle avoidance in the RMPflow family: a geometric barrier on distances, with a finite range."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validate import positive
+from ..errors import ParameterError
+from .base import Leaf
+
+
+class ObstacleAvoidance(Leaf):
+    """Keeps distances x (m) positive, e.g. ``ObstacleDistances`` (sphere surface to obstacle) or
+    ``SelfDistances``: a barrier elementwise on the node (a diagonal metric, so one leaf serves all active
+    pairs), acting mostly while a distance closes, and silent beyond its ``cutoff``.
+
+    RMPflow's collision form (Cheng et al. 2018, appendix D) with a length scale, a softened wall and a window
+    that takes it smoothly to zero at the cutoff r_c (so a pair entering or leaving the active set changes
+    nothing abruptly). With s = x⁺/ℓ and h(x) = (1 − x/r_c)² for x < r_c (0 beyond):
+
+    - position weight w(x) = μ·h(x)/(s + δ)⁴, continued linearly below x = 0 (past contact: finite, pushing)
+    - velocity gate u(ẋ) = ε + min(0, ẋ)², g = w·u (ẋ in m/s)
+    - metric m = g + ½ẋ·∂g/∂ẋ = w·(ε + 2·min(0, ẋ)²)
+    - potential Φ = ¼κℓ²ε·w, so at rest near the wall the leaf alone asks for ẍ ≈ κℓ/(s + δ)
+    - curvature ξ = ½ẋ²·u·w'(x): it brakes an approach; damping Bẋ = η·g·ẋ
+    - force f = −∇Φ − ξ − Bẋ
+
+    A geometric dynamical system: undriven, it never adds energy. Units: ``length_scale`` ℓ [m] (where the
+    barrier starts to matter), ``cutoff`` r_c [m] (set it to the map's influence radius), ``gain`` κ [1/s²],
+    ``damping`` η [1/s], ``epsilon`` ε [m²/s²] (the metric at rest), ``weight`` μ and ``soften`` δ
+    dimensionless (μ/δ⁴ is the metric at contact). Defaults: length_scale 0.05, cutoff 0.3, weight 1,
+    epsilon 0.2, gain 50, damping 0, soften 0.1.
+    """
+
+    def __init__(
+        self,
+        length_scale=0.05,
+        cutoff=0.3,
+        weight=1.0,
+        epsilon=0.2,
+        gain=50.0,
+        damping=0.0,
+        soften=0.1,
+        name=None,
+    ):
+        self.length_scale = positive(length_scale, "ObstacleAvoidance.length_scale")
+        self.cutoff = positive(cutoff, "ObstacleAvoidance.cutoff")
+        if self.cutoff <= self.length_scale:
+            raise ParameterError(
+                f"ObstacleAvoidance: cutoff ({cutoff}) must exceed length_scale ({length_scale})"
+            )
+        self.weight = positive(weight, "ObstacleAvoidance.weight")
+        self.epsilon = positive(epsilon, "ObstacleAvoidance.epsilon")
+        self.gain = positive(gain, "ObstacleAvoidance.gain", allow_zero=True)
+        self.damping = positive(damping, "ObstacleAvoidance.damping", allow_zero=True)
+        self.soften = positive(soften, "ObstacleAvoidance.soften")
+        self.name = name
+
+    def _params(self):
+        return dict(
+            length_scale=self.length_scale,
+            cutoff=self.cutoff,
+            weight=self.weight,
+            epsilon=self.epsilon,
+            gain=self.gain,
+            damping=self.damping,
+            soften=self.soften,
+        )
+
+    def _weights(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(w, ∂w/∂x) elementwise; below 0, w continues along its tangent at 0; beyond the cutoff, 0."""
+        ell, rc = self.length_scale, self.cutoff
+        xp = np.clip(x, 0.0, rc)
+        sd = xp * (1.0 / ell) + self.soften
+        sd2 = sd * sd
+        base = self.weight / (sd2 * sd2)  # μ/(s + δ)⁴
+        gap = 1.0 - xp * (1.0 / rc)
+        w = base * gap * gap
+        dw = base * gap * ((-2.0 / rc) - (4.0 / ell) * gap / sd)  # μ[h'/(s+δ)⁴ − 4h/(ℓ(s+δ)⁵)]
+        if x.size and x.min() < 0.0:  # dw is the slope at 0 there
+            w = np.where(x < 0.0, w + dw * x, w)
+        return w, dw
+
+    def _phi_scale(self) -> float:
+        """¼κℓ²ε: Φ = this·w."""
+        return 0.25 * self.gain * self.epsilon * self.length_scale**2
+
+    def evaluate(self, x, xd):
+        w, dw = self._weights(x)
+        approach = np.minimum(xd, 0.0)
+        a2 = approach * approach
+        u = self.epsilon + a2
+        m = w * (u + a2)
+        f = -(self._phi_scale() + 0.5 * xd * xd * u) * dw
+        if self.damping:
+            f = f - self.damping * w * u * xd
+        return m, f  # the diagonal
+
+    def evaluate_first_order(self, x):
+        w, dw = self._weights(np.asarray(x, dtype=float))
+        return self.epsilon * w, self._phi_scale() * dw
+
+    def gradient(self, x):
+        return self.evaluate_first_order(x)[1]
+
+    def potential(self, x) -> float:
+        w, _ = self._weights(np.asarray(x, dtype=float))
+        return float(np.sum(self._phi_scale() * w))
+
+    def batch_key(self):
+        return ("ObstacleAvoidance", *self._params().values())
+
+    @classmethod
+    def batched(cls, leaves):
+        return _Elementwise(leaves[0])
+
+
+class _Elementwise:
+    """An elementwise leaf on stacked node states (k, m): the same formulas; metrics (k, m, m)."""
+
+    def __init__(self, leaf: Leaf):
+        self.leaf = leaf
+
+    def evaluate(self, X, Xd):
+        m, f = self.leaf.evaluate(X.ravel(), Xd.ravel())
+        return m.reshape(X.shape)[:, :, None] * np.eye(X.shape[1]), f.reshape(X.shape)
+
+    def evaluate_first_order(self, X):
+        m, g = self.leaf.evaluate_first_order(X.ravel())
+        return m.reshape(X.shape)[:, :, None] * np.eye(X.shape[1]), g.reshape(X.shape)

@@ -1,0 +1,100 @@
+"""``presets.reach(robot, target, world=...)``: the Panda reaches goals among obstacles, both leaf families,
+without its collision spheres touching them; the tree's obstacle node and leaf; a world changed between
+steps is followed."""
+
+import numpy as np
+import pytest
+
+import rmptree as rt
+from rmptree import presets
+from rmptree.world import Box, Capsule, Sphere, World
+
+DT = 1 / 80  # s, RMP2's control period
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return rt.robots.load("panda")
+
+
+# Goals with an obstacle near the straight path of the hand, in front of the Panda at q0.
+SCENES = [
+    ([0.55, 0.1, 0.3], [Sphere([0.45, 0.0, 0.45], 0.08)]),
+    ([0.3, 0.4, 0.3], [Sphere([0.4, 0.2, 0.4], 0.1), Sphere([0.4, -0.2, 0.4], 0.1)]),
+    (
+        [0.35, -0.45, 0.45],
+        [Box([0.4, -0.2, 0.55], [0.15, 0.1, 0.1]), Capsule([0.6, 0.2, 0.2], [0.6, -0.3, 0.2], 0.05)],
+    ),
+]
+
+
+def clearance_run(tree, robot, seconds):
+    node = tree.nodes_by_name["obstacles"]
+    closest = [np.inf]
+
+    def on_step(k, t, q, qd, res):
+        d = node.map.evaluate(q, qd)[0]
+        closest.append(d.min() if d.size else np.inf)
+
+    def reached(t, q, qd, res):
+        return "reached" if tree.errors(q)[0] < 0.01 else None
+
+    traj = rt.rollout(tree, robot.q0, dt=DT, steps=round(seconds / DT), on_step=on_step, stop=reached)
+    return traj, min(closest)
+
+
+@pytest.mark.parametrize("family", ["rmpflow", "lula"])
+@pytest.mark.parametrize("scene", range(len(SCENES)))
+def test_reach_among_obstacles_without_touching(panda, family, scene):
+    goal, obstacles = SCENES[scene]
+    world = World(obstacles)
+    tree = presets.reach(panda, goal, world=world, family=family)
+    traj, closest = clearance_run(tree, panda, seconds=12.0)
+    assert traj.stopped == "reached", f"{family} stopped {tree.errors(traj.q[-1])[0]:.3f} m short"
+    assert closest > 0.0  # no collision sphere ever touched an obstacle
+
+
+def test_without_the_world_the_same_reach_touches(panda):
+    """The scene is a real test of avoidance: without it, the hand's spheres go through the ball."""
+    goal, obstacles = SCENES[0]
+    world = World(obstacles)
+    blind = presets.reach(panda, goal)
+    watch = rt.maps.ObstacleDistances(panda, world, influence=0.3)
+    closest = np.inf
+    traj = rt.rollout(blind, panda.q0, dt=DT, steps=400)
+    for q in traj.q:
+        d = watch.evaluate(q, np.zeros(7))[0]
+        closest = min(closest, d.min() if d.size else np.inf)
+    assert closest < 0.0
+
+
+@pytest.mark.parametrize("family", ["rmpflow", "lula"])
+def test_the_obstacle_node_and_leaf(panda, family):
+    world = World([Sphere([0.5, 0.0, 0.5], 0.1)])
+    tree = presets.reach(panda, [0.5, 0.2, 0.3], world=world, family=family, influence=0.25)
+    node = tree.nodes_by_name["obstacles"]
+    assert isinstance(node.map, rt.maps.ObstacleDistances) and node.map.influence == 0.25
+    leaf = tree.leaves_by_name["obstacles"]
+    if family == "rmpflow":
+        assert isinstance(leaf, rt.leaves.ObstacleAvoidance) and leaf.cutoff == 0.25
+    else:
+        assert isinstance(leaf, rt.leaves.lula.CollisionAvoidance) and leaf.modulation_radius == 0.25
+    assert tree.world is world and "obstacles" in str(tree)
+    tuned = presets.reach(panda, [0.5, 0.2, 0.3], world=world, params={"obstacles": {"gain": 7.0}})
+    assert tuned.leaves_by_name["obstacles"].gain == 7.0
+
+
+def test_a_world_changed_between_steps_is_followed(panda):
+    """An obstacle moved into the arm's way (as by a perception loop) is felt at the next resolve; one
+    removed stops pushing."""
+    world = World()
+    tree = presets.reach(panda, world=world)  # hold still at q0
+    q, qd = panda.q0, np.zeros(7)
+    free = tree.resolve(q, qd).qdd  # the joint-limit leaf's small push at q0
+    hand = panda.frame_pose(panda.ee_frame, q)[:3, 3]
+    world.add(Sphere(hand + [0.0, 0.0, 0.12], 0.05, name="drop"))  # just above the hand
+    qdd = tree.resolve(q, qd).qdd - free
+    J = rt.maps.FramePosition(panda, panda.ee_frame).evaluate(q, qd)[1]
+    assert (J @ qdd)[2] < 0.0  # the hand is pushed down, away from the ball
+    world.remove("drop")
+    np.testing.assert_allclose(tree.resolve(q, qd).qdd, free, atol=1e-12)
