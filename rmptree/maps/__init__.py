@@ -5,6 +5,7 @@ from .distance import Distance
 from .generic import Affine, Compose, Function, Identity, Select, Stack
 from .kinematics import FrameAxis, FramePose, FramePosition, JointLimitGaps, LinkSpheres
 from .obstacles import ObstacleDistances
+from .self_collision import SelfDistances
 
 __all__ = [
     "Map",
@@ -22,4 +23,5 @@ __all__ = [
     "LinkSpheres",
     "JointLimitGaps",
     "ObstacleDistances",
+    "SelfDistances",
 ]
