@@ -13,6 +13,7 @@ from .record import Recorder
 from .results import LeafTerm, NaturalGradient, Resolved
 from .robot import Robot
 from .rollout import Descent, Limits, Trajectory, descend, rollout
+from .targets import TargetResult, TargetSequence
 from .tree import Node, Tree, TreeError
 from .world import World
 
@@ -44,4 +45,6 @@ __all__ = [
     "Resolved",
     "NaturalGradient",
     "LeafTerm",
+    "TargetSequence",
+    "TargetResult",
 ]

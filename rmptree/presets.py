@@ -38,7 +38,16 @@ from .tree import Tree
 from .world import World
 
 FAMILIES = ("rmpflow", "lula")
-PARTS = ("target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles")
+PARTS = (
+    "target",
+    "orientation",
+    "posture",
+    "joint_limits",
+    "velocity_cap",
+    "damping",
+    "obstacles",
+    "self_collision",
+)
 
 # The RMPflow family's defaults for an arm of about a metre, tuned on the Panda: random targets across its
 # workspace are reached within 1 cm in 1-4 s of simulated time, joint speeds stay below the URDF limits.
@@ -58,6 +67,8 @@ RMPFLOW_DEFAULTS = {
 
 # m: how far from an obstacle a collision sphere's pair becomes active (the avoidance leaf's range).
 OBSTACLE_INFLUENCE = {"rmpflow": 0.3, "lula": 0.5}
+# m: the same for pairs of the robot's own spheres (reach(self_collision=True)); shorter, as links pass close.
+SELF_INFLUENCE = 0.1
 
 
 def _defaults(cls) -> dict:
@@ -262,6 +273,7 @@ def reach(
     joint_limit_buffer=None,
     params: dict[str, dict] | None = None,
     influence: float | None = None,
+    self_collision: bool = False,
 ) -> ReachTree:
     """The standard arm tree: reach ``target`` with ``frame`` (default ``robot.ee_frame``).
 
@@ -280,8 +292,13 @@ def reach(
       with one elementwise avoidance leaf (``ObstacleAvoidance``, cut off at the influence, or
       ``lula.CollisionAvoidance``, modulated to zero there); the world may move and change between steps
     - ``influence``: m, the range of obstacle avoidance (default ``OBSTACLE_INFLUENCE[family]``)
+    - ``self_collision``: True adds a ``self_collision`` node, ``SelfDistances(robot, influence=SELF_INFLUENCE)``
+      (pairs of spheres on links that can touch: not adjacent, not disabled by the robot's SRDF), with the
+      family's avoidance leaf; off by default (the posture leaf keeps an arm unfolded, and it costs ~60 µs
+      per resolve on the Panda)
     - ``params``: {part: {leaf argument: value}} overrides of the family's defaults, for the parts
-      "target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles"
+      "target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles",
+      "self_collision" (the obstacles' leaf arguments, for the self-collision leaf)
 
     Returns a :class:`ReachTree`.
     """
@@ -291,8 +308,10 @@ def reach(
         raise ParameterError(f"reach: family must be one of {FAMILIES}, got {family!r}")
     if world is not None and not isinstance(world, World):
         raise ParameterError(f"reach: world must be an rmptree World, got {type(world).__name__}")
-    if world is not None and robot.spheres is None:
-        raise ParameterError(f"reach(world=...): {robot.name} has no collision spheres (robot.set_spheres)")
+    if (world is not None or self_collision) and robot.spheres is None:
+        raise ParameterError(
+            f"reach(world=..., self_collision=...): {robot.name} has no collision spheres (robot.set_spheres)"
+        )
     if axis not in ("x", "y", "z"):
         raise ParameterError(f"reach: axis must be 'x', 'y' or 'z', got {axis!r}")
     if params is not None:
@@ -413,4 +432,18 @@ def reach(
             leaf = leaves.ObstacleAvoidance(cutoff=reach_m, **kwargs)
         add_leaf(node, leaf, "obstacles")
         tree.world = world
+
+    # Self-collision: the robot's own sphere pairs that can touch, one elementwise leaf.
+    if self_collision:
+        node = tree.root.add(maps.SelfDistances(robot, influence=SELF_INFLUENCE), "self_collision")
+        tree.nodes_by_name["self_collision"] = node
+        kwargs = _merged(defaults, params, "obstacles")
+        kwargs.update((params or {}).get("self_collision", {}))
+        if lula:
+            kwargs["modulation_radius"] = min(kwargs.get("modulation_radius", SELF_INFLUENCE), SELF_INFLUENCE)
+            leaf = leaves.lula.CollisionAvoidance(**kwargs)
+        else:
+            kwargs.setdefault("length_scale", 0.05)
+            leaf = leaves.ObstacleAvoidance(cutoff=SELF_INFLUENCE, **kwargs)
+        add_leaf(node, leaf, "self_collision")
     return tree

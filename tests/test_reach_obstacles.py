@@ -98,3 +98,27 @@ def test_a_world_changed_between_steps_is_followed(panda):
     assert (J @ qdd)[2] < 0.0  # the hand is pushed down, away from the ball
     world.remove("drop")
     np.testing.assert_allclose(tree.resolve(q, qd).qdd, free, atol=1e-12)
+
+
+@pytest.mark.parametrize("family", ["rmpflow", "lula"])
+def test_self_collision_part_pushes_folded_links_apart(panda, family):
+    tree = presets.reach(panda, family=family, self_collision=True)
+    node = tree.nodes_by_name["self_collision"]
+    assert isinstance(node.map, rt.maps.SelfDistances)
+    assert isinstance(
+        tree.leaves_by_name["self_collision"],
+        (rt.leaves.ObstacleAvoidance, rt.leaves.lula.CollisionAvoidance),
+    )
+    plain = presets.reach(panda, family=family)
+    q = panda.q0.copy()
+    q[3] = panda.lower[3] + 0.02  # elbow folded: the hand comes close to the upper arm
+    q[5] = 1.2
+    qd = np.zeros(7)
+    d = node.map.evaluate(q, qd)[0]
+    assert d.size and d.min() < 0.05
+    # The self-collision leaf's share of the acceleration opens the closest pair.
+    res, res0 = tree.resolve(q, qd), plain.resolve(q, qd)
+    d_next = node.map.evaluate(q + 1e-3 * (res.qdd - res0.qdd), qd)[0]
+    i = np.argmin(d)
+    assert np.isfinite(res.qdd).all()
+    assert d_next[i] > d[i]
