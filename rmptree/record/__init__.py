@@ -25,6 +25,12 @@ distance of each joint to its nearer limit and how many joints are within a thre
 draws in task space (:meth:`Recorder.log_task_geometry`): each leaf under a frame's position, axis or pose
 gets ``tree/<leaf path>/force`` (an arrow at the frame) and ``tree/<leaf path>/metric`` (an ellipsoid).
 
+Worlds (:meth:`Recorder.log_world`, :meth:`Recorder.log_world_state`, :meth:`Recorder.world_logger`):
+``world/<obstacle>`` each obstacle's shape and pose (moving ones at every recorded step, removed ones cleared),
+``world/robot/spheres`` coloured by clearance (:meth:`Recorder.log_clearance`: red touching, green from 0.15 m),
+``tree/<leaf path>/force`` the pushing forces of the leaves on ObstacleDistances nodes as arrows at the spheres
+(:meth:`Recorder.log_avoidance`); their weights join the others (0 while no pair is active).
+
 What changes every recorded step is buffered and sent as columns (``send_columns``), not logged call by call:
 a ``log`` call costs 25-50 µs, a buffered row ~1 µs; eigendecompositions, quaternions and poses are computed
 when the rows are sent, batched over the frames. Record at a display rate (:func:`display_every`: ~30 frames
@@ -33,8 +39,9 @@ close, when the columns are sent and the file written.
 
 The package: :mod:`.recorder` (the Recorder: stream, timelines, steps, scalars), :mod:`.columns` (buffers sent
 as columns), :mod:`.drawing` (points, lines, ellipses, leaf geometry, layout), :mod:`.robot` (robots and
-targets), :mod:`.task` (a robot's tree in task space), :mod:`.meshes` (URDF link meshes), :mod:`.geometry`
-(helpers without rerun), :mod:`.files` (where recordings go, how to open them), :mod:`.errors`.
+targets), :mod:`.task` (a robot's tree in task space), :mod:`.world` (obstacles, clearance, avoidance forces),
+:mod:`.meshes` (URDF link meshes), :mod:`.geometry` (helpers without rerun), :mod:`.files` (where recordings go,
+how to open them), :mod:`.errors`.
 """
 
 from .drawing import DrawingMixin
@@ -48,8 +55,10 @@ from .meshes import LinkMesh, link_meshes
 from .recorder import DISPLAY_FPS, Recorder, display_every
 from .robot import RobotMixin
 from .task import TaskGeometryMixin
+from .world import CLEARANCE_SCALE, WorldMixin, clearance_colors
 
 __all__ = [
+    "CLEARANCE_SCALE",
     "DISPLAY_FPS",
     "PALETTE",
     "DrawingMixin",
@@ -58,7 +67,9 @@ __all__ = [
     "RecorderError",
     "RobotMixin",
     "TaskGeometryMixin",
+    "WorldMixin",
     "announce",
+    "clearance_colors",
     "compress",
     "default_log_dir",
     "display_every",

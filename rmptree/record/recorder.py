@@ -19,11 +19,23 @@ from .files import default_log_dir
 from .geometry import PALETTE
 from .robot import RobotMixin, _RobotView
 from .task import TaskGeometryMixin
+from .world import WorldMixin
 
 # The package (rmptree.record), whose batch sizes _SCALAR_BATCH and _BLOCK_BATCH are read when used.
 _package = sys.modules[__name__.rpartition(".")[0]]
 
 DISPLAY_FPS = 30.0  # frames per simulated second that recordings aim for (the viewer plays ~60)
+
+
+def _varying_weight(M: np.ndarray) -> float:
+    """The weight (largest eigenvalue) of a metric whose size varies: the largest diagonal entry of a diagonal
+    metric (an elementwise leaf's, e.g. CollisionAvoidance over the active pairs), 0 with no coordinate."""
+    if M.size == 0:
+        return 0.0
+    d = M.diagonal()
+    if np.count_nonzero(M) > np.count_nonzero(d):
+        return float(np.linalg.eigvalsh(M)[-1])
+    return float(d.max())
 
 
 def display_every(dt: float, fps: float = DISPLAY_FPS) -> int:
@@ -34,7 +46,7 @@ def display_every(dt: float, fps: float = DISPLAY_FPS) -> int:
     return max(1, round(1.0 / (fps * dt)))
 
 
-class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin):
+class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
     """Record a run to a Rerun ``.rrd`` file.
 
     ``path``: the file (default ``default_log_dir() / f"{app_id}.rrd"``); its folder is created.
@@ -89,6 +101,10 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin):
         self._joint_names: list[str] | None = None
         self._tree = None
         self._weights_plan: tuple | None = None
+        self._varying_leaves: set[str] = set()  # leaves whose metric size varies: weights taken per step
+        self._worlds: dict = {}  # path → the world drawn there (WorldMixin)
+        self._obstacle_plan: tuple | None = None  # the tree's ObstacleDistances nodes (WorldMixin)
+        self._covering: dict = {}  # which of them give a robot's clearance (WorldMixin)
         self._task_plan: tuple | None = None
         self._closed = False
         self.steps_logged = 0
@@ -234,24 +250,45 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin):
         if result is not None:
             terms = self._terms(result)
             # The leaves' metrics, copied into one row; their largest eigenvalues are taken, batched, when sent.
-            block = self._weights_block(terms)
-            self._append(block, [np.concatenate([term.metric.ravel() for term in terms])])
+            # A leaf whose metric changes size (on a node of varying dimension) has its weight taken now.
+            block, fixed, varying = self._weights_block(terms)
+            row = [terms[i].metric.ravel() for i in fixed]
+            if varying:
+                row.append(np.array([_varying_weight(terms[i].metric) for i in varying]))
+            self._append(block, [np.concatenate(row)])
         self.steps_logged += 1
         if extra is not None:
             extra(k, t, q, qd, result)
 
-    def _weights_block(self, terms) -> _Block:
-        """The block of the leaves' weights for this tree's leaves (one per leaf-path list). At send time the
-        leaves are grouped by metric size, so one batched eigvalsh per group gives every frame's weights."""
+    def _weights_block(self, terms) -> tuple[_Block, list[int], list[int]]:
+        """The block of the leaves' weights for this tree's leaves (one per leaf-path list), with the leaves whose
+        metrics go into the row (``fixed``) and those whose weight does (``varying``: on a node of varying
+        dimension, such as ObstacleDistances, or seen to change size). At send time the fixed leaves are grouped
+        by metric size, so one batched eigvalsh per group gives every frame's weights."""
         paths = self._paths
-        if self._weights_plan is not None and self._weights_plan[0] == paths:
-            return self._weights_plan[1]
-        groups: dict[int, list[int]] = {}  # metric size m → leaves
-        starts, start = [], 0
+        plan = self._weights_plan
+        if plan is not None and plan[0] == paths:
+            block, fixed, varying, sizes = plan[1:]
+            if all(terms[i].metric.shape[0] == m for i, m in zip(fixed, sizes)):
+                return block, fixed, varying
+            # A metric changed size: send the rows buffered so far, and take that leaf's weight at each step.
+            block.flush(self._rr)
+            changed = (terms[i].path for i, m in zip(fixed, sizes) if terms[i].metric.shape[0] != m)
+            self._varying_leaves.update(changed)
+        varies = set(self._varying_leaves)
+        if self._tree is not None:
+            varies |= {node.path for node in self._tree.nodes() if node.dim is None}
+        fixed, varying = [], []
         for i, term in enumerate(terms):
-            m = int(np.shape(term.metric)[0])
+            node = term.path.rpartition("/")[0]
+            (varying if term.path in varies or node in varies or term.metric.size == 0 else fixed).append(i)
+        sizes = {i: int(np.shape(terms[i].metric)[0]) for i in fixed}
+        groups: dict[int, list[int]] = {}  # metric size m → leaves
+        starts, start = {}, 0
+        for i in fixed:
+            m = sizes[i]
             groups.setdefault(m, []).append(i)
-            starts.append(start)
+            starts[i] = start
             start += m * m
         entities = {i: "/".join(["tree", *term.path.split("/"), "weight"]) for i, term in enumerate(terms)}
         rr = self._rr
@@ -260,7 +297,8 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin):
             self._style(entities[i], rr.SeriesLines(names=[term.path], colors=[PALETTE[i % len(PALETTE)]]))
 
         def send(_, indexes, items):
-            A = np.stack(items)  # (frames, Σ m²): every leaf's metric, row by row
+            # (frames, Σ m² + varying): every fixed leaf's metric, row by row, then the varying leaves' weights
+            A = np.stack(items)
             for m, idx in groups.items():
                 stacked = np.stack(
                     [A[:, starts[i] : starts[i] + m * m].reshape(-1, m, m) for i in idx], axis=1
@@ -271,10 +309,13 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin):
                 for j, i in enumerate(idx):
                     columns = rr.Scalars.columns(scalars=np.ascontiguousarray(lam[:, j]))
                     self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
+            for j, i in enumerate(varying):
+                columns = rr.Scalars.columns(scalars=np.ascontiguousarray(A[:, start + j]))
+                self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
 
-        block = self._blocks[("weights", paths)] = _Block([0], send)
-        self._weights_plan = (paths, block)
-        return block
+        block = self._blocks[("weights", paths, tuple(varying))] = _Block([0], send)
+        self._weights_plan = (paths, block, fixed, varying, [sizes[i] for i in fixed])
+        return block, fixed, varying
 
     def _append(self, block: _Block, items) -> None:
         block.append(self.step, self.time, items)

@@ -28,6 +28,7 @@ class _RobotView:
     spheres: tuple | None  # (joints (N,), offsets in the joint frames (N, 3), radii (N,)), or None
     limit_threshold: float
     limits_entity: str  # robot/limits for the robot at world/robot, robot/<name>/limits for one at .../<name>
+    spheres_colored: bool = True  # a fixed colour for the spheres (static: per-step colours would not show)
 
 
 class RobotMixin:
@@ -49,7 +50,8 @@ class RobotMixin:
         """Draw a robot once, statically: each link's mesh from the URDF (:func:`link_meshes`: visual, or
         collision when ``collision`` or when the link has no visual) at ``<path>/<link>/visual`` in the link's
         frame, the end-effector frame's axes (``axis_length`` m), and the style of its collision spheres.
-        ``color`` (RGB or RGBA) overrides the URDF's colours.
+        ``color`` (RGB or RGBA) overrides the URDF's colours. ``sphere_color=None`` leaves the spheres' colour
+        to per-step data (:meth:`log_clearance` colours them by their distance to the world).
 
         Then call :meth:`log_robot_state` at every recorded step to move the links. Joint series
         (``state/q``) take the robot's joint names. ``limit_threshold`` (rad or m): a joint closer than this
@@ -92,7 +94,7 @@ class RobotMixin:
                 f"{path}/spheres",
                 rr.Ellipsoids3D.from_fields(
                     half_sizes=np.repeat(radii[:, None], 3, axis=1),
-                    colors=[_rgba(sphere_color)],
+                    colors=None if sphere_color is None else [_rgba(sphere_color)],
                     fill_mode="majorwireframe",
                     line_radii=0.0008,
                 ),
@@ -107,6 +109,7 @@ class RobotMixin:
             sphere_set,
             float(limit_threshold),
             "robot/limits" if path == "world/robot" else f"robot/{path.split('/')[-1]}/limits",
+            sphere_color is not None,
         )
         self._robots[path] = view
         self._joint_names = list(robot.joint_names)
