@@ -8,6 +8,7 @@ acceleration (``Tree.resolve``).
 
 from . import errors, leaves, linalg, maps, presets, robots, surfaces, world
 from .check import MapCheck, check_map
+from .contact import Contact, ContactChecker, ContactReport
 from .errors import RmpTreeError
 from .record import Recorder
 from .results import LeafTerm, NaturalGradient, Resolved
@@ -42,6 +43,9 @@ __all__ = [
     "Trajectory",
     "Limits",
     "Descent",
+    "ContactChecker",
+    "ContactReport",
+    "Contact",
     "Resolved",
     "NaturalGradient",
     "LeafTerm",

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import positive
+from .contact import Contact, ContactChecker
 from .errors import NoPotentialError, ParameterError, RmpTreeError
 
 _METHODS = ("euler", "rk4")
@@ -38,6 +39,11 @@ class Trajectory:
     With limits: ``position_limited`` and ``velocity_limited`` (T, n) say which joints the rollout clamped on
     the way into each row (a limit that binds is a limit the tree's leaves did not keep on their own);
     ``clearance`` (T,) is the user's clearance function at each row (NaN without one).
+
+    With a contact check (``rollout(..., contact=...)``): ``contact_clearance`` (T,) [m] the collision meshes'
+    clearance at each row (negative when penetrating), ``min_clearance`` [m] its minimum over the run,
+    ``first_contact`` the first row in contact as a :class:`~rmptree.contact.Contact` (or None), and
+    ``start_in_collision`` whether row 0 was already in contact. Without one, all four are None.
     """
 
     t: np.ndarray
@@ -50,6 +56,10 @@ class Trajectory:
     velocity_limited: np.ndarray | None = None
     clearance: np.ndarray | None = None
     limits: Limits | None = field(default=None, repr=False)
+    contact_clearance: np.ndarray | None = None
+    min_clearance: float | None = None
+    first_contact: Contact | None = None
+    start_in_collision: bool | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -99,6 +109,8 @@ def rollout(
     on_step: Callable | None = None,
     limits="auto",
     clearance: Callable | None = None,
+    contact=None,
+    stop_on_contact: bool = False,
 ) -> Trajectory:
     """Integrate q̈ = tree.resolve(q, q̇).qdd from (q0, q̇0) for ``steps`` steps of ``dt`` seconds.
 
@@ -114,6 +126,17 @@ def rollout(
     speeds to their caps; the trajectory reports where they bound. A start outside the position limits raises
     :class:`~rmptree.errors.LimitError`.
 
+    ``contact``: a :class:`~rmptree.contact.ContactChecker`, True (one built from the tree's ``robot`` and
+    ``world`` at each call, ~0.2 s: pass a checker to reuse one), or None. After every recorded step, the
+    robot's collision meshes are checked against the world (see :mod:`rmptree.contact`); the trajectory
+    reports the clearance per row and the first contact. A start in collision is reported
+    (``start_in_collision``, a first contact at t = 0), not raised. ``stop_on_contact`` ends the run at the
+    first row in contact, with ``stopped="contact"``.
+
+    Moving worlds: every World the rollout can see (the tree's ``world``, the ``world`` of the tree's maps
+    such as ``ObstacleDistances``, the contact checker's) is moved to ``world.update(t)`` before each resolve
+    at time t, sub-steps and Runge-Kutta stages included, so obstacles with a ``trajectory`` follow it.
+
     If the tree raises an rmptree error mid-run, the error propagates with the rows computed so far attached
     as ``error.trajectory``.
     """
@@ -128,17 +151,34 @@ def rollout(
     q = tree._state(q0, "q0").copy()
     qd = np.zeros_like(q) if qd0 is None else tree._state(qd0, "qd0").copy()
     box = _limits(tree, limits, q.size)
+    checker = _checker(tree, contact)
+    if stop_on_contact and checker is None:
+        raise ParameterError(
+            "rollout: stop_on_contact=True needs a contact check (contact=True or a ContactChecker)"
+        )
+    if checker is not None and checker.robot.dof != q.size:
+        raise ParameterError(
+            f"rollout: the contact checker's robot has {checker.robot.dof} joints, the tree's root {q.size}"
+        )
+    worlds = _worlds(tree, checker)
     if box is not None:
         _check_start(box, q)
     h = dt / int(substeps)
-    ts, Q, QD, QDD, PL, VL, CL = [], [], [], [], [], [], []
+    ts, Q, QD, QDD, PL, VL, CL, MC = [], [], [], [], [], [], [], []
     singular = 0
     reason = "steps"
     t = 0.0
     hit_p = hit_v = np.zeros(q.size, dtype=bool)
+    first: Contact | None = None
+    start_hit: bool | None = None
+
+    def move(time: float) -> None:
+        for world in worlds:
+            world.update(time)
 
     def result(why):
         n = q.size
+        mc = np.array(MC, dtype=float) if checker is not None else None
         return Trajectory(
             np.array(ts),
             np.array(Q).reshape(-1, n),
@@ -150,17 +190,34 @@ def rollout(
             np.array(VL).reshape(-1, n) if box is not None else None,
             np.array(CL, dtype=float),
             box,
+            mc,
+            (float(mc.min()) if mc.size else None) if mc is not None else None,
+            first,
+            start_hit,
         )
 
     try:
         for k in range(int(steps) + 1):
+            move(t)
             res = tree.resolve(q, qd)
             ts.append(t), Q.append(q.copy()), QD.append(qd.copy()), QDD.append(res.qdd)
             PL.append(hit_p), VL.append(hit_v)
             CL.append(clearance(q) if clearance is not None else math.nan)
             singular += bool(res.singular)
+            touched = False
+            if checker is not None:
+                report = checker.check(q)
+                MC.append(report.clearance)
+                touched = report.in_contact
+                if k == 0:
+                    start_hit = touched
+                if touched and first is None:
+                    first = Contact(t, report.link, report.obstacle, report.depth)
             if on_step is not None:
                 on_step(k, t, q, qd, res)
+            if stop_on_contact and touched:
+                reason = "contact"
+                break
             if stop is not None:
                 why = stop(t, q, qd, res)
                 if why:
@@ -171,7 +228,7 @@ def rollout(
             hit_p = hit_v = np.zeros(q.size, dtype=bool)
             for s in range(int(substeps)):
                 acc = res.qdd if s == 0 else None
-                q, qd = _step(tree, q, qd, h, method, acc)
+                q, qd = _step(tree, q, qd, h, method, acc, t + s * h, move if worlds else None)
                 if box is not None:
                     q, qd, bp, bv = _clamp(box, q, qd)
                     hit_p, hit_v = hit_p | bp, hit_v | bv
@@ -195,6 +252,40 @@ def _limits(tree, limits, n: int) -> Limits | None:
         if np.shape(getattr(box, name)) != (n,):
             raise ParameterError(f"limits.{name} has shape {np.shape(getattr(box, name))}, expected ({n},)")
     return box
+
+
+def _checker(tree, contact) -> ContactChecker | None:
+    if contact is None or contact is False:
+        return None
+    if isinstance(contact, ContactChecker):
+        return contact
+    if contact is not True:
+        raise ParameterError(f"rollout: contact must be a ContactChecker, True or None, got {contact!r}")
+    robot, world = getattr(tree, "robot", None), getattr(tree, "world", None)
+    if robot is None or world is None:
+        missing = "robot" if robot is None else "world"
+        raise ParameterError(
+            f"rollout(contact=True) builds the check from the tree's robot and world, but the tree has no "
+            f"{missing} (build it with a world, e.g. presets.reach(robot, target, world=...), or pass a "
+            "ContactChecker)"
+        )
+    return ContactChecker(robot, world)
+
+
+def _worlds(tree, checker) -> list:
+    """The distinct Worlds a rollout moves with time: the tree's, its maps', the contact checker's."""
+    from .world import World
+
+    found = [getattr(tree, "world", None)]
+    if hasattr(tree, "nodes"):
+        found += [getattr(node.map, "world", None) for node in tree.nodes()]
+    if checker is not None:
+        found.append(checker.world)
+    out = []
+    for world in found:
+        if isinstance(world, World) and not any(world is w for w in out):
+            out.append(world)
+    return out
 
 
 def _check_start(box: Limits, q: np.ndarray) -> None:
@@ -224,7 +315,10 @@ def _clamp(box: Limits, q, qd):
     return q, qd, bound_p, bound_v
 
 
-def _step(tree, q, qd, h, method, acc=None):
+def _step(tree, q, qd, h, method, acc=None, t: float = 0.0, move: Callable | None = None):
+    """One integration step of h from time t; ``move(time)`` (if given) moves the worlds before each resolve."""
+    if acc is None and move is not None:
+        move(t)
     if method == "euler":
         qdd = tree.resolve(q, qd).qdd if acc is None else acc
         qd = qd + h * qdd
@@ -232,10 +326,14 @@ def _step(tree, q, qd, h, method, acc=None):
     a1 = tree.resolve(q, qd).qdd if acc is None else acc
     v1 = qd
     v2 = qd + 0.5 * h * a1
+    if move is not None:
+        move(t + 0.5 * h)
     a2 = tree.resolve(q + 0.5 * h * v1, v2).qdd
     v3 = qd + 0.5 * h * a2
     a3 = tree.resolve(q + 0.5 * h * v2, v3).qdd
     v4 = qd + h * a3
+    if move is not None:
+        move(t + h)
     a4 = tree.resolve(q + h * v3, v4).qdd
     return q + h / 6 * (v1 + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
 

@@ -120,3 +120,42 @@ def test_descend_metric_norm_makes_steps_independent_of_the_root_scale():
     assert np.isnan(a.potential).all()  # a gradient-only leaf: no potential to record, no error
     c = tree_for(3.0).descend([0.0, 0.0], step=0.05, max_steps=30)
     assert np.abs(a.q[-1] - 3.0 * c.q[-1]).max() > 0.1
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4"])
+def test_rollout_moves_the_world_of_the_trees_maps_before_each_resolve(method):
+    from rmptree._tiny import tiny_robot
+    from rmptree.world import Sphere
+
+    robot = tiny_robot()
+    asked = []
+
+    def path(t):
+        asked.append(t)
+        return np.array([1.0 + t, 0.0, 0.5]), np.array([1.0, 0.0, 0.0])
+
+    world = rt.World([Sphere([1.0, 0.0, 0.5], 0.05, name="ball", trajectory=path)])
+    tree = rt.Tree(robot.dof)
+    tree.root.add(rt.maps.ObstacleDistances(robot, world, influence=2.0)).add(rt.leaves.CollisionAvoidance())
+    tree.root.add(rt.leaves.Damper(w=1.0))
+    seen = []
+
+    def on_step(k, t, q, qd, res):
+        seen.append(world["ball"].position[0] - 1.0)
+
+    traj = rt.rollout(tree, robot.q0, dt=0.1, steps=3, method=method, substeps=2, on_step=on_step)
+    np.testing.assert_allclose(seen, traj.t, atol=1e-12)  # each row resolved in the world of its time
+    # every sub-step (and Runge-Kutta stage) in the world of its own time
+    stages = [0.0, 0.05] if method == "euler" else [0.0, 0.025, 0.05, 0.075]
+    expected = sorted({round(k * 0.1 + s, 9) for k in range(4) for s in stages if k * 0.1 + s <= 0.3 + 1e-9})
+    assert sorted({round(t, 9) for t in asked}) == expected
+    assert traj.contact_clearance is None and traj.first_contact is None and traj.start_in_collision is None
+
+
+def test_rollout_contact_needs_a_checker_or_a_world():
+    with pytest.raises(ParameterError, match="ContactChecker"):
+        rt.rollout(oscillator(), [1.0], steps=2, contact="yes")
+    with pytest.raises(ParameterError, match="robot"):
+        rt.rollout(oscillator(), [1.0], steps=2, contact=True)
+    with pytest.raises(ParameterError, match="stop_on_contact"):
+        rt.rollout(oscillator(), [1.0], steps=2, stop_on_contact=True)
