@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 _DEMO_FILE = re.compile(r"^(\d+)_(\w+)\.py$")
+DEFAULT_DEMO = "panda-obstacles"  # what ``rmptree demo`` (and ``make demo``) runs without a name
 
 
 def examples_dir() -> Path:
@@ -48,11 +49,12 @@ def _title(path: Path) -> str:
 
 
 def _find(name: str | None, found: dict[str, Path]) -> Path | None:
-    """A demo by name, by file stem (``01_point_obstacles``) or by number (``1``); None for the first."""
+    """A demo by name, by file stem (``01_point_obstacles``) or by number (``1``); None for DEFAULT_DEMO
+    (or the first, when there is no such demo)."""
     if not found:
         return None
     if name is None:
-        return next(iter(found.values()))
+        return found.get(DEFAULT_DEMO, next(iter(found.values())))
     key = name.strip().lower().replace("_", "-").removesuffix(".py")
     if key in found:
         return found[key]
@@ -93,7 +95,7 @@ def _parser() -> argparse.ArgumentParser:
         help="run an example and record it to a Rerun .rrd file",
         description="Run an example script of examples/ and record it (see --list).",
     )
-    demo.add_argument("name", nargs="?", help="the demo to run (default: the first, point-obstacles)")
+    demo.add_argument("name", nargs="?", help=f"the demo to run (default: {DEFAULT_DEMO})")
     demo.add_argument("--list", action="store_true", help="list the demos and exit")
     demo.add_argument("--steps", type=_positive_int, help="cut the run to at most N steps")
     demo.add_argument("--out", type=Path, help="where to write the recording (default: logs/<demo>.rrd)")

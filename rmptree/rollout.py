@@ -64,6 +64,20 @@ class Trajectory:
     def __len__(self) -> int:
         return len(self.t)
 
+    def contact_summary(self) -> str:
+        """One line on the mesh contact check: the minimum clearance and the first contact (or why there is
+        nothing to say)."""
+        if self.min_clearance is None:
+            return "  no contact check (rollout(..., contact=...))"
+        line = f"  mesh clearance: min {100 * self.min_clearance:.1f} cm; "
+        c = self.first_contact
+        if c is None:
+            return line + "no contact"
+        start = " (the start was already in collision)" if self.start_in_collision else ""
+        return (
+            line + f"CONTACT at {c.time:.2f} s: {c.link} / {c.obstacle}, {1000 * c.depth:.1f} mm deep{start}"
+        )
+
     def limit_events(self) -> list[tuple[float, str, str]]:
         """Every (time, joint, "position" or "velocity") where a limit bound."""
         events = []

@@ -50,7 +50,11 @@ class TargetSequence:
 
     @staticmethod
     def _entry(i: int, target) -> tuple:
-        if not isinstance(target, (tuple, list)) or len(target) not in (2, 3) or not isinstance(target[0], str):
+        if (
+            not isinstance(target, (tuple, list))
+            or len(target) not in (2, 3)
+            or not isinstance(target[0], str)
+        ):
             raise ParameterError(
                 f"TargetSequence: target {i} must be (name, position) or (name, position, orientation)"
             )
@@ -99,6 +103,20 @@ class TargetSequence:
             return
         self.started, self.reached_at = t, None
         self._set(self.index)
+
+    def run(self, q0=None, qd0=None, *, dt: float, steps: int, on_step=None, **rollout_args):
+        """``rollout`` the tree from q0 (default the robot's q0) through the targets: ``update`` at every step,
+        then ``on_step`` (e.g. a recorder's logger); stops after the last target or ``steps`` steps. Other
+        keyword arguments go to :func:`~rmptree.rollout` (``contact=``, ``substeps=``, ...)."""
+        from .rollout import rollout
+
+        def step(k, t, q, qd, result):
+            self.update(t, result)
+            if on_step is not None:
+                on_step(k, t, q, qd, result)
+
+        q0 = self.tree.robot.q0 if q0 is None else q0
+        return rollout(self.tree, q0, qd0, dt=dt, steps=steps, on_step=step, stop=self.stop, **rollout_args)
 
     def stop(self, t, q, qd, result):
         """A ``rollout`` stop rule: "done" after the last target."""

@@ -107,7 +107,7 @@ def test_cli_unknown_demo_fails_with_the_list(capsys):
 def test_cli_finds_a_demo_by_number_and_stem():
     found = cli.demos()
     assert cli._find("1", found) == cli._find("01_point_obstacles", found) == found["point-obstacles"]
-    assert cli._find(None, found) == EXAMPLES[0]
+    assert cli._find(None, found) == found[cli.DEFAULT_DEMO]  # the obstacle-avoidance showcase
 
 
 def test_console_script_runs_a_short_demo(tmp_path):
