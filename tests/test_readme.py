@@ -40,3 +40,15 @@ def test_readme_world_example_runs():
     np.testing.assert_allclose(scope["dense"].distance, expected, atol=1e-12)
     near = scope["near"]
     assert set(zip(near.point.tolist(), near.obstacle.tolist())) == {(0, 0), (1, 1)}  # 0.1 m and −0.05 m
+
+
+def test_readme_avoidance_example_runs_without_contact():
+    code = re.findall(r"```python\n(.*?)```", README, re.S)[3]
+    out = io.StringIO()
+    scope: dict = {}
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), scope)
+    traj, tree = scope["traj"], scope["tree"]
+    assert traj.first_contact is None and traj.min_clearance > 0.0
+    assert tree.errors(traj.q[-1])[0] < 0.01  # 2 s is enough to get behind the crate
+    assert "no contact" in out.getvalue()
