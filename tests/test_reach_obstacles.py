@@ -122,3 +122,46 @@ def test_self_collision_part_pushes_folded_links_apart(panda, family):
     i = np.argmin(d)
     assert np.isfinite(res.qdd).all()
     assert d_next[i] > d[i]
+
+
+# --- bad input: reported or refused, never a NaN acceleration ---------------------------------------------
+
+
+def test_a_start_overlapping_an_obstacle_is_reported_and_pushed_out(panda):
+    hand = panda.frame_pose(panda.ee_frame, panda.q0)[:3, 3]
+    world = World([Sphere(hand + [0.0, 0.0, 0.03], 0.04, name="stuck")])  # inside the hand at q0
+    tree = presets.reach(panda, world=world)
+    res = tree.resolve(panda.q0, np.zeros(7))
+    assert np.isfinite(res.qdd).all() and np.linalg.norm(res.qdd) > 0.0
+    traj = rt.rollout(tree, panda.q0, dt=DT, steps=60, contact=True)
+    assert traj.start_in_collision and traj.first_contact.time == 0.0
+    assert traj.first_contact.obstacle == "stuck" and traj.first_contact.depth > 0.0
+    assert np.isfinite(traj.qdd).all()
+    assert traj.contact_clearance[-1] > traj.contact_clearance[0]  # the arm backs out
+    assert "already in collision" in traj.contact_summary()
+
+
+def test_an_invalid_world_mid_rollout_stops_with_a_clear_error_and_keeps_the_rows(panda):
+    def thrown(t):
+        if t > 0.2:
+            return np.array([np.nan, 0.0, 0.5]), np.zeros(3)  # a perception glitch
+        return np.array([0.6, 0.0, 0.6]), np.zeros(3)
+
+    world = World([Sphere([0.6, 0.0, 0.6], 0.05, name="ball", trajectory=thrown)])
+    tree = presets.reach(panda, [0.5, 0.1, 0.3], world=world)
+    with pytest.raises(rt.world.TrajectoryError, match="ball") as caught:
+        rt.rollout(tree, panda.q0, dt=DT, steps=100)
+    rows = caught.value.trajectory
+    assert 10 <= len(rows) <= 20 and np.isfinite(rows.qdd).all()  # what came before is kept
+    assert np.isfinite(world["ball"].position).all()  # the obstacle kept its last valid state
+
+
+def test_degenerate_obstacles_are_refused_where_they_enter():
+    ball = Sphere([0.5, 0.0, 0.5], 0.1)
+    with pytest.raises(rt.world.ObstacleError):
+        ball.radius = -0.1
+    with pytest.raises(rt.errors.RmpTreeError):
+        ball.position = [np.inf, 0.0, 0.0]
+    with pytest.raises(rt.errors.RmpTreeError):
+        Box([0.0, 0.0, 0.0], [0.1, 0.0, 0.1])
+    assert ball.radius == 0.1 and np.isfinite(ball.position).all()
