@@ -9,7 +9,6 @@ moves with it.
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -70,7 +69,48 @@ def skew(v: np.ndarray) -> np.ndarray:
     return (v @ _SKEW).reshape(v.shape[:-1] + (3, 3))
 
 
-@dataclass
+def _state_constants() -> tuple[np.ndarray, np.ndarray]:
+    """The constant matrices that turn pinocchio's Jacobians into the state's stacked per-joint terms.
+
+    ``_BC`` (30, 12): with s = [v0, w, a0, α] (12,) and o = w ⊗ [v0, w] (18,), [s, o] @ _BC is [B | c] (3, 4)
+    row-major, B = [α]× + w wᵀ − ‖w‖² I (= [α]× + [w]×²) and c = a0 + w × v0.
+    ``_KT`` (12, 6): (_KT @ J).reshape(4, 3·dof) is K, K[s, r·dof + k] = [Ja[:, k]]×[r, s] for s < 3 and
+    Jl[r, k] for s = 3, so that [P, 1] @ K is the Jacobian (3, dof) of a point P, row-major.
+    """
+    # [a]×[r, s] = Σ_m _CROSS[r, s, m] a[m]
+    cross = np.zeros((3, 3, 3))
+    for r, s_, m, sign in (
+        (0, 1, 2, -1),
+        (0, 2, 1, 1),
+        (1, 0, 2, 1),
+        (1, 2, 0, -1),
+        (2, 0, 1, -1),
+        (2, 1, 0, 1),
+    ):
+        cross[r, s_, m] = sign
+    bc = np.zeros((30, 3, 4))
+    for r in range(3):
+        for s_ in range(3):
+            bc[9:12, r, s_] = cross[r, s_]  # [α]×
+            bc[12 + 6 * r + 3 + s_, r, s_] += 1.0  # w_r w_s
+            if r == s_:
+                for m in range(3):
+                    bc[12 + 6 * m + 3 + m, r, s_] -= 1.0  # −‖w‖²
+        bc[6 + r, r, 3] = 1.0  # a0
+        for a in range(3):
+            for b in range(3):  # (w × v0)_r = Σ [w]×[r, b] v0_b, with [w]×[r, b] = Σ_a cross[r, b, a] w_a
+                bc[12 + 6 * a + b, r, 3] += cross[r, b, a]
+    kt = np.zeros((4, 3, 6))
+    for r in range(3):
+        for s_ in range(3):
+            kt[s_, r, 3:] = cross[r, s_]
+        kt[3, r, r] = 1.0
+    return bc.reshape(30, 12), kt.reshape(12, 6)
+
+
+_BC, _KT = _state_constants()
+
+
 class KinematicState:
     """The robot's kinematics at one (q, q̇), world frame, index 0 the universe: joint rotations ``R``
     (nj, 3, 3) and origins ``p`` (nj, 3); the world Jacobians ``Jl``, ``Ja`` (3, dof) (pinocchio's WORLD
@@ -81,19 +121,48 @@ class KinematicState:
     A point P rigidly on joint j then has Jacobian column k  mask[j, k]·(Jl[:, k] + [Ja[:, k]]× P), which
     is ``Jl + (jac_skew @ P)`` reshaped, and J̇q̇ = a0 + α × P + w × (v0 + w × P) = ``c[j] + B[j] @ P`` with
     c = a0 + w × v0 and B = [α]× + [w]×² (both linear in P, so computed once per joint, not per point).
+
+    The same terms are stored stacked for batched products, every field above being a view of them:
+    ``T`` (nj, 4, 4) the joint poses; ``Bc`` (nj, 3, 4) = [B | c], so J̇q̇ = Bc[j] @ [P, 1]; ``K`` (4, 3·dof),
+    so the Jacobian of P is ([P, 1] @ K).reshape(3, dof) times the mask; ``sums`` (nj, 12) = [v0, w, a0, α];
+    ``J`` (6, dof) = [Jl; Ja]. Every array is made afresh for each (q, q̇) and never changed.
     """
 
-    R: np.ndarray
-    p: np.ndarray
-    Jl: np.ndarray
-    Ja: np.ndarray
-    v0: np.ndarray
-    w: np.ndarray
-    a0: np.ndarray
-    alpha: np.ndarray
-    jac_skew: np.ndarray  # (dof·3, 3): the stacked [Ja[:, k]]×
-    B: np.ndarray  # (nj, 3, 3)
-    c: np.ndarray  # (nj, 3)
+    __slots__ = ("T", "sums", "Bc", "K", "_J", "_jac_skew")
+
+    def __init__(self, T: np.ndarray, sums: np.ndarray, Bc: np.ndarray, K: np.ndarray):
+        self.T, self.sums, self.Bc, self.K = T, sums, Bc, K
+        self._J = self._jac_skew = None
+
+    R = property(lambda self: self.T[:, :3, :3], doc="joint rotations (nj, 3, 3)")
+    p = property(lambda self: self.T[:, :3, 3], doc="joint origins (nj, 3), m")
+    Jl = property(lambda self: self.J[:3], doc="linear world Jacobian (3, dof)")
+    Ja = property(lambda self: self.J[3:], doc="angular world Jacobian (3, dof)")
+    v0 = property(lambda self: self.sums[:, 0:3])
+    w = property(lambda self: self.sums[:, 3:6])
+    a0 = property(lambda self: self.sums[:, 6:9])
+    alpha = property(lambda self: self.sums[:, 9:12])
+    B = property(lambda self: self.Bc[:, :, :3], doc="[α]× + [w]×² per joint (nj, 3, 3)")
+    c = property(lambda self: self.Bc[:, :, 3], doc="a0 + w × v0 per joint (nj, 3)")
+
+    @property
+    def J(self) -> np.ndarray:
+        """The world Jacobian [Jl; Ja] (6, dof), read back from K (its entries are J's, exactly)."""
+        if self._J is None:
+            K = self.K.reshape(4, 3, -1)  # [s, r, k]; Ja's entries sit in [Ja]×: (2, 1), (0, 2), (1, 0)
+            self._J = np.vstack([K[3], K[1, 2], K[2, 0], K[0, 1]])
+        return self._J
+
+    @property
+    def jac_skew(self) -> np.ndarray:
+        """(dof·3, 3): the stacked [Ja[:, k]]×."""
+        if self._jac_skew is None:
+            dof = self.K.shape[1] // 3
+            self._jac_skew = self.K[:3].reshape(3, 3, dof).transpose(2, 1, 0).reshape(3 * dof, 3)
+        return self._jac_skew
+
+    def __repr__(self) -> str:
+        return f"KinematicState({self.T.shape[0]} joints, dof={self.K.shape[1] // 3})"
 
 
 class Robot:
@@ -271,18 +340,19 @@ class Robot:
         pin = _pin()
         model, data = self.model, self.data
         pin.computeJointJacobiansTimeVariation(model, data, q, qd)
-        T = np.array([M.homogeneous for M in data.oMi])
-        J, dJ = data.J, data.dJ
-        # Per joint: Σ over supporting joints of Jacobian columns times q̇ (one product for all four).
-        sums = (self.support * qd) @ np.vstack([J, dJ]).T
-        v0, w, a0, alpha = sums[:, 0:3], sums[:, 3:6], sums[:, 6:9], sums[:, 9:12]
-        Sw = skew(w)
-        B = skew(alpha) + Sw @ Sw
-        c = a0 + (Sw @ v0[:, :, None])[:, :, 0]
-        jac_skew = skew(J[3:].T).reshape(-1, 3)
-        self._state = KinematicState(
-            T[:, :3, :3], T[:, :3, 3], J[:3], J[3:], v0, w, a0, alpha, jac_skew, B, c
-        )
+        T = np.array([M.homogeneous for M in data.oMi.tolist()])
+        J = data.J  # pinocchio's own memory (overwritten at its next call): only read here
+        # Per joint [s, w ⊗ (v0, w)] with s = [v0, w, a0, α] = Σ over supporting joints of the columns of
+        # J and J̇ times q̇, then [B | c] in one product (see _state_constants).
+        X = np.empty((model.njoints, 30))
+        Sq = self.support * qd
+        np.matmul(Sq, J.T, out=X[:, 0:6])
+        np.matmul(Sq, data.dJ.T, out=X[:, 6:12])
+        np.multiply(X[:, 3:6, None], X[:, None, 0:6], out=X[:, 12:].reshape(-1, 3, 6))
+        Bc = (X @ _BC).reshape(-1, 3, 4)
+        K = (_KT @ J).reshape(4, -1)
+        sums = X[:, :12]
+        self._state = KinematicState(T, sums, Bc, K)
         self._key = key
         return self._state
 

@@ -65,8 +65,38 @@ def _add(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     if A.ndim == 1:
         A, B = B, A
     out = A.copy()
-    out.flat[:: out.shape[0] + 1] += B
+    out.reshape(-1)[:: out.shape[0] + 1] += B
     return out
+
+
+def _accumulate(Ms: list, fs: list, own: list, i: int, M: np.ndarray, f: np.ndarray, fresh: bool) -> None:
+    """Ms[i] += M, fs[i] += f, for metrics given as matrices or diagonals; in place into whichever side is this
+    evaluation's own array (``own[i]``, ``fresh``), so that a node's sum allocates at most once."""
+    A = Ms[i]
+    if own[i]:
+        if A.ndim == M.ndim:
+            A += M
+        elif A.ndim == 2:
+            A.reshape(-1)[:: A.shape[0] + 1] += M
+        elif fresh:
+            M.reshape(-1)[:: M.shape[0] + 1] += A
+            Ms[i] = M
+        else:
+            Ms[i] = _add(A, M)
+        fs[i] += f
+        return
+    if fresh:
+        if A.ndim == M.ndim:
+            M += A
+        elif M.ndim == 2:
+            M.reshape(-1)[:: M.shape[0] + 1] += A
+        else:
+            M = _add(A, M)
+        f += fs[i]
+        Ms[i], fs[i] = M, f
+    else:
+        Ms[i], fs[i] = _add(A, M), fs[i] + f
+    own[i] = True
 
 
 def _sum(x: np.ndarray) -> float:
@@ -177,6 +207,13 @@ class _Plan:
         self.batch_slots = sum(g.size for _, g in self.groups)
         self.order = [i for i in range(1, len(self.nodes)) if alive[i] and i not in batched]
         self.own_leaves = [(pos, i, leaf) for pos, (i, leaf) in enumerate(self.leaves) if i not in batched]
+        # The two passes' loops, unpacked: (node, parent, map, 0 | 1 identity | 2 moving) parents first, and
+        # (node, parent, identity Jacobian, linear) children first.
+        self.push = [
+            (i, self.parent[i], self.maps[i], 2 if self.moving[i] else int(self.identity[i]))
+            for i in self.order
+        ]
+        self.pull = [(i, self.parent[i], self.identity[i], self.linear[i]) for i in reversed(self.order)]
         self.paths = _unique_paths(tree.root)
         self.leaf_paths = []
         for i, leaf in self.leaves:
@@ -378,24 +415,23 @@ class _Record:
     def __init__(self, tree: Tree, plan: _Plan, q: np.ndarray, qd: np.ndarray, order: int):
         self.tree, self.plan, self.order = tree, plan, order
         n = len(plan.nodes)
-        parent, maps = plan.parent, plan.maps
         xs, xds, Js, jdx = [None] * n, [None] * n, [None] * n, [None] * n
         xs[0], xds[0] = q, qd
         # Pushforward: x_child = φ(x), ẋ_child = J ẋ.
-        identity, moving = plan.identity, plan.moving
-        for i in plan.order:
-            p = parent[i]
-            if moving[i]:
-                y, J, a, y_t = maps[i].evaluate_with_rate(xs[p], xds[p])
+        for i, p, map_, kind in plan.push:
+            if kind == 2:  # a map of a moving world: ẋ_child = J ẋ + ∂y/∂t
+                y, J, a, y_t = map_.evaluate_with_rate(xs[p], xds[p])
                 xs[i], Js[i], jdx[i] = y, J, a
                 xds[i] = J @ xds[p] + y_t
                 continue
-            y, J, a = maps[i].evaluate(xs[p], xds[p])
-            xs[i], Js[i], jdx[i] = y, J, a
-            xds[i] = xds[p] if identity[i] else J @ xds[p]
+            xs[i], J, jdx[i] = map_.evaluate(xs[p], xds[p])
+            Js[i] = J
+            xds[i] = xds[p] if kind else J @ xds[p]
         self.xs, self.xds, self.Js, self.jdx = xs, xds, Js, jdx
         # Leaves, then pullback: M_parent += JᵀMJ, f_parent += Jᵀ(f − M J̇ẋ) (first order: += Jᵀ∇ψ).
-        Ms, fs = [None] * n, [None] * n
+        # Ms/fs: each node's sum so far, in its space; ``own[i]``: they are this evaluation's arrays (not a
+        # leaf's or a map's), so further terms are added in place.
+        Ms, fs, own = [None] * n, [None] * n, [False] * n
         out = [None] * len(plan.leaves)
         try:
             for pos, i, leaf in plan.own_leaves:
@@ -404,46 +440,46 @@ class _Record:
                 if Ms[i] is None:
                     Ms[i], fs[i] = M, f
                 else:
-                    Ms[i], fs[i] = _add(Ms[i], M), fs[i] + f
+                    _accumulate(Ms, fs, own, i, M, f, False)
             store = self.store = [None] * plan.batch_slots
             for p, group in plan.groups:
                 M, f = group.run_top(xs[p], xds[p], order, store)
                 if Ms[p] is None:
                     Ms[p], fs[p] = M, f
                 else:
-                    Ms[p], fs[p] = _add(Ms[p], M), fs[p] + f
+                    _accumulate(Ms, fs, own, p, M, f, False)
         except NoPotentialError as exc:
             raise NoPotentialError(f"{exc} (the first-order solver needs a potential on every leaf)") from exc
         self.leaf_out = out
         self._scattered = not plan.groups
-        linear = plan.linear
-        for i in reversed(plan.order):
+        curving = order == 2
+        for i, p, identity, linear in plan.pull:
             M = Ms[i]
             if M is None:
                 continue
             f = fs[i]
-            if identity[i]:
-                pM, pf = M, f
+            if identity:
+                pM, pf, fresh = M, f, own[i]
             elif M.ndim == 1:  # a diagonal metric (many distances): Jᵀ(d·J), never the m × m matrix
-                if order == 2 and not linear[i]:
+                if curving and not linear:
                     f = f - M * jdx[i]
                 J = Js[i]
-                pM, pf = J.T @ (M[:, None] * J), J.T @ f
+                Jt = J.T
+                pM, pf, fresh = Jt @ (M[:, None] * J), Jt @ f, True
             elif M.shape[0] == 1:  # a scalar node (a distance, a gap): outer products in floats, 2x faster
                 j, m = Js[i][0], float(M[0, 0])
-                fi = float(f[0]) - m * float(jdx[i][0]) if order == 2 and not linear[i] else float(f[0])
-                pM, pf = j[:, None] * (m * j), fi * j
+                fi = float(f[0]) - m * float(jdx[i][0]) if curving and not linear else float(f[0])
+                pM, pf, fresh = j[:, None] * (m * j), fi * j, True
             else:
-                if order == 2 and not linear[i]:
+                if curving and not linear:
                     f = f - M @ jdx[i]
                 J = Js[i]
                 Jt = J.T
-                pM, pf = Jt @ M @ J, Jt @ f
-            p = parent[i]
+                pM, pf, fresh = Jt @ (M @ J), Jt @ f, True
             if Ms[p] is None:
-                Ms[p], fs[p] = pM, pf
+                Ms[p], fs[p], own[p] = pM, pf, fresh
             else:
-                Ms[p], fs[p] = _add(Ms[p], pM), fs[p] + pf
+                _accumulate(Ms, fs, own, p, pM, pf, fresh)
         M0 = Ms[0]
         self.root_metric = np.diag(M0) if M0 is not None and M0.ndim == 1 else M0
         self.root_force = fs[0]

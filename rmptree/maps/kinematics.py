@@ -30,32 +30,44 @@ class _RobotMap(Map):
 
 
 class _Points(_RobotMap):
-    """N points rigidly attached to joints (joint index, offset in the joint frame): R^dof → R^{3N}."""
+    """N points rigidly attached to joints (joint index, offset in the joint frame): R^dof → R^{3N}.
+
+    With the state's stacked terms (``KinematicState``) the N points cost three products, each taking the
+    rows of the point's own joint: [P, 1] from the joint poses T, the Jacobian rows [P, 1] @ K (masked by the
+    joints that move the point) and J̇q̇ = [B | c] @ [P, 1].
+    """
 
     def _set_points(self, joints: np.ndarray, offsets: np.ndarray) -> None:
         self.joints = np.asarray(joints, dtype=np.intp)
         self.offsets = np.asarray(offsets, dtype=float).reshape(-1, 3, 1)
         self.mask = self.robot.support[self.joints][:, None, :]  # (N, 1, dof)
         self.output_dim = 3 * len(self.joints)
+        n, nj = len(self.joints), self.robot.model.njoints
+        self._offsets_h = np.hstack([self.offsets[:, :, 0], np.ones((n, 1))])  # (N, 4)
+        rows, j = np.arange(n)[:, None], self.joints[:, None]
+        self._take_h = rows * (4 * nj) + 4 * j + np.arange(4)  # (N, 4) into the (N, 4·nj) pose product
+        self._take_p = self._take_h[:, :3].copy()
+        self._take_a = rows * (3 * nj) + 3 * j + np.arange(3)  # (N, 3) into the (N, 3·nj) J̇q̇ product
+        self._mask_rows = np.tile(self.mask[:, 0, :], (1, 3))  # (N, 3·dof), each point's mask per row
 
     def points(self, state) -> np.ndarray:
         """The points' world positions (N, 3)."""
-        j = self.joints
-        return state.p[j] + (state.R[j] @ self.offsets)[:, :, 0]
+        return (self._offsets_h @ state.T.reshape(-1, 4).T).take(self._take_p)
 
     def evaluate(self, x, xd):
         st = self.robot.state(x, xd)
-        j, n, dof = self.joints, len(self.joints), self.robot.dof
-        if n == 1:  # one point (a frame position): the same formulas on vectors, half the calls
-            k = int(j[0])
-            P = st.p[k] + st.R[k] @ self.offsets[0, :, 0]
-            J = (st.Jl + (st.jac_skew @ P).reshape(dof, 3).T) * self.mask[0]
-            return P, J, st.c[k] + st.B[k] @ P
-        P = self.points(st)
-        # Column k of every point's Jacobian in one product: Jl[:, k] + [Ja[:, k]]× P.
-        J = (st.Jl + (st.jac_skew @ P.T).reshape(dof, 3, n).transpose(2, 1, 0)) * self.mask
-        a = st.c[j] + (st.B[j] @ P[:, :, None])[:, :, 0]
-        return P.reshape(-1), J.reshape(-1, dof), a.reshape(-1)
+        dof = self.robot.dof
+        if self.output_dim == 3:  # one point (a frame position): the same formulas on vectors
+            k = int(self.joints[0])
+            Ph = st.T[k] @ self._offsets_h[0]  # [P, 1]
+            J = (Ph @ st.K).reshape(3, dof) * self.mask[0]
+            return Ph[:3], J, st.Bc[k] @ Ph
+        H = self._offsets_h @ st.T.reshape(-1, 4).T  # (N, 4·nj): every point through every joint pose
+        Ph = H.take(self._take_h)
+        J = Ph @ st.K  # (N, 3·dof): row i is point i's Jacobian (3, dof), row-major
+        J *= self._mask_rows
+        a = (Ph @ st.Bc.reshape(-1, 4).T).take(self._take_a)
+        return H.take(self._take_p).reshape(-1), J.reshape(-1, dof), a.reshape(-1)
 
 
 class FramePosition(_Points):
@@ -140,7 +152,7 @@ class FrameAxis(_RobotMap):
         st = self.robot.state(x, xd)
         j = self.joint
         a = st.R[j] @ self._e_joint
-        J = (st.jac_skew @ a).reshape(-1, 3).T * self.mask  # column k: Ja[:, k] × a
+        J = (a @ st.K[:3]).reshape(3, -1) * self.mask  # column k: Ja[:, k] × a
         return a, J, st.B[j] @ a
 
     def __repr__(self) -> str:
