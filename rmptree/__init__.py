@@ -6,7 +6,7 @@ and the first-order natural-gradient step (``Tree.natural_gradient``) or the sec
 acceleration (``Tree.resolve``).
 """
 
-from . import errors, leaves, linalg, maps, presets, robots, surfaces, world
+from . import errors, interop, leaves, linalg, maps, presets, robots, surfaces, world
 from .check import MapCheck, check_map
 from .contact import Contact, ContactChecker, ContactReport
 from .errors import RmpTreeError
@@ -34,6 +34,7 @@ __all__ = [
     "presets",
     "world",
     "World",
+    "interop",
     "errors",
     "RmpTreeError",
     "check_map",

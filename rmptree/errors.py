@@ -65,3 +65,7 @@ class LimitError(RmpTreeError, ValueError):
 
 class NotSupportedError(RmpTreeError, NotImplementedError):
     """A feature that is not offered yet (e.g. obstacles in ``presets.reach`` before the world issue)."""
+
+
+class ConfigError(RmpTreeError, ValueError):
+    """A configuration file (e.g. an Isaac Sim / Lula YAML) that does not parse or has a key of the wrong type."""
