@@ -59,7 +59,7 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
     tree = seq.tree
     with Recorder(out, app_id="rmptree_planar_maze", every=display_every(DT)) as rec:
         rec.points("world/goals", [g for _, g in GOALS], radii=0.015, colors=[[60, 200, 90]], static=True)
-        rec.send_layout(["plots/position_error"], eye=((0.0, -0.01, 2.6), (0.0, 0.0, 0.0)))
+        rec.send_layout(["plots/position_error"], eye=((0.0, -1.3, 2.3), (0.0, 0.05, 0.0)))
 
         def extra(k, t, q, qd, result):
             rec.scalars({"position_error": seq.errors[0]}, prefix="plots")

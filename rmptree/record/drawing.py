@@ -79,6 +79,11 @@ class DrawingMixin:
                     ),
                 )
 
+    # How the viewer's timeline starts: None (the viewer's default: at the start, paused), "playing", or
+    # "following" (at the latest data: the end of a finished run; the screenshot tool uses it).
+    play_state: str | None = None
+    time_panel: str | None = None  # "collapsed" hides the time panel but its play controls (for pictures)
+
     def send_layout(self, plots: Sequence[str] = (), *, eye=None, timeline: str = "sim_time") -> None:
         """A viewer layout for a run: the scene in 3-D on the left (everything spatial: ``world/...`` and the
         leaves' arrows and ellipses); on the right one plot of every leaf's weight (which leaf dominates,
@@ -113,7 +118,7 @@ class DrawingMixin:
         self.rec.send_blueprint(
             rrb.Blueprint(
                 rrb.Horizontal(scene, right, column_shares=[3, 2]),
-                rrb.TimePanel(timeline=timeline),
+                rrb.TimePanel(timeline=timeline, play_state=self.play_state, state=self.time_panel),
                 collapse_panels=True,
             )
         )
