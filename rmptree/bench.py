@@ -4,6 +4,9 @@ Suites:
 - ``record``: what recording a Panda rollout at the default display rate adds to its control loop.
 - ``robot``: one ``Tree.resolve`` on the Panda with the ``presets.reach`` tree plus its ~50 collision spheres
   (no obstacles), with the breakdown: kinematics, sphere map, leaves, solve.
+- ``world``: one ``Tree.resolve`` on the Panda with ``presets.reach(robot, target, world=...)`` (its ~50
+  spheres against the world's obstacles, influence 0.3 m) for worlds of 10, 100 and 1000 random spheres and
+  boxes, most far from the arm and a few within reach; then the growth with obstacles near the arm.
 - ``core``: one ``Tree.resolve`` on (a) the RMPflow 2-D example (1 goal, 1 obstacle, 1 damper) and (b) a
   10-robot formation (a 20-D root, a 2-D node per robot with a GoalAttractor, one node per robot pair (45)
   with a CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1). The reference numpy RMPflow takes 113 µs and 4.3 ms.
@@ -142,6 +145,84 @@ def bench_robot() -> list[tuple[str, float, float, float]]:
     ]
 
 
+def random_world(robot, q, n_obstacles: int, n_near: int, seed: int = 0):
+    """A World of ``n_obstacles`` random spheres and boxes (seeded): ``n_near`` of them placed 2–20 cm from
+    a collision sphere of the robot at q (so within a 0.3 m influence), the rest 1.5–6 m from the base."""
+    from .world import Box, Sphere, World
+
+    rng = np.random.default_rng(seed)
+    centres = maps.LinkSpheres(robot).value(q).reshape(-1, 3)
+    radii = robot.spheres.radii
+    base = robot.base_pose[:3, 3]
+    obstacles = []
+    for k in range(n_obstacles):
+        size = rng.uniform(0.03, 0.15)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        if k < n_near:  # next to a sphere of the arm, outside it: a few active pairs
+            i = rng.integers(len(radii))
+            centre = centres[i] + direction * (radii[i] + size * np.sqrt(3) + rng.uniform(0.02, 0.2))
+        else:
+            centre = base + direction * rng.uniform(1.5, 6.0)
+        if rng.random() < 0.5:
+            obstacles.append(Sphere(centre, size))
+        else:
+            Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
+            Q = Q * np.sign(np.diag(R))
+            Q = Q if np.linalg.det(Q) > 0 else -Q
+            obstacles.append(Box(centre, 2 * size * rng.uniform(0.5, 1.0, size=3), rotation=Q))
+    return World(obstacles)
+
+
+WORLD_INFLUENCE = 0.3  # m, the reach of obstacle avoidance in the world suite
+
+
+def panda_world_tree(n_obstacles: int | None, n_near: int, seed: int = 0):
+    """The Panda ``presets.reach`` tree avoiding a :func:`random_world` (its ``obstacles`` node and leaf; no
+    world for ``n_obstacles=None``), at the configuration of :func:`panda_reach_tree`."""
+    from . import presets, robots
+
+    robot = robots.load("panda")
+    rng = np.random.default_rng(0)
+    q = np.clip(robot.q0 + 0.1 * rng.normal(size=robot.dof), robot.lower, robot.upper)
+    qd = 0.3 * rng.normal(size=robot.dof)
+    target = maps.FramePosition(robot).value(robot.q0) + np.array([0.1, -0.2, -0.1])
+    world = None if n_obstacles is None else random_world(robot, q, n_obstacles, n_near, seed)
+    tree = presets.reach(robot, target, world=world, influence=None if world is None else WORLD_INFLUENCE)
+    return tree, robot, q, qd
+
+
+def bench_world() -> list[tuple[str, float, float, float]]:
+    """One resolve on the Panda reach tree avoiding 10, 100, 1000 obstacles (3 near the arm), then with more
+    obstacles near the arm; each label gives the active (sphere, obstacle) pairs."""
+    nan = float("nan")
+
+    def timed(tree, robot, q, qd):
+        def step():
+            robot._key = None  # a new state every control step: the kinematics is part of the cost
+            tree.resolve(q, qd)
+
+        return median_us(step)
+
+    rows = [("Panda reach tree, no world (reference)", timed(*panda_world_tree(None, 0)), nan, nan)]
+    for label, n, near, target in (
+        ("(a)", 10, 3, 150.0),
+        ("(b)", 100, 3, 300.0),
+        ("(c)", 1000, 3, 2000.0),
+        ("", 100, 0, nan),
+        ("", 100, 10, nan),
+        ("", 100, 30, nan),
+        ("", 1000, 30, nan),
+        ("", 1000, 100, nan),
+    ):
+        tree, robot, q, qd = panda_world_tree(n, near, seed=n + near)
+        tree.resolve(q, qd)
+        pairs = len(tree.nodes_by_name["obstacles"].map.pairs[0])
+        name = f"{n} obstacles, {near} near: {pairs} pairs"
+        rows.append((f"{label} {name}" if label else f"  {name}", timed(tree, robot, q, qd), nan, target))
+    return rows
+
+
 def bench_record(runs: int = 5) -> list[tuple[str, float, float, float]]:
     """What recording costs a robot rollout: the Panda reach tree, 1440 steps at 1/240 s, with and without a
     Recorder at the default display rate (30 frames per simulated second); medians of paired runs."""
@@ -186,7 +267,7 @@ def bench_record(runs: int = 5) -> list[tuple[str, float, float, float]]:
     ]
 
 
-SUITES = {"core": bench_core, "robot": bench_robot, "record": bench_record}
+SUITES = {"core": bench_core, "robot": bench_robot, "world": bench_world, "record": bench_record}
 
 
 def main(argv: list[str] | None = None) -> int:

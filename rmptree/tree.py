@@ -54,6 +54,10 @@ def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) ->
     return linalg.pinv(M, rcond) @ f, True, "pinv"
 
 
+_EMPTY = np.zeros(0)  # a leaf's metric (as a diagonal) and force on a node with no coordinates
+_EMPTY.flags.writeable = False
+
+
 def _space(dim: int | None) -> str:
     return "R^K (varies)" if dim is None else f"R^{dim}"
 
@@ -214,6 +218,8 @@ class _Plan:
             for i in self.order
         ]
         self.pull = [(i, self.parent[i], self.identity[i], self.linear[i]) for i in reversed(self.order)]
+        # Nodes of varying dimension (active pairs): at zero pairs their leaves are skipped.
+        self.varying = {i for i, node in enumerate(self.nodes) if node.dim is None}
         self.paths = _unique_paths(tree.root)
         self.leaf_paths = []
         for i, leaf in self.leaves:
@@ -433,8 +439,12 @@ class _Record:
         # leaf's or a map's), so further terms are added in place.
         Ms, fs, own = [None] * n, [None] * n, [False] * n
         out = [None] * len(plan.leaves)
+        varying = plan.varying
         try:
             for pos, i, leaf in plan.own_leaves:
+                if i in varying and xs[i].shape[0] == 0:  # no active pairs: nothing to add
+                    out[pos] = (_EMPTY, _EMPTY)
+                    continue
                 M, f = leaf.evaluate(xs[i], xds[i]) if order == 2 else leaf.evaluate_first_order(xs[i])
                 out[pos] = (M, f)
                 if Ms[i] is None:

@@ -6,7 +6,10 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import ShapeError
+from ..world.shapes import _dot, _vecmat
 from .kinematics import LinkSpheres, _RobotMap
+
+_XYZ = np.arange(3)
 
 
 class ObstacleDistances(_RobotMap):
@@ -18,7 +21,7 @@ class ObstacleDistances(_RobotMap):
     With n the obstacle's outward normal at the sphere centre c and v_w its velocity at the witness point:
     J_k = nᵀ J_c (1 × dof), ḋ = nᵀ(ċ − v_w) (the obstacle's own motion enters through ``evaluate_with_rate``),
     and J̇q̇ = nᵀ(J̇q̇)_c + ṅᵀ(ċ − v_w), where ṅ = ∇n·(ċ − v_w) (the surface's curvature) is a central
-    difference of the normal along the relative motion (one query per active obstacle, ~1e-8 relative);
+    difference of the normal along the relative motion (one query per kind of obstacle, ~1e-8 relative);
     the obstacle's own acceleration is left out. ``pairs`` holds the last evaluation's (sphere, obstacle)
     indices, so leaves and recordings can say which pair each coordinate is.
     """
@@ -49,33 +52,46 @@ class ObstacleDistances(_RobotMap):
         the obstacles' motion (−nᵀv_w), which the tree adds to J q̇."""
         dof, radii = self.robot.dof, self.radii
         P, Js, As = self.spheres.evaluate(x, xd)
-        N = radii.shape[0]
-        P3, J3, A3 = P.reshape(N, 3), Js.reshape(N, 3, dof), As.reshape(N, 3)
-        near = self.world.signed_distance(P3, max_distance=self.influence + float(radii.max()))
-        d = near.distance - radii[near.point]
+        near = self.world.signed_distance(P.reshape(-1, 3), max_distance=self.influence + float(radii.max()))
+        d = near.distance - radii.take(near.point)
         keep = d < self.influence
-        i, o, n, v_w = near.point[keep], near.obstacle[keep], near.normal[keep], near.velocity[keep]
-        d = d[keep]
+        if keep.all():
+            i, o, n, v_w = near.point, near.obstacle, near.normal, near.velocity
+        else:
+            i, o, n, v_w = near.point[keep], near.obstacle[keep], near.normal[keep], near.velocity[keep]
+            d = d[keep]
         self.pairs = (i, o)
-        J = np.einsum("kj,kjd->kd", n, J3[i])
-        v_rel = (Js @ xd).reshape(N, 3)[i] - v_w
-        jdx = np.einsum("kj,kj->k", n, A3[i]) + self._normal_rate(P3[i], o, v_rel)
-        return d, J, jdx, -np.einsum("kj,kj->k", n, v_w)
+        if not len(i):
+            return d, np.zeros((0, dof)), np.zeros(0), np.zeros(0)
+        rows = (3 * i[:, None] + _XYZ).reshape(-1)  # each pair's sphere centre in the (3N,) coordinates
+        J = _vecmat(n, Js.take(rows, axis=0).reshape(-1, 3, dof))  # nᵀ J_c, (K, dof)
+        v_rel = (Js @ xd).take(rows).reshape(-1, 3)
+        moving = self.world._moving  # else v_w = 0
+        if moving:
+            v_rel -= v_w
+        curvature = self._normal_rate(P.take(rows).reshape(-1, 3), o, v_rel)
+        jdx = _dot(n, As.take(rows).reshape(-1, 3)) + curvature
+        return d, J, jdx, -_dot(n, v_w) if moving else np.zeros(len(d))
 
     def _normal_rate(self, points: np.ndarray, obstacles: np.ndarray, v_rel: np.ndarray) -> np.ndarray:
-        """ṅᵀv_rel per pair: the normal's central difference along v_rel, one query per active obstacle."""
-        out = np.zeros(len(obstacles))
-        speed = np.linalg.norm(v_rel, axis=1)
+        """ṅᵀv_rel per pair: the normal's central difference along v_rel (a 1 µm step), the normals at both
+        ends of every pair's step in one query per kind of obstacle."""
+        speed = np.sqrt(_dot(v_rel, v_rel))
         moving = speed > 1e-12
-        if not moving.any():
-            return out
-        h = np.where(moving, 1e-6 / np.maximum(speed, 1e-12), 0.0)[:, None]  # a 1 µm step along v_rel
-        for o in np.unique(obstacles[moving]):
-            sel = np.flatnonzero((obstacles == o) & moving)
-            obstacle = self.world[int(o)]
-            n_plus = obstacle.signed_distance(points[sel] + h[sel] * v_rel[sel])[1]
-            n_minus = obstacle.signed_distance(points[sel] - h[sel] * v_rel[sel])[1]
-            out[sel] = np.einsum("kj,kj->k", (n_plus - n_minus) / (2 * h[sel]), v_rel[sel])
+        every = moving.all()
+        if not every:
+            out = np.zeros(len(obstacles))
+            if not moving.any():
+                return out
+            sel = np.flatnonzero(moving)
+            points, obstacles, v_rel, speed = points[sel], obstacles[sel], v_rel[sel], speed[sel]
+        h = 1e-6 / speed
+        step = h[:, None] * v_rel
+        n = self.world._normals(np.stack([points + step, points - step]), obstacles)
+        rate = _dot((n[0] - n[1]) / (2 * h)[:, None], v_rel)
+        if every:
+            return rate
+        out[sel] = rate
         return out
 
     def __repr__(self) -> str:

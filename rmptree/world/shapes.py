@@ -30,7 +30,7 @@ def _to_local(x: np.ndarray, cols) -> np.ndarray:
         q -= np.einsum("kj,kji->ki", p[0], Rk)
         return q
     if R.ndim == 3:
-        return np.einsum("mj,mji->mi", x - p, R)
+        return _vecmat(x - p, R)
     return (x - p) @ R
 
 
@@ -40,16 +40,35 @@ def _to_world(g: np.ndarray, cols) -> np.ndarray:
     if R.ndim == 4:
         return np.matmul(g.transpose(1, 0, 2), R[0].transpose(0, 2, 1)).transpose(1, 0, 2)
     if R.ndim == 3:
-        return np.einsum("mij,mj->mi", R, g)
+        return _matvec(R, g)
     return g @ R.T
 
 
-_DOT = {1: "i,i->", 2: "mi,mi->m", 3: "nki,nki->nk"}  # explicit subscripts: ~2x faster than an ellipsis
+# numpy ≥ 2 has gufuncs for row dots and stacked matrix-vector products, ~2x faster than einsum on the
+# (M, 3) rows of a query; older numpy uses einsum forms.
+if hasattr(np, "vecdot"):
+
+    def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Σᵢ aᵢbᵢ over the last axis of two arrays of one shape."""
+        return np.vecdot(a, b)
+
+else:  # pragma: no cover - numpy < 2
+    _DOT = {1: "i,i->", 2: "mi,mi->m", 3: "nki,nki->nk"}  # explicit subscripts: ~2x faster than an ellipsis
+
+    def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Σᵢ aᵢbᵢ over the last axis of two arrays of one shape."""
+        return np.einsum(_DOT[a.ndim], a, b)
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Σᵢ aᵢbᵢ over the last axis of two arrays of one shape."""
-    return np.einsum(_DOT[a.ndim], a, b)
+if hasattr(np, "matvec"):
+    _matvec, _vecmat = np.matvec, np.vecmat  # (M, i, j) @ (M, j); (M, i) @ (M, i, j)
+else:  # pragma: no cover - numpy < 2.2
+
+    def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return np.einsum("...ij,...j->...i", A, x)
+
+    def _vecmat(x: np.ndarray, A: np.ndarray) -> np.ndarray:
+        return np.einsum("...i,...ij->...j", x, A)
 
 
 def _max3(a: np.ndarray) -> np.ndarray:

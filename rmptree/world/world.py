@@ -19,6 +19,7 @@ import numpy as np
 from ..errors import NonFiniteError, ShapeError
 from .errors import UnknownObstacleError, WorldError
 from .obstacle import LIMIT, Obstacle
+from .shapes import _dot
 
 # Bounding-sphere pruning compares ‖x‖² − 2x·c + ‖c‖² (one matrix product) with (ρ + m)²; this relative slack
 # covers the rounding of that expansion so that no pair within reach is ever dropped.
@@ -85,6 +86,7 @@ class World:
         self._obstacles: list[Obstacle] = []
         self._kinds = None  # packed arrays, built at the first query after a change of membership
         self._dirty: dict[int, Obstacle] = {}
+        self._pruning = None  # (max_distance, reach, pruning rows) of the last sparse query, until a change
         self.time: float | None = None  # the t of the last update(t)
         for obstacle in obstacles:
             self.add(obstacle)
@@ -236,6 +238,7 @@ class World:
         # Per obstacle, the parts of the pruning product that max_distance does not change (see _sparse).
         self._prune_lhs = np.empty((K, 5))
         self._prune_lhs[:, 3] = 1.0 - _PRUNE_SLACK
+        self._pruning = None
         self._kinds, self._where = [], {}
         start = 0
         for cls, ks in by_kind.items():
@@ -260,11 +263,13 @@ class World:
         self._bc[slot], self._br[slot], self._bc_offset[slot] = bc, o.bounding_radius, bc - o._p
         self._prune_lhs[slot, :3] = -2.0 * bc
         self._prune_lhs[slot, 4] = (1.0 - _PRUNE_SLACK) * float(bc @ bc)
+        self._pruning = None
 
     def _derive(self) -> None:
         """The pruning product's rows from all bounding centres (after a vectorised move), and the flags."""
         self._prune_lhs[:, :3] = -2.0 * self._bc
         self._prune_lhs[:, 4] = (1.0 - _PRUNE_SLACK) * np.einsum("ki,ki->k", self._bc, self._bc)
+        self._pruning = None
         self._flags()
 
     def _flags(self) -> None:
@@ -308,6 +313,22 @@ class World:
             raise WorldError(f"signed_distance: max_distance must be a number or +inf, got {max_distance!r}")
         return self._sparse(x, m)
 
+    def _normals(self, x: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+        """Unit normals ∇ₓd (..., M, 3) at points x (..., M, 3), column m against obstacle ``obstacles[m]``
+        (world indices (M,), grouped by kind in the world's kind order, as a Proximity's are): one vectorised
+        evaluation per kind (ObstacleDistances' curvature term asks for them)."""
+        self._sync()
+        slots = self._slot_of_world.take(obstacles)
+        bounds = np.searchsorted(slots, self._kind_starts).tolist()
+        parts = []
+        for (cls, s0, _, pack), a, b in zip(self._kinds, bounds[:-1], bounds[1:]):
+            if a < b:
+                cols = {c: col.take(slots[a:b] - s0, axis=0) for c, col in pack.items()}
+                parts.append(cls._evaluate(x[..., a:b, :], cols)[1])
+        if len(parts) == 1:
+            return np.asarray(parts[0])
+        return np.concatenate(parts, axis=-2) if parts else np.empty(x.shape)
+
     def _velocity(self, w: np.ndarray, slot) -> np.ndarray:
         """v + ω × (w − p) for witness points w (..., 3) on the obstacles of ``slot`` (index or slice)."""
         if not self._moving:
@@ -341,37 +362,44 @@ class World:
             e = np.empty((0, 3))
             return Proximity(np.empty(0, np.intp), np.empty(0, np.intp), np.empty(0), e, e.copy(), e.copy())
         # (K,): d < m needs ‖x − c‖ < ρ + m. Capped, as an inf in the product below can turn into NaN (a plane's
-        # ρ, or m = inf); (1e150)² still exceeds any ‖x − c‖² of finite points.
-        reach = np.clip(self._br + m, 0.0, 1e150)
+        # ρ, or m = inf); (1e150)² still exceeds any ‖x − c‖² of finite points. Kept for the next query with
+        # this m, until an obstacle changes.
+        pruning = self._pruning
+        if pruning is None or pruning[0] != m:
+            reach = np.clip(self._br + m, 0.0, 1e150)
+            lhs = self._prune_lhs.copy()
+            lhs[:, 4] -= reach * reach
+            pruning = self._pruning = (m, reach, lhs)
+        _, reach, lhs = pruning
         if len(self._obstacles) > _COARSE_FROM:
             # Coarse: the obstacles within reach of the points' bounding sphere (O(K)).
             cx = (x.min(axis=0) + x.max(axis=0)) / 2.0
-            rx = np.sqrt(np.einsum("ni,ni->n", x - cx, x - cx).max())
+            rx = np.sqrt(_dot(x - cx, x - cx).max())
             dc = self._bc - cx
-            cand = np.flatnonzero(np.einsum("ki,ki->k", dc, dc) <= ((reach + rx) * (1.0 + _PRUNE_SLACK)) ** 2)
-            lhs, reach = self._prune_lhs.take(cand, axis=0), reach.take(cand)
+            cand = np.flatnonzero(_dot(dc, dc) <= ((reach + rx) * (1.0 + _PRUNE_SLACK)) ** 2)
+            lhs = lhs.take(cand, axis=0)
         else:
-            cand, lhs = None, self._prune_lhs.copy()
+            cand = None
         # Fine: ‖x − c‖² ≤ (ρ + m)² per (obstacle, point), as one product of [−2c, 1 − ε, (1 − ε)‖c‖² − (ρ + m)²]
         # and [x, ‖x‖², 1].
-        lhs[:, 4] -= reach * reach
         rhs = np.empty((5, len(x)))
         rhs[:3] = x.T
-        rhs[3] = np.einsum("ni,ni->n", x, x)
+        rhs[3] = _dot(x, x)
         rhs[4] = 1.0
         kk, ii = np.nonzero(lhs @ rhs <= 0.0)  # kk ascending: one run of pairs per kind
         slots = kk if cand is None else cand.take(kk)
-        bounds = np.searchsorted(slots, self._kind_starts)
+        bounds = np.searchsorted(slots, self._kind_starts).tolist()
         parts = []
         for (cls, s0, _, pack), a, b in zip(self._kinds, bounds[:-1], bounds[1:]):
             if a == b:
                 continue
-            rows, pi = slots[a:b] - s0, ii[a:b]
+            sl, pi = slots[a:b], ii[a:b]
+            rows = sl - s0
             d, n = cls._evaluate(x.take(pi, axis=0), {c: col.take(rows, axis=0) for c, col in pack.items()})
             keep = d < m
             if not keep.all():
-                rows, pi, d, n = rows[keep], pi[keep], d[keep], n[keep]
-            parts.append((pi, rows + s0, d, n))
+                sl, pi, d, n = sl[keep], pi[keep], d[keep], n[keep]
+            parts.append((pi, sl, d, n))
         if not parts:
             return self._sparse(x[:0], m)
         if len(parts) == 1:
@@ -380,4 +408,5 @@ class World:
         else:
             ii, slots, d, n = (np.concatenate(p) for p in zip(*parts))
         w = x[ii] - d[:, None] * n
-        return Proximity(ii, self._world_of_slot[slots], d, n, w, self._velocity(w, slots))
+        obstacle = slots if self._in_world_order else self._world_of_slot.take(slots)
+        return Proximity(ii, obstacle, d, n, w, self._velocity(w, slots))
