@@ -5,10 +5,11 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 BIN := $(VENV)/bin
 DEMO ?=
+DEMOS ?= panda-obstacles panda-shelf panda-dodge planar-maze panda-reach point-obstacles
 
 export RERUN_ANALYTICS := 0
 
-.PHONY: demo test lint format bench clean-venv
+.PHONY: demo test lint format bench screenshots clean-venv
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,6 +36,10 @@ bench: $(STAMP)
 	$(BIN)/rmptree bench robot
 	$(BIN)/rmptree bench world
 	$(BIN)/rmptree bench record
+
+# The README's demo pictures (examples/screenshots/*.png): the viewer run headless; needs a Vulkan driver.
+screenshots: $(STAMP)
+	$(BIN)/python -m rmptree.record.screenshot $(DEMOS)
 
 clean-venv:
 	rm -rf $(VENV)
