@@ -3,9 +3,8 @@
 Each ball flies a ballistic arc (gravity included) whose top is at the hand: the first from the left at
 1.5 m/s, the second from the right, lower. The balls are obstacles with a ``trajectory`` (position and
 velocity as functions of time), so the tree sees them move: the distance map's rate ḋ includes each ball's
-own velocity, and the avoidance leaf brakes the approach before the ball arrives. The avoidance here is
-tuned for fast obstacles (a longer range and a heavier metric than the default: ``params``); the default
-barrier, tuned for static scenes, lets the first ball graze the hand's spheres.
+own velocity, and the avoidance leaf brakes the approach before the ball arrives: its metric grows with the
+closing speed (w·2ẋ²), so a fast ball is felt from ~20 cm while a still obstacle nearby barely weighs.
 
 What to look at: the balls' arcs, the hand ducking under the first and rising over the second, the spheres
 going red-orange-green, the avoidance arrows, and the plots: the distance to the target (how far the arm
@@ -26,8 +25,6 @@ from rmptree.world import Sphere
 
 HOLD = [0.5, 0.0, 0.35]  # m: the target the hand holds
 GRAVITY = np.array([0.0, 0.0, -9.81])  # m/s²
-# Avoidance for fast obstacles: felt from ~10 cm (default 5 cm) with 30 times the default metric.
-FAST = {"obstacles": {"length_scale": 0.1, "weight": 30.0}}
 DT = 1 / 120  # s
 STEPS = round(6.0 / DT)
 
@@ -59,7 +56,7 @@ BALLS = [
 def build() -> tuple[rt.presets.ReachTree, rt.ContactChecker]:
     robot = rt.robots.load("panda")
     world = rt.World(BALLS)
-    tree = rt.presets.reach(robot, HOLD, world=world, params=FAST)
+    tree = rt.presets.reach(robot, HOLD, world=world)
     return tree, rt.ContactChecker(robot, world)
 
 

@@ -61,8 +61,14 @@ RMPFLOW_DEFAULTS = {
     "joint_limits": dict(length_scale=0.1, weight=1.0, epsilon=0.2, gain=20.0, damping=0.0, soften=0.1),
     "velocity_cap": dict(onset=0.7, weight=10.0, gain=20.0),
     "damping": dict(w=0.05, eta=2.0),
-    # The barrier on sphere-to-obstacle distances: it matters within ~5 cm and is silent beyond the influence.
-    "obstacles": dict(length_scale=0.05, weight=1.0, epsilon=0.2, gain=50.0, damping=0.0, soften=0.1),
+    # The barrier on sphere-to-obstacle distances, silent beyond the influence. A heavy weight with a small
+    # metric at rest (weight·epsilon = 0.21): an obstacle at rest nearby barely weighs on the goal (seeded
+    # reach-3 scenes: 100/100 reached, none touched), one closing in at 1.5-3 m/s is braked from ~20 cm
+    # (a ball thrown at the held hand is dodged with 2.5 cm to spare; with weight 1, epsilon 0.2 it grazes);
+    # the gentle gain lets the hand reach goals 1-3 cm from an obstacle (the demos' goals).
+    "obstacles": dict(length_scale=0.1, weight=300.0, epsilon=7e-4, gain=5.0, damping=0.0, soften=0.1),
+    # The same form on the robot's own sphere pairs, over a shorter range (SELF_INFLUENCE).
+    "self_collision": dict(length_scale=0.03, weight=300.0, epsilon=7e-4, gain=50.0, damping=0.0, soften=0.1),
 }
 
 # m: how far from an obstacle a collision sphere's pair becomes active (the avoidance leaf's range).
@@ -437,13 +443,13 @@ def reach(
     if self_collision:
         node = tree.root.add(maps.SelfDistances(robot, influence=SELF_INFLUENCE), "self_collision")
         tree.nodes_by_name["self_collision"] = node
-        kwargs = _merged(defaults, params, "obstacles")
-        kwargs.update((params or {}).get("self_collision", {}))
-        if lula:
-            kwargs["modulation_radius"] = min(kwargs.get("modulation_radius", SELF_INFLUENCE), SELF_INFLUENCE)
+        if lula:  # Lula's collision form, modulated to zero at the self-collision range
+            kwargs = _merged(defaults, params, "obstacles")
+            kwargs.update((params or {}).get("self_collision", {}))
+            kwargs["modulation_radius"] = min(kwargs["modulation_radius"], SELF_INFLUENCE)
             leaf = leaves.lula.CollisionAvoidance(**kwargs)
         else:
-            kwargs.setdefault("length_scale", 0.05)
+            kwargs = _merged(defaults, params, "self_collision")
             leaf = leaves.ObstacleAvoidance(cutoff=SELF_INFLUENCE, **kwargs)
         add_leaf(node, leaf, "self_collision")
     return tree

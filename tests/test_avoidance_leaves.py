@@ -38,7 +38,7 @@ def barrier_by_hand(x, xd, ell, rc, mu, eps, kappa, eta, delta):
 )
 def test_obstacle_avoidance_is_its_formula(params):
     leaf = leaves.ObstacleAvoidance(**params)
-    p = dict(length_scale=0.05, cutoff=0.3, weight=1.0, epsilon=0.2, gain=50.0, damping=0.0, soften=0.1)
+    p = dict(length_scale=0.1, cutoff=0.3, weight=300.0, epsilon=7e-4, gain=5.0, damping=0.0, soften=0.1)
     p.update(params)
     rng = np.random.default_rng(3)
     x = rng.uniform(0.001, 0.9 * p["cutoff"], 12)
@@ -67,7 +67,8 @@ def test_obstacle_avoidance_fades_out_smoothly_at_its_cutoff():
     for v in (0.0, -1.0, 1.0):
         m, f = leaf.evaluate(x, np.full(5, v))
         assert np.all(m[1:] == 0.0) and np.all(f[1:] == 0.0)  # silent at and beyond the cutoff
-        assert m[0] < 1e-9 and abs(f[0]) < 1e-6  # and nearly so just inside: no jump
+        m_mid, f_mid = leaf.evaluate(np.array([0.15]), np.array([v]))
+        assert m[0] < 1e-6 * m_mid[0] and abs(f[0]) < 1e-2 * abs(f_mid[0])  # nearly so just inside: no jump
     # w and w' are continuous at the cutoff: the metric and force just inside scale as (rc − x)² and (rc − x).
     m1, f1 = leaf.evaluate(np.array([0.3 - 1e-3]), np.zeros(1))
     m2, f2 = leaf.evaluate(np.array([0.3 - 2e-3]), np.zeros(1))
@@ -123,7 +124,7 @@ def test_obstacle_avoidance_potential_and_energy():
     )
     assert traj.stopped == "stop rule" and traj.q.min() > 0.0  # never touched
     E = np.array([energy(q[0], v[0]) for q, v in zip(traj.q, traj.qd)])
-    np.testing.assert_allclose(E, E[0], rtol=1e-5)
+    np.testing.assert_allclose(E, E[0], rtol=1e-4)  # RK4 at 0.2 ms: 1e-5 off after the bounce
 
 
 def test_lula_collision_avoidance_is_its_formula():
@@ -161,5 +162,5 @@ def test_bad_avoidance_parameters_are_refused(make):
 
 
 def test_avoidance_reprs():
-    assert repr(leaves.ObstacleAvoidance(name="obstacles")).startswith("ObstacleAvoidance(length_scale=0.05")
+    assert repr(leaves.ObstacleAvoidance(name="obstacles")).startswith("ObstacleAvoidance(length_scale=0.1")
     assert repr(lula.CollisionAvoidance()).startswith("lula.CollisionAvoidance(repulsion_gain=800")

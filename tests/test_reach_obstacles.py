@@ -101,27 +101,23 @@ def test_a_world_changed_between_steps_is_followed(panda):
 
 
 @pytest.mark.parametrize("family", ["rmpflow", "lula"])
-def test_self_collision_part_pushes_folded_links_apart(panda, family):
-    tree = presets.reach(panda, family=family, self_collision=True)
-    node = tree.nodes_by_name["self_collision"]
-    assert isinstance(node.map, rt.maps.SelfDistances)
-    assert isinstance(
-        tree.leaves_by_name["self_collision"],
-        (rt.leaves.ObstacleAvoidance, rt.leaves.lula.CollisionAvoidance),
-    )
-    plain = presets.reach(panda, family=family)
-    q = panda.q0.copy()
-    q[3] = panda.lower[3] + 0.02  # elbow folded: the hand comes close to the upper arm
-    q[5] = 1.2
-    qd = np.zeros(7)
-    d = node.map.evaluate(q, qd)[0]
-    assert d.size and d.min() < 0.05
-    # The self-collision leaf's share of the acceleration opens the closest pair.
-    res, res0 = tree.resolve(q, qd), plain.resolve(q, qd)
-    d_next = node.map.evaluate(q + 1e-3 * (res.qdd - res0.qdd), qd)[0]
-    i = np.argmin(d)
-    assert np.isfinite(res.qdd).all()
-    assert d_next[i] > d[i]
+def test_self_collision_part_keeps_a_folding_arm_off_itself(panda, family):
+    """Goal and posture both at a fold where the hand overlaps the upper arm (−1.7 cm between spheres): without
+    the self-collision part the arm folds into itself, with it the spheres stay apart."""
+    fold = panda.q0.copy()
+    fold[3], fold[5] = panda.lower[3] + 0.02, 1.2
+    goal = panda.frame_pose(panda.ee_frame, fold)[:3, 3]
+    watch = rt.maps.SelfDistances(panda, influence=0.1)
+
+    def closest(tree):
+        traj = rt.rollout(tree, panda.q0, dt=1 / 120, steps=480)
+        return min(watch.evaluate(q, np.zeros(7))[0].min() for q in traj.q)
+
+    tree = presets.reach(panda, goal, family=family, posture=fold, self_collision=True)
+    assert isinstance(tree.nodes_by_name["self_collision"].map, rt.maps.SelfDistances)
+    assert type(tree.leaves_by_name["self_collision"]).__name__ in ("ObstacleAvoidance", "CollisionAvoidance")
+    assert closest(presets.reach(panda, goal, family=family, posture=fold)) < -0.01
+    assert closest(tree) > 0.0
 
 
 # --- bad input: reported or refused, never a NaN acceleration ---------------------------------------------
