@@ -210,6 +210,10 @@ def _demo(args) -> int:
 
 
 def _bench(argv: list[str]) -> int:
+    if argv[:1] == ["reach"]:  # the reaching benchmark among obstacles, with its own options
+        from .benchmark.command import main as reach
+
+        return reach(argv[1:])
     if importlib.util.find_spec("rmptree.bench") is None:
         print("rmptree bench: this installation has no rmptree/bench.py", file=sys.stderr)
         return 2

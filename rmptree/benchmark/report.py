@@ -1,0 +1,319 @@
+"""What a benchmark run reports: the table per method, the Markdown with its plots, and the recordings of
+each method's worst and typical scenario.
+
+Per method (over its runs of the suite): ``success`` % (within the tolerance before the horizon, no contact),
+``collision`` % (any contact on the collision meshes), the time to goal (s; median and 90th percentile over
+the runs that reached it), the minimum clearance (mm; the worst run's, and the median of the runs' minima;
+negative: penetration), the end-effector's path length (m, median) and the final error (mm, median).
+
+Plots (matplotlib, the optional extra ``plots``; without it the Markdown says they were skipped): success and
+collision per method, the time-to-goal distribution, and the meshes' clearance over time in each method's
+worst scenario.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from pathlib import Path
+
+import numpy as np
+
+PLOTS_HINT = "pip install 'rmptree[plots]'"
+
+
+def _values(records, key) -> np.ndarray:
+    return np.array([r[key] for r in records if r.get(key) is not None], dtype=float)
+
+
+def _pct(x, q) -> float:
+    return float(np.percentile(x, q)) if len(x) else math.nan
+
+
+def summary(records: list[dict], methods: list[str] | None = None) -> list[dict]:
+    """One row per method (in ``methods`` order, else first appearance): the figures of the module docstring."""
+    names = methods or list(dict.fromkeys(r["method"] for r in records))
+    rows = []
+    for name in names:
+        mine = [r for r in records if r["method"] == name]
+        if not mine:
+            continue
+        n = len(mine)
+        ttg, clear = _values(mine, "time_to_goal"), _values(mine, "min_clearance")
+        rows.append(
+            dict(
+                method=name,
+                runs=n,
+                success=100.0 * sum(bool(r["success"]) for r in mine) / n,
+                collision=100.0 * sum(bool(r["collision"]) for r in mine) / n,
+                errors=sum(r.get("error") is not None for r in mine),
+                time_to_goal_median=_pct(ttg, 50),
+                time_to_goal_p90=_pct(ttg, 90),
+                min_clearance=float(clear.min()) if len(clear) else math.nan,
+                min_clearance_median=_pct(clear, 50),
+                path_length=_pct(_values(mine, "path_length"), 50),
+                final_error=_pct(_values(mine, "final_error"), 50),
+            )
+        )
+    return rows
+
+
+_COLUMNS = (
+    ("method", "method", "{}"),
+    ("runs", "runs", "{:d}"),
+    ("success", "success %", "{:.1f}"),
+    ("collision", "collision %", "{:.1f}"),
+    ("time_to_goal_median", "time to goal s (median)", "{:.2f}"),
+    ("time_to_goal_p90", "(p90)", "{:.2f}"),
+    ("min_clearance", "min clearance mm (worst)", "{:.1f}"),
+    ("min_clearance_median", "(median)", "{:.1f}"),
+    ("path_length", "path m (median)", "{:.2f}"),
+    ("final_error", "final error mm (median)", "{:.1f}"),
+    ("errors", "errors", "{:d}"),
+)
+_MM = {"min_clearance", "min_clearance_median", "final_error"}
+
+
+def _cells(row: dict) -> list[str]:
+    out = []
+    for key, _, fmt in _COLUMNS:
+        v = row[key]
+        if isinstance(v, float) and not math.isfinite(v):
+            out.append("-")
+        else:
+            out.append(fmt.format(v * 1000.0 if key in _MM else v))
+    return out
+
+
+def table(records: list[dict], methods: list[str] | None = None, markdown: bool = False) -> str:
+    """The summary as a text table (or a Markdown one)."""
+    rows = [_cells(r) for r in summary(records, methods)]
+    head = [h for _, h, _ in _COLUMNS]
+    if markdown:
+        lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] + ["--:"] * (len(head) - 1)) + "|"]
+        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+    fmt = lambda cells: "  ".join(  # noqa: E731
+        c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths))
+    )
+    return "\n".join([fmt(head)] + [fmt(r) for r in rows])
+
+
+def worst_and_typical(records: list[dict], method: str) -> tuple[dict | None, dict | None]:
+    """A method's worst run (the deepest contact; else the farthest from the goal among failures; else the
+    smallest clearance) and a typical one (the success whose time to goal is nearest the median, or without
+    successes the run of median final error). Runs whose method raised are left out."""
+    mine = [r for r in records if r["method"] == method and r.get("error") is None]
+    if not mine:
+        return None, None
+
+    def badness(r):
+        clear = r["min_clearance"] if r["min_clearance"] is not None else math.inf
+        if r["collision"]:
+            return (0, clear, r["seed"])
+        if not r["success"]:
+            return (1, -(r["final_error"] or 0.0), r["seed"])
+        return (2, clear, r["seed"])
+
+    worst = min(mine, key=badness)
+    good = [r for r in mine if r["success"]]
+    if good:
+        median = float(np.median([r["time_to_goal"] for r in good]))
+        typical = min(good, key=lambda r: (abs(r["time_to_goal"] - median), r["seed"]))
+    else:
+        ordered = sorted(mine, key=lambda r: (r["final_error"], r["seed"]))
+        typical = ordered[len(ordered) // 2]
+    return worst, typical
+
+
+# --- plots -------------------------------------------------------------------------------------------------
+
+
+def _figure(width=7.0, height=3.6):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=100)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def plot_success(rows: list[dict], path: Path) -> Path:
+    fig = _figure()
+    ax = fig.add_subplot()
+    x = np.arange(len(rows))
+    ax.bar(x - 0.2, [r["success"] for r in rows], 0.4, label="success", color="#3a923a")
+    ax.bar(x + 0.2, [r["collision"] for r in rows], 0.4, label="collision", color="#c03d3e")
+    ax.set_xticks(x, [r["method"] for r in rows], rotation=15, ha="right", fontsize=8)
+    ax.set_ylabel("% of scenarios")
+    ax.set_ylim(0, 105)
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def plot_time_to_goal(records: list[dict], methods: list[str], path: Path) -> Path:
+    fig = _figure()
+    ax = fig.add_subplot()
+    data = [_values([r for r in records if r["method"] == m], "time_to_goal") for m in methods]
+    shown = [(m, d) for m, d in zip(methods, data) if len(d)]
+    if shown:
+        ax.boxplot([d for _, d in shown], showfliers=True)
+        ax.set_xticks(
+            np.arange(1, len(shown) + 1), [m for m, _ in shown], rotation=15, ha="right", fontsize=8
+        )
+    ax.set_ylabel("time to goal (s), runs that reached it")
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def plot_clearance(runs: dict, path: Path) -> Path:
+    """``runs``: {method: (record, Run)} of each method's worst scenario."""
+    fig = _figure(height=4.0)
+    ax = fig.add_subplot()
+    for method, (record, run) in runs.items():
+        if len(run.t) == len(run.clearance) and len(run.t):
+            ax.plot(run.t, 1000.0 * run.clearance, label=f"{method} (seed {record['seed']})", lw=1.2)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("collision-mesh clearance (mm)")
+    ax.set_yscale("symlog", linthresh=10.0)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def have_matplotlib() -> bool:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+# --- recordings --------------------------------------------------------------------------------------------
+
+
+def rerun_cases(suite: str, records: list[dict], methods: list[str], out: Path, record: bool = True) -> dict:
+    """Re-run each method's worst and typical scenario (same seeds, same figures), saved as Rerun recordings
+    ``<suite>_<method>_<worst|typical>_seed<N>.rrd`` in ``out`` when ``record``. Returns {method: {"worst" |
+    "typical": (record, Run, path or None)}}."""
+    from .methods import get_method
+    from .runner import run_one
+    from .suites import scenario
+
+    cases: dict = {}
+    for method in methods:
+        worst, typical = worst_and_typical(records, method)
+        for kind, rec in (("worst", worst), ("typical", typical)):
+            if rec is None:
+                continue
+            if kind == "typical" and worst is not None and rec["seed"] == worst["seed"]:
+                cases.setdefault(method, {})[kind] = cases[method]["worst"]
+                continue
+            path = out / f"{suite}_{method}_{kind}_seed{rec['seed']}.rrd" if record else None
+            if path is not None:
+                from ..record import Recorder, display_every
+
+                sc = scenario(suite, rec["seed"])
+                with Recorder(path, app_id=f"rmptree_bench_{suite}", every=display_every(sc.dt)) as recorder:
+                    run = run_one(sc, get_method(method), recorder=recorder)
+            else:
+                run = run_one(scenario(suite, rec["seed"]), get_method(method))
+            cases.setdefault(method, {})[kind] = (rec, run, path)
+    return cases
+
+
+# --- the Markdown ------------------------------------------------------------------------------------------
+
+
+def write_markdown(
+    suite: str,
+    records: list[dict],
+    methods: list[str],
+    out: Path,
+    cases: dict,
+    *,
+    command: str | None = None,
+    json_path: Path | None = None,
+    wall_time: float | None = None,
+    plots: bool = True,
+) -> Path:
+    """``out/<suite>.md``: the table, the plots (PNG beside it) or a note that they were skipped, and the
+    recordings of the worst and typical scenarios with the command that replays each."""
+    from .suites import get_suite
+
+    out.mkdir(parents=True, exist_ok=True)
+    rows = summary(records, methods)
+    seeds = sorted({r["seed"] for r in records})
+    lines = [f"# rmptree benchmark: {suite}", "", get_suite(suite).description + "."]
+    lines.append("")
+    scen = f"{len(seeds)} scenarios (seeds {seeds[0]}-{seeds[-1]})" if seeds else "no scenarios"
+    lines.append(
+        f"{scen} × {len(methods)} methods = {len(records)} runs"
+        + (f", {wall_time:.0f} s wall time." if wall_time is not None else ".")
+    )
+    if command:
+        lines += ["", f"    {command}"]
+    if json_path is not None:
+        lines += ["", f"Every run's figures: `{json_path.name}`."]
+    lines += ["", table(records, methods, markdown=True), ""]
+    lines.append(
+        "Success: the end-effector within the suite's tolerance of the goal before the horizon, with no contact on "
+        "the collision meshes. Collision: any contact (the run stops there). Time to goal over the runs that "
+        "reached it. Clearance: the collision meshes' distance to the nearest obstacle (negative: penetration)."
+    )
+    errors = [r for r in records if r.get("error")]
+    if errors:
+        lines += ["", f"**{len(errors)} runs raised** (counted as failures):", ""]
+        lines += [f"- {r['method']} seed {r['seed']}: `{r['error']}`" for r in errors[:10]]
+    lines += ["", "## Plots", ""]
+    if plots and have_matplotlib() and rows:
+        success = plot_success(rows, out / f"{suite}_success.png")
+        ttg = plot_time_to_goal(records, methods, out / f"{suite}_time_to_goal.png")
+        worst = {m: (c["worst"][0], c["worst"][1]) for m, c in cases.items() if "worst" in c}
+        clear = plot_clearance(worst, out / f"{suite}_clearance.png")
+        lines += [
+            f"![success and collision per method]({success.name})",
+            "",
+            f"![time to goal]({ttg.name})",
+            "",
+            "Clearance over time in each method's worst scenario:",
+            "",
+            f"![clearance of the worst scenarios]({clear.name})",
+        ]
+    else:
+        why = "matplotlib is not installed" if not have_matplotlib() else "plots were turned off"
+        lines.append(f"Plots skipped: {why} ({PLOTS_HINT}).")
+    lines += ["", "## Worst and typical scenarios", ""]
+    for method in methods:
+        for kind in ("worst", "typical"):
+            case = cases.get(method, {}).get(kind)
+            if case is None:
+                continue
+            rec, _, path = case
+            what = _describe(rec)
+            replay = f": `rmptree replay {shlex.quote(str(path))}`" if path is not None else ""
+            lines.append(f"- {method}, {kind}: seed {rec['seed']}, {what}{replay}")
+    path = out / f"{suite}.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _describe(rec: dict) -> str:
+    if rec["collision"]:
+        c = rec["first_contact"]
+        return (
+            f"contact at {c['time']:.2f} s, {c['link']} on {c['obstacle']}, {1000 * c['depth']:.1f} mm deep"
+        )
+    if not rec["success"]:
+        return f"not reached, {1000 * rec['final_error']:.0f} mm from the goal at {rec['duration']:.1f} s"
+    clear = rec["min_clearance"]
+    shown = "" if clear is None else f", clearance ≥ {1000 * clear:.0f} mm"
+    return f"reached in {rec['time_to_goal']:.2f} s{shown}"

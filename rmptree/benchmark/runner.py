@@ -1,0 +1,526 @@
+"""Runs scenarios × methods, in this process, in worker processes or on a Ray cluster, with the same figures.
+
+Each run builds its scenario from (suite, seed) and its method's tree from the factory in the process that
+runs it, so a record depends only on (suite, seed, method): figures are identical whatever the worker count
+or backend (the wall time aside). A run:
+
+- targets the approach point first when the scenario has one (until the end-effector is within
+  ``APPROACH_RADIUS`` of it), then the goal;
+- checks contact on the robot's collision meshes against the world after every step
+  (:class:`~rmptree.ContactChecker`, the check independent of the collision spheres the leaves see) and stops
+  at the first contact;
+- stops when the end-effector is within the tolerance of the goal and the scenario's ``hold`` time has passed,
+  or at the horizon.
+
+Record (one per scenario and method, JSON-ready): ``method``, ``suite``, ``seed``, ``success`` (reached within
+the tolerance before the horizon, and no contact), ``collision`` (a contact), ``reached``, ``time_to_goal``
+(s, first time within the tolerance, None if never), ``min_clearance`` (m, the meshes' smallest clearance over
+the run, negative when penetrating), ``path_length`` (m, the end-effector's), ``final_error`` (m, to the goal at
+the last step), ``duration`` (s simulated), ``steps``, ``stopped`` ("goal", "contact", "horizon" or "error"),
+``first_contact`` ({time, link, obstacle, depth} or None), ``error`` (the exception's message when the method
+raised, else None) and ``wall_time`` (s).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import BackendError, BenchmarkError
+from .methods import DEFAULT_METHODS, Method, VelocityPolicy, get_method
+from .suites import APPROACH_RADIUS, Scenario, get_suite, robot, scenario
+
+BACKENDS = ("processes", "ray")
+SAVE_EVERY = 5.0  # s of wall time between rewrites of the partial JSON
+
+
+@dataclass
+class Run:
+    """One run's time series (T rows): ``t`` (s), ``q`` (T, dof), ``ee`` (T, 3) m, ``error`` (T,) m to the
+    goal, ``clearance`` (T,) m (the collision meshes' clearance), and its ``record``."""
+
+    t: np.ndarray
+    q: np.ndarray
+    ee: np.ndarray
+    error: np.ndarray
+    clearance: np.ndarray
+    record: dict
+
+
+_CHECKERS: dict = {}
+
+
+def _checker(bot, world):
+    """A ContactChecker for this world. The robot's convex pieces (~60 ms to build) are kept per process and
+    robot; only the world changes between runs (the checker rebuilds obstacle geometry when the world's
+    obstacles change)."""
+    from ..contact import ContactChecker
+
+    checker = _CHECKERS.get(id(bot))
+    if checker is None or checker.robot is not bot:
+        checker = _CHECKERS[id(bot)] = ContactChecker(bot, world)
+    checker.world = world
+    return checker
+
+
+def _finite(x):
+    """A JSON-safe float: None for NaN and infinities."""
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+class _Task:
+    """The target sequence and stop rule shared by both integrators."""
+
+    def __init__(self, sc: Scenario, policy, ee):
+        self.sc, self.policy, self.ee = sc, policy, ee
+        self.goal = np.array(sc.goal)
+        self.via = None if sc.approach is None else np.array(sc.approach)
+        if self.via is not None and not callable(getattr(policy, "set_target", None)):
+            raise BenchmarkError(
+                f"suite {sc.suite} passes an approach point first: the method's tree needs set_target(position)"
+            )
+        self.reached_at = None
+        self.T, self.P, self.E = [], [], []
+
+    def stop(self, t, q):
+        p = self.ee.position(q)
+        err = float(np.linalg.norm(p - self.goal))
+        self.T.append(t), self.P.append(p), self.E.append(err)
+        if self.via is not None and np.linalg.norm(p - self.via) <= APPROACH_RADIUS:
+            self.via = None
+            self.policy.set_target(self.goal)
+        if self.via is None and self.reached_at is None and err <= self.sc.tolerance:
+            self.reached_at = t
+        if self.reached_at is not None and t >= self.sc.hold - 1e-9:
+            return "goal"
+        return None
+
+
+def _second_order(sc, tree, q0, checker, task, on_step):
+    from ..rollout import rollout
+
+    traj = rollout(
+        tree,
+        q0,
+        dt=sc.dt,
+        steps=sc.steps,
+        stop=lambda t, q, qd, res: task.stop(t, q),
+        on_step=on_step,
+        contact=checker,
+        stop_on_contact=True,
+    )
+    return traj.q, traj.contact_clearance, traj.first_contact, traj.stopped
+
+
+def _first_order(sc, policy: VelocityPolicy, q0, checker, world, task, on_step):
+    from ..contact import Contact
+
+    bot = policy.robot
+    lower, upper = bot.lower, bot.upper
+    n = max(1, int(policy.substeps_for(sc.dt)))
+    h = sc.dt / n
+    q = np.clip(np.array(q0, dtype=float), lower, upper)
+    Q, C = [], []
+    first, stopped = None, "steps"
+    for k in range(sc.steps + 1):
+        t = k * sc.dt
+        world.update(t)
+        v = policy.velocity(q)
+        report = checker.check(q)
+        Q.append(q.copy()), C.append(report.clearance)
+        if on_step is not None:
+            on_step(k, t, q, v, None)
+        if report.in_contact:
+            first = Contact(t, report.link, report.obstacle, report.depth)
+            stopped = "contact"
+            break
+        why = task.stop(t, q)
+        if why:
+            stopped = why
+            break
+        if k == sc.steps:
+            break
+        for s in range(n):
+            if s:
+                world.update(t + s * h)
+                v = policy.velocity(q)
+            q = np.clip(q + h * v, lower, upper)
+    return np.array(Q), np.array(C, dtype=float), first, stopped
+
+
+def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
+    """Run ``method`` on ``sc``; an error inside the method becomes a record with ``error`` set (and the rows
+    computed so far are lost). ``on_step(k, t, q, qd, result)`` sees every step (result None for first order);
+    ``recorder`` a :class:`~rmptree.record.Recorder` to draw the run into."""
+    from .methods import _Frame
+
+    start = time.perf_counter()
+    bot = robot(sc.robot)
+    world = sc.world()
+    target = sc.goal if sc.approach is None else sc.approach
+    record = {"method": method.name, "suite": sc.suite, "seed": sc.seed}
+    try:
+        policy = method.factory(bot, np.array(target), world)
+        checker = _checker(bot, world)
+        task = _Task(sc, policy, _Frame(bot))
+        step = on_step
+        if recorder is not None:
+            step = _recording(recorder, world, policy, bot, task, checker, on_step)
+        if isinstance(policy, VelocityPolicy):
+            Q, C, first, stopped = _first_order(sc, policy, bot.q0, checker, world, task, step)
+        elif callable(getattr(policy, "resolve", None)):
+            Q, C, first, stopped = _second_order(sc, policy, bot.q0, checker, task, step)
+        else:
+            raise BenchmarkError(
+                f"method {method.name!r}: the factory returned {type(policy).__name__}, neither a tree (resolve) "
+                "nor a VelocityPolicy (velocity)"
+            )
+    except Exception as exc:  # the method's own failure: recorded, the benchmark goes on
+        record.update(_failed(sc, f"{type(exc).__name__}: {exc}", traceback.format_exc(limit=4)))
+        record["wall_time"] = time.perf_counter() - start
+        empty = np.zeros((0,))
+        return Run(empty, np.zeros((0, bot.dof)), np.zeros((0, 3)), empty, empty, record)
+    T = np.array(task.T)
+    # A step ending in contact stops before the task measured it: measure it here.
+    P = np.array(task.P).reshape(-1, 3)
+    E = np.array(task.E)
+    if len(P) < len(Q):
+        P = np.vstack([P, task.ee.position(Q[-1])])
+        E = np.append(E, np.linalg.norm(P[-1] - task.goal))
+        T = np.append(T, (len(Q) - 1) * sc.dt)
+    collision = first is not None
+    reached = task.reached_at is not None
+    stopped = {"steps": "horizon", "stop rule": "goal"}.get(stopped, stopped)
+    record.update(
+        success=bool(reached and not collision),
+        collision=bool(collision),
+        reached=bool(reached),
+        time_to_goal=None if task.reached_at is None else round(float(task.reached_at), 9),
+        min_clearance=_finite(float(np.min(C))) if len(C) else None,
+        path_length=float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))),
+        final_error=float(E[-1]),
+        duration=round(float(T[-1]), 9),
+        steps=int(len(Q) - 1),
+        stopped=stopped,
+        first_contact=None
+        if first is None
+        else {"time": first.time, "link": first.link, "obstacle": first.obstacle, "depth": first.depth},
+        error=None,
+        wall_time=time.perf_counter() - start,
+    )
+    return Run(T, Q, P, E, C, record)
+
+
+def _failed(sc: Scenario, message: str, trace: str) -> dict:
+    return dict(
+        success=False,
+        collision=False,
+        reached=False,
+        time_to_goal=None,
+        min_clearance=None,
+        path_length=None,
+        final_error=None,
+        duration=None,
+        steps=0,
+        stopped="error",
+        first_contact=None,
+        error=message,
+        traceback=trace,
+    )
+
+
+def _recording(rec, world, policy, bot, task, checker, on_step):
+    """An on_step drawing the run: the world, the robot, the tree (for trees), the error and clearance."""
+    tree = None if isinstance(policy, VelocityPolicy) else policy
+    log = rec.world_logger(world, tree, robot=bot)
+
+    def step(k, t, q, qd, result):
+        log(k, t, q, qd, result)
+        if rec.due(k):
+            err = float(np.linalg.norm(task.ee.position(q) - task.goal))
+            rec.scalars({"position_error": err, "clearance": checker.check(q).clearance}, prefix="plots")
+        if on_step is not None:
+            on_step(k, t, q, qd, result)
+
+    return step
+
+
+# --- running many ------------------------------------------------------------------------------------------
+
+
+def _job(suite: str, seed: int, method: Method) -> dict:
+    """One run by (suite, seed, method), where it executes (a worker process, a Ray task): its record."""
+    return run_one(scenario(suite, seed), method).record
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("RERUN_ANALYTICS", "0")
+
+
+class Progress:
+    """A plain-text progress bar on stderr: scenarios finished (all their methods), runs, elapsed, ETA; redrawn
+    in place on a terminal, a line per tenth otherwise."""
+
+    def __init__(self, label: str, scenarios: int, methods: int, stream=None, width: int = 30):
+        self.label, self.scenarios, self.methods = label, scenarios, methods
+        self.total = scenarios * methods
+        self.stream = sys.stderr if stream is None else stream
+        self.width, self.done, self.failed = width, 0, 0
+        self.per_seed: dict[int, int] = {}
+        self.start = time.perf_counter()
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._shown = -1
+
+    def update(self, record: dict) -> None:
+        self.done += 1
+        self.failed += record.get("error") is not None
+        self.per_seed[record["seed"]] = self.per_seed.get(record["seed"], 0) + 1
+        finished = sum(v == self.methods for v in self.per_seed.values())
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / self.done * (self.total - self.done)
+        fill = round(self.width * self.done / self.total)
+        bar = "#" * fill + "-" * (self.width - fill)
+        errors = f", {self.failed} failed" if self.failed else ""
+        line = (
+            f"{self.label} [{bar}] {finished}/{self.scenarios} scenarios ({self.done}/{self.total} runs{errors}) "
+            f"{elapsed:.0f} s, eta {eta:.0f} s"
+        )
+        tenth = 10 * self.done // self.total
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if self.done == self.total else ""))
+        elif tenth != self._shown:
+            self.stream.write(line + "\n")
+        self._shown = tenth
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty and self.done < self.total:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def check_workers(workers) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise BenchmarkError(f"workers must be an integer >= 1, got {workers!r}")
+    cores = os.cpu_count() or 1
+    if workers > cores:
+        raise BenchmarkError(
+            f"--workers {workers} is more than this machine's {cores} cores; use at most {cores} "
+            "(or --backend ray for a cluster)"
+        )
+    return int(workers)
+
+
+def resolve_methods(methods) -> list[Method]:
+    names = DEFAULT_METHODS if methods is None else methods
+    if isinstance(names, str):
+        names = [m.strip() for m in names.split(",") if m.strip()]
+    out = [m if isinstance(m, Method) else get_method(m) for m in names]
+    if not out:
+        raise BenchmarkError("give at least one method")
+    seen = [m.name for m in out]
+    if len(set(seen)) != len(seen):
+        raise BenchmarkError(f"a method is listed twice: {seen}")
+    return out
+
+
+class Results:
+    """The records so far, written to ``path`` as JSON (``scenarios``: one record per scenario and method,
+    sorted by method then seed; ``complete``: whether every run finished) every ``SAVE_EVERY`` s and at the end,
+    also when the run is interrupted or a backend fails."""
+
+    def __init__(self, path: Path | None, meta: dict, methods: list[str]):
+        self.path, self.meta, self.methods = path, meta, methods
+        self.records: list[dict] = []
+        self._saved = time.perf_counter()
+
+    def add(self, record: dict) -> None:
+        self.records.append(record)
+        if self.path is not None and time.perf_counter() - self._saved >= SAVE_EVERY:
+            self.save(complete=False)
+
+    def sorted(self) -> list[dict]:
+        order = {m: i for i, m in enumerate(self.methods)}
+        return sorted(self.records, key=lambda r: (order.get(r["method"], len(order)), r["seed"]))
+
+    def save(self, complete: bool, note: str | None = None) -> Path | None:
+        self._saved = time.perf_counter()
+        if self.path is None:
+            return None
+        doc = dict(self.meta, complete=complete, runs=len(self.records), scenarios=self.sorted())
+        if note:
+            doc["interrupted"] = note
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
+        tmp.replace(self.path)
+        return self.path
+
+
+def run(
+    suite: str,
+    scenarios: int,
+    methods=None,
+    *,
+    workers: int = 1,
+    backend: str = "processes",
+    address: str | None = None,
+    first_seed: int = 0,
+    json_path: str | Path | None = None,
+    progress: bool = True,
+) -> list[dict]:
+    """Run ``scenarios`` scenarios of ``suite`` (seeds ``first_seed`` …) with each method (names, default all
+    the built-in ones) and return the records sorted by method and seed; with ``json_path`` they are also
+    written there as they come in (see :class:`Results`).
+
+    ``workers``: processes on this machine (1 runs here; at most ``os.cpu_count()``); ``backend="ray"`` sends
+    the runs to Ray (``ray.init(address)``; None starts a local instance with ``workers`` CPUs).
+
+    Raises BenchmarkError for bad input before anything runs, and BackendError when the workers fail; a
+    KeyboardInterrupt is passed on. In each case the records computed so far are in the JSON first
+    (``complete`` false), and the error's ``partial`` names it."""
+    spec = get_suite(suite)
+    methods = resolve_methods(methods)
+    if isinstance(scenarios, bool) or not isinstance(scenarios, (int, np.integer)) or scenarios < 1:
+        raise BenchmarkError(f"the number of scenarios must be an integer >= 1, got {scenarios!r}")
+    if backend not in BACKENDS:
+        raise BenchmarkError(f"unknown backend {backend!r}; the backends are: {', '.join(BACKENDS)}")
+    if backend == "processes":
+        workers = check_workers(workers)
+    elif isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise BenchmarkError(f"workers must be an integer >= 1, got {workers!r}")
+    if isinstance(first_seed, bool) or not isinstance(first_seed, (int, np.integer)) or first_seed < 0:
+        raise BenchmarkError(f"the first seed must be an integer >= 0, got {first_seed!r}")
+    seeds = list(range(int(first_seed), int(first_seed) + int(scenarios)))
+    jobs = [(spec.name, seed, m) for seed in seeds for m in methods]
+    meta = dict(
+        suite=spec.name,
+        methods=[m.name for m in methods],
+        seeds=[seeds[0], seeds[-1]],
+        backend=backend,
+        workers=int(workers),
+    )
+    results = Results(None if json_path is None else Path(json_path), meta, [m.name for m in methods])
+    bar = Progress(spec.name, len(seeds), len(methods)) if progress else None
+
+    def done(record: dict) -> None:
+        results.add(record)
+        if bar is not None:
+            bar.update(record)
+
+    try:
+        if backend == "ray":
+            _run_ray(jobs, workers, address, done)
+        elif workers == 1:
+            for job in jobs:
+                done(_job(*job))
+        else:
+            _run_processes(jobs, workers, done)
+    except BaseException as exc:
+        if bar is not None:
+            bar.close()
+        note = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+        path = results.save(complete=False, note=note) if results.records else None
+        if isinstance(exc, BenchmarkError):
+            exc.partial = path
+        raise
+    results.save(complete=True)
+    return results.sorted()
+
+
+def _run_processes(jobs, workers: int, done) -> None:
+    import multiprocessing
+    import pickle
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    for _, _, m in jobs[: len({m.name for _, _, m in jobs})]:
+        try:
+            pickle.dumps(m)
+        except Exception as exc:
+            raise BenchmarkError(
+                f"method {m.name!r} cannot be sent to worker processes ({exc}); define its factory as a "
+                "module-level function, or run with workers=1"
+            ) from None
+    # spawn: a fresh interpreter per worker (no inherited locks or threads); it imports rmptree once.
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker)
+    try:
+        pending = {pool.submit(_job, *job) for job in jobs}
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                try:
+                    done(future.result())
+                except BrokenProcessPool as exc:
+                    raise BackendError(
+                        f"a worker process died ({exc}); the runs finished so far are kept"
+                    ) from exc
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _run_ray(jobs, workers: int, address: str | None, done) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise BenchmarkError(
+            "--backend ray needs Ray: pip install 'rmptree[ray]' (or pip install ray)"
+        ) from None
+    started = not ray.is_initialized()
+    if started:
+        if address:
+            _reachable(address)
+        try:
+            if address:
+                ray.init(address=address, log_to_driver=False, logging_level="ERROR")
+            else:
+                ray.init(
+                    num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level="ERROR"
+                )
+        except Exception as exc:  # ConnectionError, RuntimeError, ValueError: a cluster that does not answer
+            raise BackendError(
+                f"no Ray cluster answers at {address!r}: {type(exc).__name__}: {exc}"
+            ) from None
+    try:
+        remote = ray.remote(num_cpus=1)(_job)
+        pending = [remote.remote(*job) for job in jobs]
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            try:
+                done(ray.get(finished[0]))
+            except ray.exceptions.RayError as exc:
+                raise BackendError(f"a Ray worker failed: {exc}") from exc
+    finally:
+        if started:
+            ray.shutdown()
+
+
+CONNECT_TIMEOUT = 5.0  # s: how long a Ray address may take to accept a TCP connection
+
+
+def _reachable(address: str) -> None:
+    """BackendError unless ``host:port`` (or ``ray://host:port``) accepts a TCP connection within
+    CONNECT_TIMEOUT: ray.init itself retries a silent address for minutes. Other forms ("auto") go to Ray."""
+    import socket
+
+    hostport = address.split("://", 1)[1] if "://" in address else address
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT):
+            pass
+    except OSError as exc:
+        raise BackendError(
+            f"no Ray cluster answers at {address!r} ({type(exc).__name__}: {exc}); start one with `ray start "
+            "--head` and pass its address, or leave --address out to start a local instance"
+        ) from None
