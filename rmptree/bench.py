@@ -1,5 +1,8 @@
 """``rmptree bench``: median timings of the hot path, printed as a table (a benchmark, never a test).
 
+Times are the process's CPU time (``time.process_time``): on a shared machine the wall clock also counts the
+time the scheduler gives other jobs (``--wall`` measures that instead).
+
 Suites:
 - ``record``: what recording a Panda rollout at the default display rate adds to its control loop.
 - ``robot``: one ``Tree.resolve`` on the Panda with the ``presets.reach`` tree plus its ~50 collision spheres
@@ -59,23 +62,30 @@ def formation(n_robots: int = 10, seed: int = 0) -> tuple[Tree, np.ndarray, np.n
     return tree, q, qd
 
 
+# The clock of every timing: the process's CPU time, so that time the scheduler gives other jobs on a shared
+# machine is not counted (on a quiet machine it equals wall time); ``--wall`` switches to time.perf_counter.
+_clock = time.process_time
+
+
 def median_us(fn: Callable[[], object], *, repeat: int = 7, min_time: float = 0.2) -> float:
-    """Median over ``repeat`` batches of the time per call, in µs (each batch runs ≥ ``min_time`` s)."""
+    """Median over ``repeat`` batches of the time per call, in µs (each batch runs ≥ ``min_time`` / 4 s of the
+    bench's clock: the process's CPU time, or wall time with ``--wall``)."""
+    clock = _clock
     fn()
     number = 1
     while True:
-        start = time.perf_counter()
+        start = clock()
         for _ in range(number):
             fn()
-        if time.perf_counter() - start >= min_time / 4:
+        if clock() - start >= min_time / 4:
             break
         number *= 4
     samples = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         for _ in range(number):
             fn()
-        samples.append((time.perf_counter() - start) / number * 1e6)
+        samples.append((clock() - start) / number * 1e6)
     return statistics.median(samples)
 
 
@@ -227,7 +237,6 @@ def bench_record(runs: int = 5) -> list[tuple[str, float, float, float]]:
     """What recording costs a robot rollout: the Panda reach tree, 1440 steps at 1/240 s, with and without a
     Recorder at the default display rate (30 frames per simulated second); medians of paired runs."""
     import tempfile
-    import time
     from pathlib import Path
 
     from . import presets, robots
@@ -241,18 +250,18 @@ def bench_record(runs: int = 5) -> list[tuple[str, float, float, float]]:
     with tempfile.TemporaryDirectory() as folder:
         for k in range(runs):
             tree = presets.reach(robot, target)
-            start = time.perf_counter()
+            start = _clock()
             rollout(tree, robot.q0, dt=dt, steps=steps)
-            plain.append(time.perf_counter() - start)
+            plain.append(_clock() - start)
             tree = presets.reach(robot, target)
             rec = Recorder(Path(folder) / f"run{k}.rrd", every=display_every(dt))
             on_step = rec.robot_logger(robot, tree)  # the static meshes go out here, before the loop
-            start = time.perf_counter()
+            start = _clock()
             rollout(tree, robot.q0, dt=dt, steps=steps, on_step=on_step)
-            mid = time.perf_counter()
+            mid = _clock()
             rec.close()
             loop.append(mid - start)
-            close.append(time.perf_counter() - mid)
+            close.append(_clock() - mid)
     per_step = 1e6 / (steps + 1)
     base, rec_loop, rec_close = (statistics.median(v) * per_step for v in (plain, loop, close))
     return [
@@ -275,10 +284,18 @@ def main(argv: list[str] | None = None) -> int:
         prog="rmptree bench", description="Median timings of rmptree's hot path."
     )
     parser.add_argument("suite", nargs="?", default="core", choices=sorted(SUITES))
+    parser.add_argument(
+        "--wall",
+        action="store_true",
+        help="time wall-clock (time.perf_counter) instead of the process's CPU time (time.process_time)",
+    )
     args = parser.parse_args(argv)
+    global _clock
+    _clock = time.perf_counter if args.wall else time.process_time
     rows = SUITES[args.suite]()
     what = "median time per rollout step" if args.suite == "record" else "median time per Tree.resolve"
-    print(f"rmptree bench {args.suite}: {what}")
+    clock = "wall time" if args.wall else "CPU time"
+    print(f"rmptree bench {args.suite}: {what} ({clock})")
     print(f"{'case':<52} {'median µs':>10} {'reference µs':>13} {'target µs':>10}")
     for label, us, ref, target in rows:
         ref_s = f"{ref:>13.0f}" if np.isfinite(ref) else f"{'':>13}"

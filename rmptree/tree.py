@@ -486,8 +486,12 @@ class _Record:
                 J = Js[i]
                 Jt = J.T
                 pM, pf, fresh = Jt @ (M @ J), Jt @ f, True
-            if Ms[p] is None:
+            A = Ms[p]
+            if A is None:
                 Ms[p], fs[p], own[p] = pM, pf, fresh
+            elif own[p] and A.ndim == 2 == pM.ndim:  # the common case, inline: a matrix into a matrix
+                A += pM
+                fs[p] += pf
             else:
                 _accumulate(Ms, fs, own, p, pM, pf, fresh)
         M0 = Ms[0]

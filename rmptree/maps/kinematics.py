@@ -49,6 +49,10 @@ class _Points(_RobotMap):
         self._take_p = self._take_h[:, :3].copy()
         self._take_a = rows * (3 * nj) + 3 * j + np.arange(3)  # (N, 3) into the (N, 3·nj) J̇q̇ product
         self._mask_rows = np.tile(self.mask[:, 0, :], (1, 3))  # (N, 3·dof), each point's mask per row
+        # One point: its joint, [offset, 1], and its mask (None when every joint moves it, as at the tip).
+        self._joint = int(self.joints[0])
+        self._offset_h = self._offsets_h[0]
+        self._mask = None if self.mask[0].all() else self.mask[0]
 
     def points(self, state) -> np.ndarray:
         """The points' world positions (N, 3)."""
@@ -58,9 +62,11 @@ class _Points(_RobotMap):
         st = self.robot.state(x, xd)
         dof = self.robot.dof
         if self.output_dim == 3:  # one point (a frame position): the same formulas on vectors
-            k = int(self.joints[0])
-            Ph = st.T[k] @ self._offsets_h[0]  # [P, 1]
-            J = (Ph @ st.K).reshape(3, dof) * self.mask[0]
+            k = self._joint
+            Ph = st.T[k] @ self._offset_h  # [P, 1]
+            J = (Ph @ st.K).reshape(3, dof)
+            if self._mask is not None:
+                J *= self._mask
             return Ph[:3], J, st.Bc[k] @ Ph
         H = self._offsets_h @ st.T.reshape(-1, 4).T  # (N, 4·nj): every point through every joint pose
         Ph = H.take(self._take_h)
