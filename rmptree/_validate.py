@@ -11,7 +11,7 @@ def vector(value, name: str, dim: int | None = None) -> np.ndarray:
     """``value`` as a finite 1-D float array (of length ``dim`` if given), else ShapeError/NonFiniteError."""
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int beyond a float
         raise ShapeError(f"{name}: expected a vector of numbers, got {value!r}") from exc
     if arr.ndim == 0:
         arr = arr.reshape(1)
@@ -28,7 +28,7 @@ def matrix(value, name: str, shape: tuple[int | None, int | None] = (None, None)
     """``value`` as a finite 2-D float array; ``None`` entries of ``shape`` are free."""
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int beyond a float
         raise ShapeError(f"{name}: expected a matrix of numbers, got {value!r}") from exc
     if arr.ndim != 2:
         raise ShapeError(f"{name}: expected a 2-D matrix, got an array of shape {arr.shape}")
@@ -44,7 +44,7 @@ def positive(value, name: str, *, allow_zero: bool = False) -> float:
     """A finite positive (or non-negative) float parameter, else ParameterError."""
     try:
         v = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int beyond a float
         raise ParameterError(f"{name} must be a number, got {value!r}") from exc
     if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
@@ -57,7 +57,10 @@ def gain_matrix(value, name: str, dim: int | None) -> tuple[np.ndarray | float, 
 
     Returns the parameter (a float for a scalar) and the dimension it fixes (None for a scalar).
     """
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ParameterError(f"{name} must be a number, a vector or a matrix, got {value!r}") from exc
     if arr.ndim == 0:
         return positive(arr, name, allow_zero=True), dim
     if arr.ndim == 1:

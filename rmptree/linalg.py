@@ -96,9 +96,15 @@ def _check_rcond(rcond: float) -> None:
 # ----------------------------------------------------------------------------------------------------
 
 
+# Below this a singular value's reciprocal overflows a double (1/σ = inf): it counts as zero, so that the
+# pseudoinverse of a finite matrix stays finite (a metric of 1e-313 would otherwise give q̈ = inf·0 = NaN).
+_SMALLEST_INVERTIBLE = 1.0 / np.finfo(float).max
+
+
 def _svd_rank(s: np.ndarray, rcond: float) -> int:
-    # s is sorted descending; the same cut as numpy.linalg.pinv (σ ≤ rcond·σ_max is dropped).
-    return int(np.count_nonzero(s > rcond * s[0])) if s.size else 0
+    # s is sorted descending; the same cut as numpy.linalg.pinv (σ ≤ rcond·σ_max is dropped), and σ too small
+    # to invert (< 1/DBL_MAX ≈ 5.6e-309) is dropped as well.
+    return int(np.count_nonzero(s > max(rcond * s[0], _SMALLEST_INVERTIBLE))) if s.size else 0
 
 
 def _svd(A, rcond: float, full_matrices: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -119,7 +125,9 @@ def pinv(A, rcond: float = DEFAULT_RCOND) -> np.ndarray:
 
     The SVD form of Section 3 (Table 1's transform column, with the rank-r blocks so that it also holds for
     rank-deficient ``A``). Singular values ``≤ rcond · σ_max`` are treated as zero, which is what keeps it
-    bounded near singularities. Agrees with ``numpy.linalg.pinv(A, rcond)``.
+    bounded near singularities, and so are those whose reciprocal overflows (σ < 1/DBL_MAX ≈ 5.6e-309), so
+    the result is finite for every finite ``A``. Agrees with ``numpy.linalg.pinv(A, rcond)`` (which returns
+    inf there).
     """
     U, s, Vt, r = _svd(A, rcond, full_matrices=False)
     # Scale the columns of V∥ by 1/σ rather than forming diag(1/σ): one broadcast, no r×r matrix.

@@ -195,6 +195,8 @@ class Robot:
                     f"{name}: joint '{model.names[j]}' is a {joint.shortname()} with nq={joint.nq}, nv={joint.nv}; "
                     "rmptree supports 1-DOF revolute and prismatic joints (lock it, or use a bounded revolute)"
                 )
+        if model.nv == 0:
+            raise RobotError(f"{name}: the model has no movable joint (rmptree needs at least one)")
         self.name = name
         self.urdf_path = None if urdf_path is None else Path(urdf_path)
         self.srdf_path = None if srdf_path is None else Path(srdf_path)
@@ -246,10 +248,15 @@ class Robot:
         value, clipped into the limits) and removed from the configuration; ``base_pose`` places the robot in
         the world (4x4, SE3 or translation).
         """
+        from ._urdf import check_urdf_file
+
         pin = _pin()
         path = Path(path)
         if not path.is_file():
             raise RobotError(f"URDF file not found: {path}")
+        # Checked here, not by pinocchio: its parser prints to stderr, drops bad elements silently, and
+        # crashes the interpreter on very deep chains (see rmptree._urdf).
+        check_urdf_file(path)
         try:
             full = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # pinocchio raises ValueError/RuntimeError with its parser's message

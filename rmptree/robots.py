@@ -51,16 +51,39 @@ def entry(name: str) -> dict:
         raise RobotError(f"unknown robot {name!r}; the catalogue has: {', '.join(closest(name, entries))}")
     path = entries[name]
     try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError) as exc:  # ValueError: also bad JSON, bad UTF-8, huge ints
         raise RobotError(f"robot catalogue entry {path}: not readable JSON ({exc})") from exc
     if not isinstance(data, dict):
         raise RobotError(f"robot catalogue entry {path}: expected a JSON object")
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
         raise RobotError(f"robot catalogue entry {path}: missing {', '.join(missing)}")
+    _check_types(data, path)
     data["_path"] = path
     return data
+
+
+def _check_types(data: dict, path: Path) -> None:
+    """Each field of an entry has the type it is read as (else RobotError naming the field)."""
+
+    def bad(key: str, want: str):
+        return RobotError(f"robot catalogue entry {path}: {key!r} must be {want}, got {data[key]!r}")
+
+    for key in ("name", "urdf", "ee_frame"):
+        if not isinstance(data[key], str) or not data[key].strip():
+            raise bad(key, "a non-empty string")
+    for key in ("srdf", "spheres"):
+        if data.get(key) is not None and not isinstance(data[key], str):
+            raise bad(key, "a string or null")
+    locked = data.get("locked_joints", [])
+    if not isinstance(locked, list) or not all(isinstance(j, str) for j in locked):
+        raise bad("locked_joints", "a list of joint names")
+    q0 = data["q0"]
+    if not isinstance(q0, list) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in q0
+    ):
+        raise bad("q0", "a list of numbers")
 
 
 def _resolve(value: str, folder: Path) -> Path:

@@ -181,6 +181,8 @@ class SphereSet:
             raise SphereFileError(
                 f"{path}: not JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
             ) from None
+        except (RecursionError, ValueError) as exc:  # nested too deep; an integer of > 4300 digits
+            raise SphereFileError(f"{path}: not JSON rmptree can read: {exc}") from None
         if not isinstance(doc, dict):
             raise SphereFileError(f"{path}: expected a JSON object at the top, got {type(doc).__name__}")
         fmt = doc.get("format", FORMAT)
@@ -214,6 +216,8 @@ class SphereSet:
 
 def _read_entry(path: Path, name: str, entry) -> tuple[np.ndarray, np.ndarray]:
     where = f"{path}: link {name!r}"
+    if not name.strip():
+        raise SphereFileError(f"{where}: a link name must not be empty")
     if not isinstance(entry, dict):
         raise SphereFileError(
             f"{where}: expected an object with 'centers' and 'radii', got {type(entry).__name__}"
@@ -224,8 +228,10 @@ def _read_entry(path: Path, name: str, entry) -> tuple[np.ndarray, np.ndarray]:
     try:
         c = np.array(entry["centers"], dtype=float)
         r = np.array(entry["radii"], dtype=float)
-    except (TypeError, ValueError):
-        raise SphereFileError(f"{where}: 'centers' and 'radii' must be lists of numbers") from None
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an integer beyond a float's range
+        raise SphereFileError(
+            f"{where}: 'centers' and 'radii' must be lists of (float-sized) numbers"
+        ) from None
     if c.ndim != 2 or c.shape[1] != 3 or c.shape[0] == 0:
         raise SphereFileError(
             f"{where}: 'centers' must be a non-empty list of [x, y, z], got shape {c.shape}"

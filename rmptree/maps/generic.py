@@ -18,6 +18,8 @@ class Identity(Map):
     identity_jacobian = True
 
     def __init__(self, dim: int | None = None, name: str | None = None):
+        if dim is not None and (isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1):
+            raise ShapeError(f"Identity(dim=...) must be a positive integer or None, got {dim!r}")
         self.input_dim = None if dim is None else int(dim)
         self.name = name
         self._eye: dict[int, np.ndarray] = {}
@@ -110,7 +112,12 @@ class Select(Map):
     is_linear = True
 
     def __init__(self, indices: Sequence[int], name: str | None = None):
-        idx = np.asarray(indices)
+        try:
+            idx = np.asarray(indices)
+        except (TypeError, ValueError) as exc:  # a ragged list
+            raise ShapeError(
+                f"Select: indices must be a non-empty list of integers, got {indices!r}"
+            ) from exc
         if idx.ndim != 1 or idx.size == 0 or not np.issubdtype(idx.dtype, np.integer):
             raise ShapeError(f"Select: indices must be a non-empty list of integers, got {indices!r}")
         if np.any(idx < 0):
