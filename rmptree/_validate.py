@@ -7,6 +7,14 @@ import numpy as np
 from .errors import NonFiniteError, ParameterError, ShapeError
 
 
+def floats(value, name: str) -> np.ndarray:
+    """``value`` as a float array of any shape, or ParameterError naming ``name`` (not a bare TypeError)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ParameterError(f"{name}: expected numbers, got {value!r}") from exc
+
+
 def vector(value, name: str, dim: int | None = None) -> np.ndarray:
     """``value`` as a finite 1-D float array (of length ``dim`` if given), else ShapeError/NonFiniteError."""
     try:

@@ -397,14 +397,7 @@ GARBAGE = [
     "abc", None, [1, 2], [[1, 2], [3]], {"a": 1}, float("nan"), float("inf"), -1.0, 0.0, 10**400, True,
     np.array([1.0, -1.0]), object(),
 ]  # fmt: skip
-# Found by this test, in files being edited elsewhere (each np.asarray(value, dtype=float) outside a try):
-# the fix is to raise ParameterError there for TypeError, ValueError and OverflowError.
-KNOWN = {
-    (leaves.JointLimitAvoidance, "length_scale"),
-    (leaves.VelocityCap, "max_velocity"),
-    (lula.VelocityCap, "max_velocity"),
-    (lula.VelocityCap, "region"),
-}
+KNOWN: set = set()  # (class, parameter) pairs still escaping with a builtin error; none left
 
 
 def _constructor_cases():

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .._validate import positive, vector
+from .._validate import floats, positive, vector
 from ..errors import ParameterError, ShapeError
 from .base import Leaf
 
@@ -114,7 +114,7 @@ class JointLimitAvoidance(Leaf):
     def __init__(
         self, length_scale=0.1, weight=1.0, epsilon=0.2, gain=20.0, damping=0.0, soften=0.1, name=None
     ):
-        ell = np.asarray(length_scale, dtype=float)
+        ell = floats(length_scale, "JointLimitAvoidance.length_scale")
         if ell.ndim > 1 or ell.size == 0 or not np.all(np.isfinite(ell)) or np.any(ell <= 0):
             raise ParameterError(
                 f"JointLimitAvoidance.length_scale must be a positive number or vector, got {length_scale!r}"
@@ -221,7 +221,7 @@ class VelocityCap(Leaf):
     """
 
     def __init__(self, max_velocity, onset=0.7, weight=10.0, gain=20.0, name=None):
-        vmax = np.asarray(max_velocity, dtype=float)
+        vmax = floats(max_velocity, "VelocityCap.max_velocity")
         if vmax.ndim > 1 or vmax.size == 0 or not np.all(np.isfinite(vmax)) or np.any(vmax <= 0):
             raise ParameterError(
                 f"VelocityCap.max_velocity must be a positive number or vector, got {max_velocity!r}"

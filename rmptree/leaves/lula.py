@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .._validate import positive, vector
+from .._validate import floats, positive, vector
 from ..errors import ParameterError, ShapeError
 from .base import Leaf
 
@@ -329,14 +329,14 @@ class VelocityCap(_Acceleration):
     """
 
     def __init__(self, max_velocity=4.0, region=1.5, gain=1000.0, weight=100.0, name=None):
-        vmax = np.asarray(max_velocity, dtype=float)
+        vmax = floats(max_velocity, "lula.VelocityCap.max_velocity")
         if vmax.ndim > 1 or vmax.size == 0 or not np.all(np.isfinite(vmax)) or np.any(vmax <= 0):
             raise ParameterError(
                 f"lula.VelocityCap.max_velocity must be a positive number or vector, got {max_velocity!r}"
             )
         self.max_velocity = vmax if vmax.ndim == 1 else float(vmax)
         self.dim = vmax.shape[0] if vmax.ndim == 1 else None
-        reg = np.asarray(region, dtype=float)
+        reg = floats(region, "lula.VelocityCap.region")
         if reg.ndim > 1 or reg.size == 0 or not np.all(np.isfinite(reg)) or np.any(reg <= 0):
             raise ParameterError(
                 f"lula.VelocityCap.region must be a positive number or vector, got {region!r}"
