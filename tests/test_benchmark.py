@@ -31,8 +31,8 @@ QUICK = ["rmpflow", "pinv-no-avoidance"]
 
 
 def figures(records):
-    """The records without their wall time (the one field that differs between identical runs)."""
-    return [{k: v for k, v in r.items() if k != "wall_time"} for r in records]
+    """The records without their wall and CPU times (the fields that differ between identical runs)."""
+    return [{k: v for k, v in r.items() if k not in ("wall_time", "cpu_time")} for r in records]
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,8 @@ each method's worst and typical scenario.
 Per method (over its runs of the suite): ``success`` % (within the tolerance before the horizon, no contact),
 ``collision`` % (any contact on the collision meshes), the time to goal (s; median and 90th percentile over
 the runs that reached it), the minimum clearance (mm; the worst run's, and the median of the runs' minima;
-negative: penetration), the end-effector's path length (m, median) and the final error (mm, median).
+negative: penetration), the end-effector's path length (m, median), the final error (mm, median), the runs
+whose method raised, and the CPU time of all the method's runs (s; where the time goes).
 
 Plots (matplotlib, the optional extra ``plots``; without it the Markdown says they were skipped): success and
 collision per method, the time-to-goal distribution, and the meshes' clearance over time in each method's
@@ -53,6 +54,7 @@ def summary(records: list[dict], methods: list[str] | None = None) -> list[dict]
                 min_clearance_median=_pct(clear, 50),
                 path_length=_pct(_values(mine, "path_length"), 50),
                 final_error=_pct(_values(mine, "final_error"), 50),
+                cpu=float(sum(r.get("cpu_time", r.get("wall_time")) or 0.0 for r in mine)),
             )
         )
     return rows
@@ -70,6 +72,7 @@ _COLUMNS = (
     ("path_length", "path m (median)", "{:.2f}"),
     ("final_error", "final error mm (median)", "{:.1f}"),
     ("errors", "errors", "{:d}"),
+    ("cpu", "CPU s", "{:.0f}"),
 )
 _MM = {"min_clearance", "min_clearance_median", "final_error"}
 

@@ -18,7 +18,7 @@ the tolerance before the horizon, and no contact), ``collision`` (a contact), ``
 the run, negative when penetrating), ``path_length`` (m, the end-effector's), ``final_error`` (m, to the goal at
 the last step), ``duration`` (s simulated), ``steps``, ``stopped`` ("goal", "contact", "horizon" or "error"),
 ``first_contact`` ({time, link, obstacle, depth} or None), ``error`` (the exception's message when the method
-raised, else None) and ``wall_time`` (s).
+raised, else None), ``wall_time`` and ``cpu_time`` (s; the two fields that differ between identical runs).
 """
 
 from __future__ import annotations
@@ -162,7 +162,7 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
     ``recorder`` a :class:`~rmptree.record.Recorder` to draw the run into."""
     from .methods import _Frame
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     bot = robot(sc.robot)
     world = sc.world()
     target = sc.goal if sc.approach is None else sc.approach
@@ -185,7 +185,7 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
             )
     except Exception as exc:  # the method's own failure: recorded, the benchmark goes on
         record.update(_failed(sc, f"{type(exc).__name__}: {exc}", traceback.format_exc(limit=4)))
-        record["wall_time"] = time.perf_counter() - start
+        record.update(wall_time=time.perf_counter() - start, cpu_time=time.process_time() - cpu)
         empty = np.zeros((0,))
         return Run(empty, np.zeros((0, bot.dof)), np.zeros((0, 3)), empty, empty, record)
     T = np.array(task.T)
@@ -215,6 +215,7 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
         else {"time": first.time, "link": first.link, "obstacle": first.obstacle, "depth": first.depth},
         error=None,
         wall_time=time.perf_counter() - start,
+        cpu_time=time.process_time() - cpu,
     )
     return Run(T, Q, P, E, C, record)
 

@@ -18,7 +18,7 @@ Suites (positions in m, world frame, the Panda's base at the origin, the start a
   (``Scenario.hold``), so a hit on an arm that waits at the goal counts.
 - ``shelf``: a shelf of 7 boxes (3 boards, 2 sides, a back, a divider: 4 compartments of 0.38 × 0.28 m,
   0.3 m deep) with its opening 0.5-0.6 m from the base, turned by U[−0.35, 0.35] rad about z; the goal lies
-  in a random compartment, 5-15 cm behind the opening, 6-10 cm above the compartment's floor. The task
+  in a random compartment, 5-25 cm behind the opening, 6-10 cm above the compartment's floor. The task
   passes through an approach point 12 cm in front of the opening (``Scenario.approach``): the target is
   the approach point until the end-effector is within 2 cm of it, then the goal.
 - ``shelf-direct``: the same shelves and goals with no approach point (the straight reach into the shelf).
@@ -302,7 +302,7 @@ def moving(seed: int, rng) -> Scenario:
 # The shelf (m), in its own frame: x from the opening (0) to the back, y across, z up from the floor.
 SHELF_DEPTH, SHELF_WIDTH, SHELF_BOARD = 0.3, 0.8, 0.02
 SHELF_BOARDS = (0.05, 0.35, 0.65)  # board heights
-SHELF_GOAL_DEPTH = (0.05, 0.15)  # m behind the opening
+SHELF_GOAL_DEPTH = (0.05, 0.25)  # m behind the opening (the back is at 0.3)
 SHELF_GOAL_HEIGHT = (0.06, 0.10)  # m above the compartment's floor (the hand hangs above the point)
 SHELF_GOAL_SIDE = 0.04  # m: at most this far off the compartment's middle, across
 SHELF_APPROACH = 0.12  # m: the approach point in front of the opening
