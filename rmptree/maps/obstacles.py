@@ -87,8 +87,11 @@ class ObstacleDistances(_RobotMap):
             points, obstacles, v_rel, speed = points[sel], obstacles[sel], v_rel[sel], speed[sel]
         h = 1e-6 / speed
         step = h[:, None] * v_rel
-        n = self.world._normals(np.stack([points + step, points - step]), obstacles)
-        rate = _dot((n[0] - n[1]) / (2 * h)[:, None], v_rel)
+        ends = np.empty((2,) + points.shape)  # x ± h·v_rel
+        np.add(points, step, out=ends[0])
+        np.subtract(points, step, out=ends[1])
+        n = self.world._normals(ends, obstacles)
+        rate = _dot(n[0] - n[1], v_rel) / (2 * h)
         if every:
             return rate
         out[sel] = rate
