@@ -23,6 +23,7 @@ from .methods import (
     get_method,
     register_method,
 )
+from .report import summary, table
 from .runner import Run, run, run_one
 from .suites import SUITES, ObstacleSpec, Scenario, get_suite, scenario, scenarios
 
@@ -47,4 +48,6 @@ __all__ = [
     "run_one",
     "scenario",
     "scenarios",
+    "summary",
+    "table",
 ]
