@@ -62,11 +62,12 @@ RMPFLOW_DEFAULTS = {
     "velocity_cap": dict(onset=0.7, weight=10.0, gain=20.0),
     "damping": dict(w=0.05, eta=2.0),
     # The barrier on sphere-to-obstacle distances, silent beyond the influence. A heavy weight with a small
-    # metric at rest (weight·epsilon = 0.21): an obstacle at rest nearby barely weighs on the goal (seeded
-    # reach-3 scenes: 100/100 reached, none touched), one closing in at 1.5-3 m/s is braked from ~20 cm
-    # (a ball thrown at the held hand is dodged with 2.5 cm to spare; with weight 1, epsilon 0.2 it grazes);
-    # the gentle gain lets the hand reach goals 1-3 cm from an obstacle (the demos' goals).
-    "obstacles": dict(length_scale=0.1, weight=300.0, epsilon=7e-4, gain=5.0, damping=0.0, soften=0.1),
+    # metric at rest (weight·epsilon = 0.21): an obstacle at rest nearby barely weighs on the goal, one closing
+    # in at 1.5-3 m/s is braked from ~20 cm (a ball thrown at the held hand is dodged with > 1 cm to spare;
+    # with weight 1, epsilon 0.2 it grazes); the gentle gain lets the hand reach goals 1-3 cm from an
+    # obstacle. The length scale trades local minima against early braking: on the benchmark's first 200
+    # scenes, 0.07 / 0.085 / 0.1 m reach reach-3 in 99.5 / 99 / 98.5 %, reach-10 in 94 / 95 / 96 %.
+    "obstacles": dict(length_scale=0.085, weight=300.0, epsilon=7e-4, gain=5.0, damping=0.0, soften=0.1),
     # The same form on the robot's own sphere pairs, over a shorter range (SELF_INFLUENCE).
     "self_collision": dict(length_scale=0.03, weight=300.0, epsilon=7e-4, gain=50.0, damping=0.0, soften=0.1),
 }

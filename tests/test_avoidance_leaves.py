@@ -38,7 +38,7 @@ def barrier_by_hand(x, xd, ell, rc, mu, eps, kappa, eta, delta):
 )
 def test_obstacle_avoidance_is_its_formula(params):
     leaf = leaves.ObstacleAvoidance(**params)
-    p = dict(length_scale=0.1, cutoff=0.3, weight=300.0, epsilon=7e-4, gain=5.0, damping=0.0, soften=0.1)
+    p = dict(length_scale=0.085, cutoff=0.3, weight=300.0, epsilon=7e-4, gain=5.0, damping=0.0, soften=0.1)
     p.update(params)
     rng = np.random.default_rng(3)
     x = rng.uniform(0.001, 0.9 * p["cutoff"], 12)
@@ -162,5 +162,5 @@ def test_bad_avoidance_parameters_are_refused(make):
 
 
 def test_avoidance_reprs():
-    assert repr(leaves.ObstacleAvoidance(name="obstacles")).startswith("ObstacleAvoidance(length_scale=0.1")
+    assert repr(leaves.ObstacleAvoidance(name="obstacles")).startswith("ObstacleAvoidance(length_scale=0.085")
     assert repr(lula.CollisionAvoidance()).startswith("lula.CollisionAvoidance(repulsion_gain=800")

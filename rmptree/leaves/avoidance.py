@@ -28,16 +28,16 @@ class ObstacleAvoidance(Leaf):
     A geometric dynamical system: undriven, it never adds energy. Units: ``length_scale`` ℓ [m] (where the
     barrier starts to matter), ``cutoff`` r_c [m] (set it to the map's influence radius), ``gain`` κ [1/s²],
     ``damping`` η [1/s], ``epsilon`` ε [m²/s²] (the metric at rest), ``weight`` μ and ``soften`` δ
-    dimensionless (μ·ε/δ⁴ is the metric at contact, at rest). Defaults: length_scale 0.1, cutoff 0.3,
+    dimensionless (μ·ε/δ⁴ is the metric at contact, at rest). Defaults: length_scale 0.085, cutoff 0.3,
     weight 300, epsilon 7e-4, gain 5, damping 0, soften 0.1: a heavy weight with a small metric at rest
     (μ·ε = 0.21), so an obstacle nearby barely weighs on the other leaves while the robot is still, and one
-    closing in is braked early (the metric grows as μ·2ẋ²); the gentle potential (at rest, ẍ ≈ 1.7 m/s² at
+    closing in is braked early (the metric grows as μ·2ẋ²); the gentle potential (at rest, ẍ ≈ 1.3 m/s² at
     2 cm) lets the arm pass close to obstacles on its way to goals beside them.
     """
 
     def __init__(
         self,
-        length_scale=0.1,
+        length_scale=0.085,
         cutoff=0.3,
         weight=300.0,
         epsilon=7e-4,
