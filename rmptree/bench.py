@@ -10,6 +10,8 @@ Suites:
 - ``world``: one ``Tree.resolve`` on the Panda with ``presets.reach(robot, target, world=...)`` (its ~50
   spheres against the world's obstacles, influence 0.3 m) for worlds of 10, 100 and 1000 random spheres and
   boxes, most far from the arm and a few within reach; then the growth with obstacles near the arm.
+- ``speed``: the core, robot and world cases in one table with their spread, plus the time against the
+  number of obstacles and of spheres (``rmptree.bench_speed``; a JSON and a plot in examples/benchmarks/).
 - ``core``: one ``Tree.resolve`` on (a) the RMPflow 2-D example (1 goal, 1 obstacle, 1 damper) and (b) a
   10-robot formation (a 20-D root, a 2-D node per robot with a GoalAttractor, one node per robot pair (45)
   with a CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1). The reference numpy RMPflow takes 113 µs and 4.3 ms.
@@ -67,9 +69,11 @@ def formation(n_robots: int = 10, seed: int = 0) -> tuple[Tree, np.ndarray, np.n
 _clock = time.process_time
 
 
-def median_us(fn: Callable[[], object], *, repeat: int = 7, min_time: float = 0.2) -> float:
+def median_us(
+    fn: Callable[[], object], *, repeat: int = 7, min_time: float = 0.2, record: list | None = None
+) -> float:
     """Median over ``repeat`` batches of the time per call, in µs (each batch runs ≥ ``min_time`` / 4 s of the
-    bench's clock: the process's CPU time, or wall time with ``--wall``)."""
+    bench's clock: the process's CPU time, or wall time with ``--wall``); ``record`` gets every batch's."""
     clock = _clock
     fn()
     number = 1
@@ -86,6 +90,8 @@ def median_us(fn: Callable[[], object], *, repeat: int = 7, min_time: float = 0.
         for _ in range(number):
             fn()
         samples.append((clock() - start) / number * 1e6)
+    if record is not None:
+        record.extend(samples)
     return statistics.median(samples)
 
 
@@ -283,7 +289,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="rmptree bench", description="Median timings of rmptree's hot path."
     )
-    parser.add_argument("suite", nargs="?", default="core", choices=sorted(SUITES))
+    parser.add_argument("suite", nargs="?", default="core", choices=sorted([*SUITES, "speed"]))
+    parser.add_argument(
+        "--json", help="speed: where to write the table (default examples/benchmarks/speed.json)"
+    )
     parser.add_argument(
         "--wall",
         action="store_true",
@@ -292,6 +301,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     global _clock
     _clock = time.perf_counter if args.wall else time.process_time
+    if args.suite == "speed":  # every suite's resolve in one table, its spread, the scaling; a JSON kept
+        from . import bench_speed
+
+        return bench_speed.main(args.json)
     rows = SUITES[args.suite]()
     what = "median time per rollout step" if args.suite == "record" else "median time per Tree.resolve"
     clock = "wall time" if args.wall else "CPU time"
