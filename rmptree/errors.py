@@ -69,3 +69,8 @@ class NotSupportedError(RmpTreeError, NotImplementedError):
 
 class ConfigError(RmpTreeError, ValueError):
     """A configuration file (e.g. an Isaac Sim / Lula YAML) that does not parse or has a key of the wrong type."""
+
+
+class UnreachableTargetWarning(UserWarning):
+    """A reach target farther from the arm's first joint than its links can stretch (``Robot.reach_radius``):
+    the tree will pull towards it and stop short. A warning, not an error: the motion is still well defined."""

@@ -27,12 +27,13 @@ from __future__ import annotations
 
 import inspect
 import math
+import warnings
 
 import numpy as np
 
 from . import leaves, maps
 from ._validate import matrix, positive, vector
-from .errors import NotSupportedError, ParameterError, ShapeError  # noqa: F401  (NotSupportedError: re-exported)
+from .errors import NotSupportedError, ParameterError, ShapeError, UnreachableTargetWarning  # noqa: F401  (NotSupportedError: re-exported)
 from .robot import Robot
 from .tree import Tree
 from .world import World
@@ -159,6 +160,8 @@ class ReachTree(Tree):
     - ``nodes_by_name`` ("root", "ee", "target", "axis_z", "axis_x", "joint_limits") and ``leaves_by_name``
       ("target", "axis_z", "axis_x", "posture", "joint_limits", "velocity_cap", "damping"), for the parts built
     - ``errors(q)``: (position error m, orientation error rad or None), the distances to the goal
+    - ``reachable``: False when the target lies beyond ``robot.reach_radius`` (an UnreachableTargetWarning
+      said so when it was set)
     - ``max_step`` (s): the longest integration sub-step the family's leaves tolerate, and
       ``substeps_for(dt)``: the ``rollout`` sub-steps that keep under it at a step of ``dt``
     """
@@ -173,6 +176,8 @@ class ReachTree(Tree):
         self._target = np.zeros(3)
         self._axes: dict[str, np.ndarray] = {}
         self.world = None  # the World the tree avoids (reach(world=...)), for rollouts' contact checks
+        self.reachable = True  # False when the target lies beyond the arm's reach (see _check_reach)
+        self._reach: tuple[np.ndarray, float] | None = None
 
     # --- the goal -------------------------------------------------------------------------------------
     @property
@@ -211,9 +216,26 @@ class ReachTree(Tree):
         for m in self._goal_maps:
             m.b = -p
         self._target = p
+        self._check_reach()
         for name, axis in new.items():
             self.leaves_by_name[f"axis_{name}"].target = axis
             self._axes[name] = axis
+
+    def _check_reach(self) -> None:
+        """Set ``reachable`` and warn (UnreachableTargetWarning) when the target is beyond the arm's reach."""
+        if self._reach is None:  # once per tree: the robot's geometry does not change
+            self._reach = self.robot.reach_radius(self.frame)
+        centre, radius = self._reach
+        distance = float(np.linalg.norm(self._target - centre))
+        self.reachable = distance <= radius
+        if not self.reachable:
+            warnings.warn(
+                UnreachableTargetWarning(
+                    f"reach target {np.round(self._target, 3).tolist()} is {distance:.3f} m from {self.robot.name}'s "
+                    f"first joint, beyond its reach of {radius:.3f} m: the arm will stop short"
+                ),
+                stacklevel=3,
+            )
 
     def substeps_for(self, dt: float) -> int:
         """The number of ``rollout`` sub-steps per step of ``dt`` seconds that keeps each under ``max_step``."""
@@ -357,6 +379,7 @@ def reach(
         goal, leaves.lula.TargetAttractor(**kwargs) if lula else leaves.GoalAttractor(**kwargs), "target"
     )
     tree._target = position
+    tree._check_reach()
 
     # Orientation: one axis target per frame axis.
     for name, t in (axes or {}).items():

@@ -328,6 +328,34 @@ class Robot:
             )
         return self.model.getFrameId(name)
 
+    def reach_radius(self, frame: str | None = None) -> tuple[np.ndarray, float]:
+        """(centre (3,), radius m): every position ``frame`` (default ``ee_frame``) can take lies within the
+        radius of the centre, the world position of the first moving joint on its chain. The radius is the
+        sum of the chain's link lengths (joint origin to joint origin, then to the frame) at q0, plus the
+        travel of prismatic joints: an upper bound, so a target outside it cannot be reached."""
+        pin = _pin()
+        model, data = self.model, self.data
+        frame_index = self.frame_id(frame or self.ee_frame)
+        pin.forwardKinematics(model, data, self.q0)
+        pin.updateFramePlacements(model, data)
+        chain, j = [], int(model.frames[frame_index].parentJoint)
+        while j > 0:
+            chain.append(j)
+            j = int(model.parents[j])
+        chain.reverse()
+        points = [np.array(data.oMi[j].translation) for j in chain] + [
+            np.array(data.oMf[frame_index].translation)
+        ]
+        radius = sum(float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:]))
+        for j in chain:
+            if model.joints[j].shortname().startswith("JointModelP"):  # prismatic: its travel adds reach
+                i = model.joints[j].idx_q
+                span = model.upperPositionLimit[i] - model.lowerPositionLimit[i]
+                radius += float(span) if np.isfinite(span) else np.inf
+        centre = points[0] if chain else points[-1]
+        self._key = None  # the shared state cache no longer matches pinocchio's data
+        return centre, radius
+
     def frame_on_joint(self, name: str) -> tuple[int, np.ndarray, np.ndarray]:
         """(joint index, rotation (3, 3), translation (3,)) of a frame relative to the joint it is fixed to."""
         frame = self.model.frames[self.frame_id(name)]

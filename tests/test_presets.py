@@ -200,3 +200,23 @@ def test_reach_refuses_what_it_cannot_do(panda):
         presets.reach(panda, [0.5, 0, 0.4], frame="panda_hnd")
     with pytest.raises(ParameterError):
         presets.reach("panda", [0.5, 0, 0.4])
+
+
+def test_an_unreachable_target_is_reported(panda):
+    import warnings
+
+    centre, radius = panda.reach_radius()
+    for q in np.random.default_rng(3).uniform(panda.lower, panda.upper, size=(50, panda.dof)):
+        assert np.linalg.norm(panda.frame_pose(panda.ee_frame, q)[:3, 3] - centre) <= radius  # an upper bound
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a reachable target says nothing
+        tree = presets.reach(panda, [0.5, 0.0, 0.4])
+    assert tree.reachable
+    far = centre + [radius + 0.1, 0.0, 0.0]
+    with pytest.warns(rt.errors.UnreachableTargetWarning, match="beyond its reach"):
+        tree.set_target(far)
+    assert not tree.reachable
+    with pytest.warns(rt.errors.UnreachableTargetWarning):
+        assert not presets.reach(panda, far).reachable
+    tree.set_target([0.5, 0.0, 0.4])
+    assert tree.reachable
