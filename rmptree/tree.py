@@ -49,6 +49,9 @@ def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) ->
         return x, False, "cholesky"
     if not (np.isfinite(M).all() and np.isfinite(f).all()):
         return np.full_like(f, np.nan), True, "pinv"  # the caller's diagnosis names the culprit
+    scale = float(np.abs(M).max())
+    if 0.0 < scale < 1e-100 or scale > 1e100:  # M⁻¹f is scale-free: a tiny or huge metric, solved at scale 1
+        M, f = M / scale, f / scale
     if damping > 0.0:
         return linalg.damped_solve(M, f, damping), True, "damped"
     return linalg.pinv(M, rcond) @ f, True, "pinv"

@@ -376,3 +376,15 @@ def test_max_acceleration_scales_qdd_and_says_so():
     assert np.linalg.norm(capped.qdd) == pytest.approx(50.0)
     np.testing.assert_allclose(capped.qdd / 50.0, free.qdd / np.linalg.norm(free.qdd))
     assert not tree.resolve([0.1, 0.0], [0.0, 0.0]).clamped  # below the cap: untouched
+
+
+def test_a_metric_of_subnormal_scale_still_gives_the_leaf_its_acceleration():
+    """M⁻¹f does not depend on the metric's scale: a leaf with a weight of 1e-310 (subnormal) on one
+    coordinate of a 2-D root (a singular root metric: the pseudoinverse path) asks for the same acceleration
+    as with weight 1; the fallback solve rescales M instead of rounding its 1e-310 to zero."""
+    for weight in (1.0, 1e-310):
+        tree = rt.Tree(2)
+        tree.root.add(rt.maps.Select([0])).add(rt.leaves.Damper(w=weight, eta=2.0))  # q̈₀ = −η·q̇₀ for any w
+        res = tree.resolve([1.0, -1.0], [1.0, -0.5])
+        assert res.singular
+        np.testing.assert_allclose(res.qdd, [-2.0, 0.0], rtol=1e-9, atol=1e-12)
