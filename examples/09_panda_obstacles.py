@@ -20,7 +20,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import rmptree as rt
-from rmptree.record import Recorder, announce, default_log_dir, display_every
+from rmptree.record import announce, default_log_dir, record_sequence
 from rmptree.world import Box, Capsule, Cylinder, Sphere
 
 # 1. The scene (m, world frame; the Panda stands at the origin, the table top is at z = 0 in front of it).
@@ -38,6 +38,7 @@ GOALS = [
     ("past the ball", [0.4, -0.5, 0.15]),
 ]
 DT = 1 / 120  # s
+EYE = ((1.3, -1.0, 0.8), (0.5, 0.0, 0.2))  # the viewer's camera: (position, look-at), m
 TIMEOUT = 8.0  # s per goal
 MAX_STEPS = round(len(GOALS) * TIMEOUT / DT)
 
@@ -50,27 +51,15 @@ def build() -> tuple[rt.TargetSequence, rt.ContactChecker]:
     return rt.TargetSequence(tree, GOALS, hold=0.3, timeout=TIMEOUT), rt.ContactChecker(robot, world)
 
 
-# 3. The recording: the world, the arm and its spheres by clearance, the avoidance arrows, the leaves' weights.
+# 3. The run, recorded: the world, the arm and its spheres by clearance, the avoidance arrows, the leaf weights.
 def main(steps: int | None = None, out: str | Path | None = None) -> Path:
     out = Path(out) if out is not None else default_log_dir() / "panda_obstacles.rrd"
     if out.is_dir():
         out = out / "panda_obstacles.rrd"
     seq, contact = build()
-    tree = seq.tree
-    with Recorder(out, app_id="rmptree_panda_obstacles", every=display_every(DT)) as rec:
-        rec.points("world/goals", [g for _, g in GOALS], radii=0.012, colors=[[60, 200, 90]], static=True)
-        rec.send_layout(["plots/position_error", "plots/clearance"], eye=((1.3, -1.0, 0.8), (0.5, 0.0, 0.2)))
-
-        def extra(k, t, q, qd, result):
-            rec.scalars(
-                {"position_error": seq.errors[0], "clearance": contact.check(q).clearance}, prefix="plots"
-            )
-
-        on_step = rec.world_logger(tree.world, tree, extra=extra)
-        traj = seq.run(dt=DT, steps=MAX_STEPS if steps is None else steps, on_step=on_step, contact=contact)
-    print(f"panda-obstacles: {len(traj) - 1} steps, {traj.t[-1]:.2f} s simulated, stopped: {traj.stopped}")
-    print("\n".join(seq.report()))
-    print(traj.contact_summary())
+    steps = MAX_STEPS if steps is None else steps
+    traj = record_sequence(seq, out, dt=DT, steps=steps, contact=contact, eye=EYE)
+    print(seq.summary(traj, "panda-obstacles"))
     announce(out)
     return out
 

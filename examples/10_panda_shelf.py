@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import rmptree as rt
-from rmptree.record import Recorder, announce, default_log_dir, display_every
+from rmptree.record import announce, default_log_dir, record_sequence
 from rmptree.world import Box
 
 # 1. The shelf (m): its front at x = 0.55, 0.3 deep, 0.8 wide, boards 2 cm thick at three heights.
@@ -46,6 +46,7 @@ for cell, y, z in CELLS:  # in front of the opening, inside, and out again
         (f"out of {cell}", [0.42, y, z]),
     ]
 DT = 1 / 120  # s
+EYE = ((-0.4, -1.4, 1.0), (0.55, 0.0, 0.35))  # the viewer's camera: (position, look-at), m
 TIMEOUT = 6.0  # s per goal
 MAX_STEPS = round(len(GOALS) * TIMEOUT / DT)
 
@@ -64,22 +65,9 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
     if out.is_dir():
         out = out / "panda_shelf.rrd"
     seq, contact = build()
-    tree = seq.tree
-    with Recorder(out, app_id="rmptree_panda_shelf", every=display_every(DT)) as rec:
-        rec.send_layout(
-            ["plots/position_error", "plots/clearance"], eye=((-0.4, -1.4, 1.0), (0.55, 0.0, 0.35))
-        )
-
-        def extra(k, t, q, qd, result):
-            rec.scalars(
-                {"position_error": seq.errors[0], "clearance": contact.check(q).clearance}, prefix="plots"
-            )
-
-        on_step = rec.world_logger(tree.world, tree, extra=extra)
-        traj = seq.run(dt=DT, steps=MAX_STEPS if steps is None else steps, on_step=on_step, contact=contact)
-    print(f"panda-shelf: {len(traj) - 1} steps, {traj.t[-1]:.2f} s simulated, stopped: {traj.stopped}")
-    print("\n".join(seq.report()))
-    print(traj.contact_summary())
+    steps = MAX_STEPS if steps is None else steps
+    traj = record_sequence(seq, out, dt=DT, steps=steps, contact=contact, eye=EYE)
+    print(seq.summary(traj, "panda-shelf"))
     announce(out)
     return out
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import rmptree as rt
-from rmptree.record import Recorder, announce, default_log_dir, display_every
+from rmptree.record import announce, default_log_dir, record_sequence
 from rmptree.world import Cylinder
 
 
@@ -40,6 +40,7 @@ GOALS = [
     ("out, left", polar(1.0, 110)),
 ]
 DT = 1 / 120  # s
+EYE = ((0.0, -1.3, 2.3), (0.0, 0.05, 0.0))  # the viewer's camera: (position, look-at), m
 TIMEOUT = 6.0  # s per goal
 MAX_STEPS = round(len(GOALS) * TIMEOUT / DT)
 
@@ -56,18 +57,9 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
     if out.is_dir():
         out = out / "planar_maze.rrd"
     seq = build()
-    tree = seq.tree
-    with Recorder(out, app_id="rmptree_planar_maze", every=display_every(DT)) as rec:
-        rec.points("world/goals", [g for _, g in GOALS], radii=0.015, colors=[[60, 200, 90]], static=True)
-        rec.send_layout(["plots/position_error"], eye=((0.0, -1.3, 2.3), (0.0, 0.05, 0.0)))
-
-        def extra(k, t, q, qd, result):
-            rec.scalars({"position_error": seq.errors[0]}, prefix="plots")
-
-        on_step = rec.world_logger(tree.world, tree, extra=extra)
-        traj = seq.run(dt=DT, steps=MAX_STEPS if steps is None else steps, on_step=on_step)
-    print(f"planar-maze: {len(traj) - 1} steps, {traj.t[-1]:.2f} s simulated, stopped: {traj.stopped}")
-    print("\n".join(seq.report()))
+    steps = MAX_STEPS if steps is None else steps
+    traj = record_sequence(seq, out, dt=DT, steps=steps, eye=EYE)
+    print(seq.summary(traj, "planar-maze"))
     announce(out)
     return out
 

@@ -122,6 +122,15 @@ class TargetSequence:
         """A ``rollout`` stop rule: "done" after the last target."""
         return "done" if self.done else None
 
+    def summary(self, traj, title: str) -> str:
+        """The run in a few lines: ``title``, its steps and why it stopped, :meth:`report`, and the mesh
+        contact check's line when the rollout had one."""
+        lines = [f"{title}: {len(traj) - 1} steps, {traj.t[-1]:.2f} s simulated, stopped: {traj.stopped}"]
+        lines += self.report()
+        if traj.min_clearance is not None:
+            lines.append(traj.contact_summary())
+        return "\n".join(lines)
+
     def report(self) -> list[str]:
         """One line per target left: reached or not, in how long, the final errors and clearance."""
         lines = []

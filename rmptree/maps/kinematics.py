@@ -29,6 +29,21 @@ class _RobotMap(Map):
         return self.output_dim
 
 
+class _PairDistances(_RobotMap):
+    """A map over the pairs that matter at each evaluation (sphere-obstacle, sphere-sphere): its output
+    dimension varies, so its leaves must act elementwise; ``pairs`` holds the last evaluation's pairs."""
+
+    output_dim = None
+
+    def _no_pairs(self, name: str | None) -> None:
+        self.name = name
+        self.pairs = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
+
+    def output_dim_for(self, n: int) -> None:
+        self._check_input_dim(n)
+        return None  # varies with the active pairs
+
+
 class _Points(_RobotMap):
     """N points rigidly attached to joints (joint index, offset in the joint frame): R^dof → R^{3N}.
 

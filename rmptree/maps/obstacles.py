@@ -7,12 +7,12 @@ import numpy as np
 from .._validate import positive
 from ..errors import ShapeError
 from ..world.shapes import _dot, _vecmat
-from .kinematics import LinkSpheres, _RobotMap
+from .kinematics import LinkSpheres, _PairDistances
 
 _XYZ = np.arange(3)
 
 
-class ObstacleDistances(_RobotMap):
+class ObstacleDistances(_PairDistances):
     """Sphere-surface-to-obstacle distances d_k = sd_o(c_i) − r_i (m) for the (sphere i, obstacle o) pairs with
     d_k < ``influence``: R^dof → R^K, where K is the number of such pairs at this evaluation (a node of varying
     dimension: its leaves must act elementwise, like ``CollisionAvoidance``). Cost grows with the pairs that
@@ -36,13 +36,7 @@ class ObstacleDistances(_RobotMap):
         self.influence = positive(influence, "ObstacleDistances.influence")
         self.spheres = LinkSpheres(robot, spheres)
         self.radii = self.spheres.radii
-        self.output_dim = None
-        self.name = name
-        self.pairs = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
-
-    def output_dim_for(self, n: int) -> None:
-        self._check_input_dim(n)
-        return None  # varies with the active pairs
+        self._no_pairs(name)
 
     def evaluate(self, x, xd):
         return self.evaluate_with_rate(x, xd)[:3]

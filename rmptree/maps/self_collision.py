@@ -14,7 +14,7 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import RobotError
-from .kinematics import LinkSpheres, _RobotMap
+from .kinematics import LinkSpheres, _PairDistances
 
 # Why a pair of links is not a self-collision candidate (None: it is one).
 SAME_BODY, ADJACENT, SRDF = "same body", "adjacent", "srdf"
@@ -109,7 +109,7 @@ def self_collision_pairs(robot, links=None, srdf=None) -> list[tuple[str, str]]:
     return [p for p, reason in link_pair_reasons(robot, links, srdf).items() if reason is None]
 
 
-class SelfDistances(_RobotMap):
+class SelfDistances(_PairDistances):
     """Sphere-surface-to-sphere-surface distances d_k = ‖c_i − c_j‖ − r_i − r_j (m) between the robot's own
     collision spheres, R^dof → R^P, for the candidate pairs (i, j) with d_k < ``influence``: P varies with
     the evaluation (a node of varying dimension: its leaves must act elementwise, like ``CollisionAvoidance``).
@@ -168,13 +168,7 @@ class SelfDistances(_RobotMap):
         self._rsum = self.radii[ci] + self.radii[cj]
         self._flat_i = (3 * ci[:, None] + np.arange(3)).ravel()  # the candidates' coordinates in (3N,)
         self._flat_j = (3 * cj[:, None] + np.arange(3)).ravel()
-        self.output_dim = None
-        self.name = name
-        self.pairs = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
-
-    def output_dim_for(self, n: int) -> None:
-        self._check_input_dim(n)
-        return None  # varies with the active pairs
+        self._no_pairs(name)
 
     def evaluate(self, x, xd):
         N, dof = len(self.radii), self.robot.dof

@@ -54,10 +54,12 @@ from .geometry import _quaternions_xyzw as _quaternions_xyzw
 from .meshes import LinkMesh, link_meshes
 from .recorder import DISPLAY_FPS, Recorder, display_every
 from .robot import RobotMixin
+from .sequence import record_sequence
 from .task import TaskGeometryMixin
 from .world import CLEARANCE_SCALE, WorldMixin, clearance_colors
 
 __all__ = [
+    "record_sequence",
     "CLEARANCE_SCALE",
     "DISPLAY_FPS",
     "PALETTE",
