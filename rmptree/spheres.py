@@ -173,8 +173,8 @@ class SphereSet:
         path = Path(path)
         try:
             text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise SphereFileError(f"{path}: cannot read the sphere file: {exc}") from exc
+        except (OSError, ValueError) as exc:  # ValueError: bad UTF-8, or a NUL in the path
+            raise SphereFileError(f"{path!r}: cannot read the sphere file: {exc}") from exc
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as exc:

@@ -24,7 +24,7 @@ from unittest import mock
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 from lxml import etree
 
@@ -39,7 +39,10 @@ PLANAR3_URDF = (ROBOTS / "planar3.urdf").read_text()
 PLANAR3_SPHERES = json.loads((ROBOTS / "planar3.spheres.json").read_text())
 PLANAR3_ENTRY = json.loads((ROBOTS / "planar3.json").read_text())
 
+# Derandomised: the same examples on every run, so CI does not pass or fail by luck (a random run found a NUL in
+# a sphere path that escaped as ValueError: now a SphereFileError, and a case below).
 FUZZ = settings(
+    derandomize=True,
     max_examples=120,
     deadline=timedelta(seconds=3),
     suppress_health_check=[HealthCheck.too_slow],
@@ -272,6 +275,7 @@ ENTRY_VALUES = JSON_ANY | PATH_VALUES | st.lists(st.floats(-3, 3), min_size=0, m
 
 @FUZZ
 @given(mutated(PLANAR3_ENTRY, ENTRY_VALUES))
+@example({**PLANAR3_ENTRY, "spheres": "a\x00b"})  # found by a random run: a NUL in a path
 def test_catalogue_entries_with_random_values_load_or_raise_our_error(doc):
     with catalogue(dump(doc)):
         check_catalogue_load()

@@ -79,3 +79,29 @@ def test_a_varying_node_takes_only_elementwise_leaves():
 def test_obstacle_distances_checks_its_inputs():
     with pytest.raises(ShapeError, match="World"):
         rt.maps.ObstacleDistances(tiny_robot(), [Sphere([0, 0, 0], 0.1)])
+
+
+def test_each_shapes_curvature_term_is_the_derivative_of_its_normal():
+    """vᵀ(∇n)v from the shapes' exact formulas equals a central difference of the normal along v, at random
+    points inside, outside, beside edges, rims and caps (and a mesh, which takes the difference itself)."""
+    import trimesh
+
+    from rmptree.world import Capsule, Cylinder, Mesh, Plane
+
+    rng = np.random.default_rng(4)
+    turn = rt.maps.obstacles._rotation(rng)
+    shapes = [
+        Sphere([0.1, 0.2, 0.3], 0.2),
+        Box([0.0, 0.1, 0.0], [0.3, 0.2, 0.4], rotation=turn),
+        Capsule([0.0, 0.0, 0.0], [0.3, 0.1, -0.2], 0.1),
+        Cylinder([0.0, 0.0, 0.1], 0.15, 0.4, rotation=turn),
+        Plane([0.0, 0.0, 0.0], [0.0, 0.3, 1.0]),
+        Mesh(trimesh.creation.icosphere(subdivisions=2, radius=0.2)),
+    ]
+    x, v = 0.4 * rng.normal(size=(3000, 3)), rng.normal(size=(3000, 3))
+    for shape in shapes:
+        exact = rt.World([shape])._curvatures(x, np.zeros(len(x), dtype=np.intp), v)
+        h = 1e-6
+        n_plus, n_minus = shape.signed_distance(x + h * v)[1], shape.signed_distance(x - h * v)[1]
+        fd = np.einsum("ij,ij->i", (n_plus - n_minus) / (2 * h), v)
+        np.testing.assert_allclose(exact, fd, rtol=1e-4, atol=1e-4, err_msg=type(shape).__name__)

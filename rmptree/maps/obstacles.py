@@ -20,8 +20,8 @@ class ObstacleDistances(_PairDistances):
 
     With n the obstacle's outward normal at the sphere centre c and v_w its velocity at the witness point:
     J_k = nᵀ J_c (1 × dof), ḋ = nᵀ(ċ − v_w) (the obstacle's own motion enters through ``evaluate_with_rate``),
-    and J̇q̇ = nᵀ(J̇q̇)_c + ṅᵀ(ċ − v_w), where ṅ = ∇n·(ċ − v_w) (the surface's curvature) is a central
-    difference of the normal along the relative motion (one query per kind of obstacle, ~1e-8 relative);
+    and J̇q̇ = nᵀ(J̇q̇)_c + ṅᵀ(ċ − v_w), where ṅ = ∇n·(ċ − v_w) (the distance field's curvature) comes from
+    each shape's exact formula (a mesh's from a central difference of its normal, ~1e-8 relative);
     the obstacle's own acceleration is left out. ``pairs`` holds the last evaluation's (sphere, obstacle)
     indices, so leaves and recordings can say which pair each coordinate is.
     """
@@ -68,28 +68,9 @@ class ObstacleDistances(_PairDistances):
         return d, J, jdx, -_dot(n, v_w) if moving else np.zeros(len(d))
 
     def _normal_rate(self, points: np.ndarray, obstacles: np.ndarray, v_rel: np.ndarray) -> np.ndarray:
-        """ṅᵀv_rel per pair: the normal's central difference along v_rel (a 1 µm step), the normals at both
-        ends of every pair's step in one query per kind of obstacle."""
-        speed = np.sqrt(_dot(v_rel, v_rel))
-        moving = speed > 1e-12
-        every = moving.all()
-        if not every:
-            out = np.zeros(len(obstacles))
-            if not moving.any():
-                return out
-            sel = np.flatnonzero(moving)
-            points, obstacles, v_rel, speed = points[sel], obstacles[sel], v_rel[sel], speed[sel]
-        h = 1e-6 / speed
-        step = h[:, None] * v_rel
-        ends = np.empty((2,) + points.shape)  # x ± h·v_rel
-        np.add(points, step, out=ends[0])
-        np.subtract(points, step, out=ends[1])
-        n = self.world._normals(ends, obstacles)
-        rate = _dot(n[0] - n[1], v_rel) / (2 * h)
-        if every:
-            return rate
-        out[sel] = rate
-        return out
+        """ṅᵀv_rel = v_relᵀ(∇n)v_rel per pair: each shape's exact curvature term (a mesh's by a central
+        difference of its normal), one call per kind of obstacle."""
+        return self.world._curvatures(points, obstacles, v_rel)
 
     def __repr__(self) -> str:
         return (

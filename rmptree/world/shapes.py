@@ -44,6 +44,17 @@ def _to_world(g: np.ndarray, cols) -> np.ndarray:
     return g @ R.T
 
 
+def _dir_local(v: np.ndarray, cols) -> np.ndarray:
+    """Rᵀv (M, 3) for directions v (M, 3) of gathered pairs (R (M, 3, 3)) or one obstacle (R (3, 3))."""
+    R = cols["rotation"]
+    return _vecmat(v, R) if R.ndim == 3 else v @ R
+
+
+def _over(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """num/den, 0 where den is below _TINY (a direction without curvature there, e.g. on an axis)."""
+    return np.where(den > _TINY, num / np.where(den > _TINY, den, 1.0), 0.0)
+
+
 # numpy ≥ 2 has gufuncs for row dots and stacked matrix-vector products, ~2x faster than einsum on the
 # (M, 3) rows of a query; older numpy uses einsum forms.
 if hasattr(np, "vecdot"):
@@ -120,6 +131,15 @@ class Sphere(Obstacle):
             n[centre] = _EZ
         return r - cols["radius"], n
 
+    @classmethod
+    def _curvature(cls, x, cols, v):
+        """vᵀ(∇n)v for gathered pairs: ∇n = (I − nnᵀ)/‖x − c‖."""
+        diff = x - cols["position"]
+        r2 = _dot(diff, diff)
+        r = np.sqrt(r2)
+        nv = _over(_dot(diff, v), r)
+        return _over(_dot(v, v) - nv * nv, r)
+
     def _shape_repr(self):
         return [f"center={fmt(self._p)}", f"radius={fmt(self._r)}"]
 
@@ -181,6 +201,19 @@ class Box(Obstacle):
             gi[np.arange(len(face)), face] = 1.0
             g[inside] = gi
         return d, _to_world(np.copysign(g, q), cols)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
+
+    @classmethod
+    def _curvature(cls, x, cols, v):
+        """vᵀ(∇n)v: outside, (Σ over the axes past the faces of v_i² − (n·v)²)/‖max(a, 0)‖ (0 off a face,
+        along an edge the edge's line, at a corner a point); inside, 0 (n is a face's constant normal)."""
+        q = _to_local(x, cols)
+        vl = _dir_local(v, cols)
+        a = np.abs(q) - cols["half"]
+        o = np.maximum(a, 0.0)
+        out = np.sqrt(_dot(o, o))
+        nv = _over(_dot(np.copysign(o, q), vl), out)
+        past = _dot(np.where(a > 0.0, vl, 0.0), vl)
+        return _over(past - nv * nv, out)
 
     def _shape_repr(self):
         parts = [f"center={fmt(self._p)}", f"size={fmt(2 * self._h)}"]
@@ -259,6 +292,19 @@ class Capsule(Obstacle):
             g[axis] = (1.0, 0.0, 0.0)
         return r - cols["radius"], _to_world(g, cols)
 
+    @classmethod
+    def _curvature(cls, x, cols, v):
+        """vᵀ(∇n)v = (‖v‖² − [v_z² beside the segment] − (n·v)²)/r, r the distance to the segment."""
+        q = _to_local(x, cols)
+        vl = _dir_local(v, cols)
+        L = cols["half_length"]
+        beside = np.abs(q[..., 2]) < L
+        q[..., 2] -= np.clip(q[..., 2], -L, L)
+        r = np.sqrt(_dot(q, q))
+        nv = _over(_dot(q, vl), r)
+        free = _dot(vl, vl) - np.where(beside, vl[..., 2] * vl[..., 2], 0.0)
+        return _over(free - nv * nv, r)
+
     def _shape_repr(self):
         return [f"a={fmt(self.a)}", f"b={fmt(self.b)}", f"radius={fmt(self._r)}"]
 
@@ -331,6 +377,28 @@ class Cylinder(Obstacle):
         g[..., 2] = np.copysign(wz, q[..., 2])
         return d, _to_world(g, cols)
 
+    @classmethod
+    def _curvature(cls, x, cols, v):
+        """vᵀ(∇n)v, with t = e_z × u the direction around the axis: beside the side (outside, or inside
+        nearer the side) (t·v)²/ρ; past a cap 0; off the rim (‖v‖² − (n·v)² − (r/ρ)(t·v)²)/D, D the distance
+        to the rim circle."""
+        q = _to_local(x, cols)
+        vl = _dir_local(v, cols)
+        rho = np.hypot(q[..., 0], q[..., 1])
+        r = cols["radius"]
+        ar, az = rho - r, np.abs(q[..., 2]) - cols["half_height"]
+        tv = _over(q[..., 0] * vl[..., 1] - q[..., 1] * vl[..., 0], rho)  # t·v
+        side = _over(tv * tv, rho)
+        rim = (ar > 0.0) & (az > 0.0)
+        if rim.any():
+            D = np.hypot(ar, az)
+            nv = _over(ar * _over(q[..., 0] * vl[..., 0] + q[..., 1] * vl[..., 1], rho), D)
+            nv = nv + _over(az * np.sign(q[..., 2]) * vl[..., 2], D)
+            off_rim = _over(_dot(vl, vl) - nv * nv - _over(r * tv * tv, rho), D)
+            side = np.where(rim, off_rim, side)
+        cap = (az > 0.0) & (ar <= 0.0) | ((ar <= 0.0) & (az <= 0.0) & (az > ar))  # past a cap, or nearer it
+        return np.where(cap, 0.0, side)
+
     def _shape_repr(self):
         parts = [f"center={fmt(self._p)}", f"radius={fmt(self._r)}", f"height={fmt(2 * self._hh)}"]
         if not np.array_equal(self._R, np.eye(3)):
@@ -387,6 +455,11 @@ class Plane(Obstacle):
         diff = x - cols["position"]
         n = np.broadcast_to(cols["normal"], diff.shape)
         return _dot(diff, n), n
+
+    @classmethod
+    def _curvature(cls, x, cols, v):
+        """0: a plane's normal is constant."""
+        return np.zeros(x.shape[:-1])
 
     def _shape_repr(self):
         return [f"point={fmt(self._p)}", f"normal={fmt(self._n)}"]

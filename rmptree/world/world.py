@@ -329,6 +329,31 @@ class World:
             return np.asarray(parts[0])
         return np.concatenate(parts, axis=-2) if parts else np.empty(x.shape)
 
+    def _curvatures(self, x: np.ndarray, obstacles: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """vᵀ(∇ₓn)v (M,) at points x (M, 3) along directions v (M, 3), row m against obstacle
+        ``obstacles[m]`` (grouped by kind, as a Proximity's are): the rate ṅᵀv of the outward normal for a
+        point moving at v, from each shape's exact formula (``_curvature``), or, for shapes without one
+        (meshes), a central difference of the normal along v (a 1 µm step, ~1e-8 relative)."""
+        self._sync()
+        slots = self._slot_of_world.take(obstacles)
+        bounds = np.searchsorted(slots, self._kind_starts).tolist()
+        out = np.empty(len(obstacles))
+        for (cls, s0, _, pack), a, b in zip(self._kinds, bounds[:-1], bounds[1:]):
+            if a == b:
+                continue
+            cols = {c: col.take(slots[a:b] - s0, axis=0) for c, col in pack.items()}
+            xa, va = x[a:b], v[a:b]
+            exact = getattr(cls, "_curvature", None)
+            if exact is not None:
+                out[a:b] = exact(xa, cols, va)
+                continue
+            speed = np.sqrt(_dot(va, va))
+            h = 1e-6 / np.maximum(speed, 1e-300)
+            step = h[:, None] * va
+            n_plus, n_minus = cls._evaluate(xa + step, cols)[1], cls._evaluate(xa - step, cols)[1]
+            out[a:b] = np.where(speed > 1e-12, _dot(n_plus - n_minus, va) / (2 * h), 0.0)
+        return out
+
     def _velocity(self, w: np.ndarray, slot) -> np.ndarray:
         """v + ω × (w − p) for witness points w (..., 3) on the obstacles of ``slot`` (index or slice)."""
         if not self._moving:
