@@ -52,7 +52,7 @@ def _dir_local(v: np.ndarray, cols) -> np.ndarray:
 
 def _over(num: np.ndarray, den: np.ndarray) -> np.ndarray:
     """num/den, 0 where den is below _TINY (a direction without curvature there, e.g. on an axis)."""
-    return np.where(den > _TINY, num / np.where(den > _TINY, den, 1.0), 0.0)
+    return np.divide(num, den, out=np.zeros(np.broadcast_shapes(num.shape, den.shape)), where=den > _TINY)
 
 
 # numpy ≥ 2 has gufuncs for row dots and stacked matrix-vector products, ~2x faster than einsum on the
