@@ -5,7 +5,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 BIN := $(VENV)/bin
 DEMO ?=
-DEMOS ?= panda-obstacles panda-shelf panda-dodge planar-maze panda-reach point-obstacles
+DEMOS ?=  # empty: every demo
 
 export RERUN_ANALYTICS := 0
 

@@ -127,7 +127,7 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
         rec.points(
             "world/start", phi_value(Q0), radii=0.03, colors=[[120, 120, 120]], labels=["start"], static=True
         )
-        rec.text("description", __doc__)
+        rec.text("description", f"```\n{__doc__.strip()}\n```")  # symbols render only in a code block
 
         # One step index for both walks; each is drawn until its own last step.
         for k in range(max(len(implicit), len(parametric))):

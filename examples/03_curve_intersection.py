@@ -106,7 +106,7 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
 
     with Recorder(out, app_id="rmptree_curve_intersection", every=EVERY) as rec:
         rec.log_tree(walks["parametric"].tree)
-        rec.text("description", __doc__)
+        rec.text("description", f"```\n{__doc__.strip()}\n```")  # symbols render only in a code block
         a, b = np.linspace(0.0, np.pi, 33), np.linspace(-np.pi, np.pi, 65)
         sphere = surfaces.surface_mesh(
             lambda p: np.array([np.sin(p[0]) * np.cos(p[1]), np.sin(p[0]) * np.sin(p[1]), np.cos(p[0])]), a, b

@@ -92,7 +92,7 @@ def main(steps: int | None = None, out: str | Path | None = None) -> Path:
 
     with Recorder(out, app_id="rmptree_rank_loss", every=EVERY) as rec:
         rec.log_tree(walk.tree)
-        rec.text("description", __doc__)
+        rec.text("description", f"```\n{__doc__.strip()}\n```")  # symbols render only in a code block
         verts, tris = surfaces.surface_mesh(
             SURFACE, np.linspace(-U_RANGE, U_RANGE, 161), np.linspace(-np.pi, np.pi, 49)
         )

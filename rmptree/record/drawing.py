@@ -11,6 +11,42 @@ from ..errors import ShapeError
 from .errors import RecorderError
 from .geometry import PALETTE, _quaternion_xyzw, compress, ellipse_points, lift3
 
+# What the viewer's fonts (Inter, JetBrains Mono) draw: ASCII, Latin-1, Greek and box drawing; the rest of the
+# seed's notation is spelled out, anything else becomes "?".
+_SPELLED = {
+    "⊥": "_perp", "∥": "_par", "ᵀ": "^T", "⁺": "^+", "⁻": "^-", "¹": "1", "∇": "grad ", "‖": "||",
+    "←": "<-", "→": "->", "≤": "<=", "≥": ">=", "≈": "~", "≠": "!=", "·": ".", "−": "-", "∈": "in",
+    "×": "x", "√": "sqrt", "∂": "d", "Σ": "sum ", "∑": "sum ", "ẋ": "xdot", "ẍ": "xddot", "q̇": "qdot",
+    "q̈": "qddot", "–": "-", "—": "-", "’": "'", "“": '"', "”": '"', "…": "...", "°": " deg", "µ": "u",
+}  # fmt: skip
+
+
+def _drawable(ch: str) -> bool:
+    o = ord(ch)
+    return o < 0x80 or ch in "\n\t" or 0xA0 <= o < 0x100 or 0x391 <= o <= 0x3C9 or 0x2500 <= o <= 0x257F
+
+
+def viewer_text(text: str) -> str:
+    """``text`` with every character the viewer cannot draw spelled out in ASCII (ᵀ → ^T, ⊥ → _perp, ...),
+    superscripts and subscripts by their compatibility forms (² → 2), the rest "?"."""
+    import unicodedata
+
+    for k, v in _SPELLED.items():
+        if k in text:
+            text = text.replace(k, v)
+    if all(_drawable(c) for c in text):
+        return text
+    out = []
+    for c in text:
+        if _drawable(c):
+            out.append(c)
+            continue
+        plain = "".join(
+            d for d in unicodedata.normalize("NFKD", c) if _drawable(d) and not unicodedata.combining(d)
+        )
+        out.append(plain or "?")
+    return "".join(out)
+
 
 def _entity(path: str | Sequence[str]) -> str | list[str]:
     # A list of parts lets rerun escape characters such as '#' (the tree's suffix for repeated names).
@@ -26,9 +62,9 @@ class DrawingMixin:
         self.rec.log(_entity(entity), archetype, static=static)
 
     def text(self, entity: str | Sequence[str], text: str, *, static: bool = True) -> None:
-        """A markdown document. Put box-drawing or other symbol characters in a code block: outside one, the
-        viewer (0.41) lacks their glyphs and panics."""
-        self.log(entity, self._rr.TextDocument(text, media_type="text/markdown"), static=static)
+        """A markdown document, with the characters the viewer's fonts lack spelled out (:func:`viewer_text`):
+        the viewer (0.41) panics on a glyph its fonts do not have."""
+        self.log(entity, self._rr.TextDocument(viewer_text(text), media_type="text/markdown"), static=static)
 
     def log_leaf_geometry(
         self,
