@@ -64,7 +64,7 @@ RMPFLOW_DEFAULTS = {
     "damping": dict(w=0.05, eta=2.0),
     # The barrier on sphere-to-obstacle distances, silent beyond the influence. A heavy weight with a small
     # metric at rest (weight·epsilon = 0.21): an obstacle at rest nearby barely weighs on the goal, one closing
-    # in at 1.5-3 m/s is braked from ~20 cm (a ball thrown at the held hand is dodged with > 1 cm to spare;
+    # in fast is braked from ~20 cm (panda-dodge: balls at 1.5 m/s at the held hand, mesh clearance >= 3 cm;
     # with weight 1, epsilon 0.2 it grazes); the gentle gain lets the hand reach goals 1-3 cm from an
     # obstacle. The length scale trades local minima against early braking: on the benchmark's first 200
     # scenes, 0.07 / 0.085 / 0.1 m reach reach-3 in 99.5 / 99 / 98.5 %, reach-10 in 94 / 95 / 96 %.
