@@ -199,7 +199,7 @@ class _Plan:
         # Maps whose Jacobian is the identity (Identity, Affine(I, b)) pass metrics and forces up unchanged.
         self.identity = [m is not None and m.identity_jacobian for m in self.maps]
         self.linear = [m is not None and m.is_linear for m in self.maps]
-        # Maps of a moving world add ∂y/∂t to the pushed-forward velocity (evaluate_with_rate).
+        # Maps of a moving world add ∂y/∂t to the pushed-forward velocity (evaluate_with_rate; None for 0).
         self.moving = [hasattr(m, "evaluate_with_rate") for m in self.maps]
         self.leaves = [(i, leaf) for i, n in enumerate(self.nodes) for leaf in n.leaves]
         # Nodes with no leaf anywhere below carry nothing up: skip them in both passes.
@@ -431,7 +431,7 @@ class _Record:
             if kind == 2:  # a map of a moving world: ẋ_child = J ẋ + ∂y/∂t
                 y, J, a, y_t = map_.evaluate_with_rate(xs[p], xds[p])
                 xs[i], Js[i], jdx[i] = y, J, a
-                xds[i] = J @ xds[p] + y_t
+                xds[i] = J @ xds[p] if y_t is None else J @ xds[p] + y_t
                 continue
             xs[i], J, jdx[i] = map_.evaluate(xs[p], xds[p])
             Js[i] = J

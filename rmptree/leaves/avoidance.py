@@ -71,16 +71,25 @@ class ObstacleAvoidance(Leaf):
         )
 
     def _weights(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(w, ∂w/∂x) elementwise; below 0, w continues along its tangent at 0; beyond the cutoff, 0."""
+        """(w, ∂w/∂x) elementwise; below 0, w continues along its tangent at 0; beyond the cutoff, 0.
+        (In place on fresh arrays: on the hot path, with tens of pairs, the cost is the number of numpy calls.)"""
         ell, rc = self.length_scale, self.cutoff
-        xp = np.clip(x, 0.0, rc)
-        sd = xp * (1.0 / ell) + self.soften
-        sd2 = sd * sd
-        base = self.weight / (sd2 * sd2)  # μ/(s + δ)⁴
-        gap = 1.0 - xp * (1.0 / rc)
-        w = base * gap * gap
-        dw = base * gap * ((-2.0 / rc) - (4.0 / ell) * gap / sd)  # μ[h'/(s+δ)⁴ − 4h/(ℓ(s+δ)⁵)]
-        if x.size and x.min() < 0.0:  # dw is the slope at 0 there
+        xp = np.minimum(np.maximum(x, 0.0), rc)
+        inv = xp * (1.0 / ell)
+        inv += self.soften
+        np.reciprocal(inv, out=inv)  # 1/(s + δ)
+        base = inv * inv
+        base *= base
+        base *= self.weight  # μ/(s + δ)⁴
+        gap = xp * (-1.0 / rc)
+        gap += 1.0  # h = gap²
+        base *= gap  # μ·gap/(s + δ)⁴
+        w = base * gap
+        dw = gap * inv
+        dw *= -4.0 / ell
+        dw += -2.0 / rc
+        dw *= base  # μ[h'/(s+δ)⁴ − 4h/(ℓ(s+δ)⁵)]
+        if x.size and np.minimum.reduce(x) < 0.0:  # dw is the slope at 0 there
             w = np.where(x < 0.0, w + dw * x, w)
         return w, dw
 
@@ -90,13 +99,18 @@ class ObstacleAvoidance(Leaf):
 
     def evaluate(self, x, xd):
         w, dw = self._weights(x)
-        approach = np.minimum(xd, 0.0)
-        a2 = approach * approach
-        u = self.epsilon + a2
-        m = w * (u + a2)
-        f = -(self._phi_scale() + 0.5 * xd * xd * u) * dw
+        a2 = np.minimum(xd, 0.0)
+        a2 *= a2  # min(0, ẋ)²
+        u = a2 + self.epsilon
+        m = a2 + u
+        m *= w  # w·(ε + 2·min(0, ẋ)²)
+        f = xd * xd
+        f *= u
+        f *= -0.5
+        f -= self._phi_scale()
+        f *= dw  # −(Φ-scale + ½ẋ²u)·∂w/∂x
         if self.damping:
-            f = f - self.damping * w * u * xd
+            f -= self.damping * w * u * xd
         return m, f  # the diagonal
 
     def evaluate_first_order(self, x):

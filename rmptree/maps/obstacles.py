@@ -9,8 +9,6 @@ from ..errors import ShapeError
 from ..world.shapes import _dot, _vecmat
 from .kinematics import LinkSpheres, _PairDistances
 
-_XYZ = np.arange(3)
-
 
 class ObstacleDistances(_PairDistances):
     """Sphere-surface-to-obstacle distances d_k = sd_o(c_i) − r_i (m) for the (sphere i, obstacle o) pairs with
@@ -18,12 +16,14 @@ class ObstacleDistances(_PairDistances):
     dimension: its leaves must act elementwise, like ``CollisionAvoidance``). Cost grows with the pairs that
     matter, not with spheres × obstacles (the world prunes far pairs by bounding spheres).
 
-    With n the obstacle's outward normal at the sphere centre c and v_w its velocity at the witness point:
-    J_k = nᵀ J_c (1 × dof), ḋ = nᵀ(ċ − v_w) (the obstacle's own motion enters through ``evaluate_with_rate``),
-    and J̇q̇ = nᵀ(J̇q̇)_c + ṅᵀ(ċ − v_w), where ṅ = ∇n·(ċ − v_w) (the distance field's curvature) comes from
-    each shape's exact formula (a mesh's from a central difference of its normal, ~1e-8 relative);
-    the obstacle's own acceleration is left out. ``pairs`` holds the last evaluation's (sphere, obstacle)
-    indices, so leaves and recordings can say which pair each coordinate is.
+    With n the obstacle's outward normal at the sphere centre c and v_w the velocity of the obstacle's
+    material point at c (v + ω × (c − p)): J_k = nᵀ J_c (1 × dof), ḋ = nᵀ(ċ − v_w) (the obstacle's own motion
+    enters through ``evaluate_with_rate``), and J̇q̇ = nᵀ(J̇q̇)_c + ṅᵀ(ċ − v_w), where ṅ = ∇n·(ċ − v_w) (the
+    distance field's curvature) comes from each shape's exact formula (a mesh's from a central difference of
+    its normal, ~1e-8 relative); the obstacle's own acceleration is left out. One pass computes all of it,
+    one vectorised kernel for spheres, boxes and capsules together and one per other kind
+    (``World._sphere_pairs``). ``pairs`` holds the last evaluation's (sphere, obstacle) indices, so leaves
+    and recordings can say which pair each coordinate is.
     """
 
     def __init__(self, robot, world, influence: float = 0.3, spheres=None, name: str | None = None):
@@ -43,34 +43,20 @@ class ObstacleDistances(_PairDistances):
 
     def evaluate_with_rate(self, x, xd):
         """(d, J, J̇q̇, ∂d/∂t): the map's value, Jacobian and curvature term, and the part of ḋ that comes from
-        the obstacles' motion (−nᵀv_w), which the tree adds to J q̇."""
-        dof, radii = self.robot.dof, self.radii
+        the obstacles' motion (−nᵀv_w), which the tree adds to J q̇ (None when no obstacle moves)."""
+        dof, N = self.robot.dof, len(self.radii)
         P, Js, As = self.spheres.evaluate(x, xd)
-        near = self.world.signed_distance(P.reshape(-1, 3), max_distance=self.influence + float(radii.max()))
-        d = near.distance - radii.take(near.point)
-        keep = d < self.influence
-        if keep.all():
-            i, o, n, v_w = near.point, near.obstacle, near.normal, near.velocity
-        else:
-            i, o, n, v_w = near.point[keep], near.obstacle[keep], near.normal[keep], near.velocity[keep]
-            d = d[keep]
-        self.pairs = (i, o)
+        J3 = Js.reshape(N, 3, dof)
+        near = self.world._sphere_pairs(P.reshape(N, 3), self.radii, (Js @ xd).reshape(N, 3), self.influence)
+        i, n = near.sphere, near.normal
+        self.pairs = (i, near.obstacle)
         if not len(i):
-            return d, np.zeros((0, dof)), np.zeros(0), np.zeros(0)
-        rows = (3 * i[:, None] + _XYZ).reshape(-1)  # each pair's sphere centre in the (3N,) coordinates
-        J = _vecmat(n, Js.take(rows, axis=0).reshape(-1, 3, dof))  # nᵀ J_c, (K, dof)
-        v_rel = (Js @ xd).take(rows).reshape(-1, 3)
-        moving = self.world._moving  # else v_w = 0
-        if moving:
-            v_rel -= v_w
-        curvature = self._normal_rate(P.take(rows).reshape(-1, 3), o, v_rel)
-        jdx = _dot(n, As.take(rows).reshape(-1, 3)) + curvature
-        return d, J, jdx, -_dot(n, v_w) if moving else np.zeros(len(d))
-
-    def _normal_rate(self, points: np.ndarray, obstacles: np.ndarray, v_rel: np.ndarray) -> np.ndarray:
-        """ṅᵀv_rel = v_relᵀ(∇n)v_rel per pair: each shape's exact curvature term (a mesh's by a central
-        difference of its normal), one call per kind of obstacle."""
-        return self.world._curvatures(points, obstacles, v_rel)
+            return near.distance, np.zeros((0, dof)), near.curvature, None
+        J = _vecmat(n, J3.take(i, axis=0))  # nᵀ J_c, (K, dof)
+        jdx = _dot(n, As.reshape(N, 3).take(i, axis=0))
+        jdx += near.curvature
+        nvo = near.normal_velocity
+        return near.distance, J, jdx, None if nvo is None else -nvo
 
     def __repr__(self) -> str:
         return (

@@ -262,6 +262,24 @@ class Obstacle:
         columns ``cols`` broadcast against x's leading axes."""
         raise NotImplementedError
 
+    @classmethod
+    def _pair_terms(cls, x: np.ndarray, cols: dict[str, np.ndarray], v: np.ndarray):
+        """(d (M,) [m], n (M, 3), vᵀ(∇ₓn)v (M,) [1/s² for v in m/s]) for gathered pairs: points x (M, 3) moving
+        at v (M, 3) relative to the obstacle, against columns (M, ...). The curvature term is the rate ṅᵀv of
+        the outward normal, from the shape's exact ``_curvature`` or, for shapes without one (meshes), a
+        central difference of the normal along v (a 1 µm step, ~1e-8 relative). Shapes on the hot path
+        override this with one pass that shares the work of the three."""
+        d, n = cls._evaluate(x, cols)
+        exact = getattr(cls, "_curvature", None)
+        if exact is not None:
+            return d, n, exact(x, cols, v)
+        speed = np.sqrt(np.einsum("mi,mi->m", v, v))
+        h = 1e-6 / np.maximum(speed, 1e-300)
+        step = h[:, None] * v
+        n_plus, n_minus = cls._evaluate(x + step, cols)[1], cls._evaluate(x - step, cols)[1]
+        rate = np.einsum("mi,mi->m", n_plus - n_minus, v) / (2 * h)
+        return d, n, np.where(speed > 1e-12, rate, 0.0)
+
     def signed_distance(self, points) -> tuple[np.ndarray, np.ndarray]:
         """(d (N,) [m], n (N, 3)) for points (N, 3): negative inside, n = ∇ₓd unit, pointing away from the
         obstacle. For many obstacles use ``World.signed_distance``."""

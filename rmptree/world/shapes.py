@@ -72,7 +72,12 @@ else:  # pragma: no cover - numpy < 2
 
 
 if hasattr(np, "matvec"):
-    _matvec, _vecmat = np.matvec, np.vecmat  # (M, i, j) @ (M, j); (M, i) @ (M, i, j)
+    _matvec = np.matvec  # (M, i, j) @ (M, j)
+
+    def _vecmat(x: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """(M, i) @ (M, i, j): np.matvec on the transposed view is ~1.5x faster than np.vecmat (numpy 2.3)."""
+        return np.matvec(A.swapaxes(-1, -2), x)
+
 else:  # pragma: no cover - numpy < 2.2
 
     def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -80,6 +85,9 @@ else:  # pragma: no cover - numpy < 2.2
 
     def _vecmat(x: np.ndarray, A: np.ndarray) -> np.ndarray:
         return np.einsum("...i,...ij->...j", x, A)
+
+
+_MIN = np.minimum.reduce  # the smallest element, without ndarray.min's Python wrapper
 
 
 def _max3(a: np.ndarray) -> np.ndarray:
@@ -130,6 +138,9 @@ class Sphere(Obstacle):
         if centre.any():
             n[centre] = _EZ
         return r - cols["radius"], n
+
+    def _rounded(self):
+        return np.zeros(3), self._r
 
     @classmethod
     def _curvature(cls, x, cols, v):
@@ -201,6 +212,9 @@ class Box(Obstacle):
             gi[np.arange(len(face)), face] = 1.0
             g[inside] = gi
         return d, _to_world(np.copysign(g, q), cols)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
+
+    def _rounded(self):
+        return self._h, 0.0
 
     @classmethod
     def _curvature(cls, x, cols, v):
@@ -291,6 +305,9 @@ class Capsule(Obstacle):
         if axis.any():
             g[axis] = (1.0, 0.0, 0.0)
         return r - cols["radius"], _to_world(g, cols)
+
+    def _rounded(self):
+        return np.array([0.0, 0.0, self._L]), self._r
 
     @classmethod
     def _curvature(cls, x, cols, v):
@@ -455,6 +472,11 @@ class Plane(Obstacle):
         diff = x - cols["position"]
         n = np.broadcast_to(cols["normal"], diff.shape)
         return _dot(diff, n), n
+
+    @classmethod
+    def _pair_terms(cls, x, cols, v):
+        n = cols["normal"]
+        return _dot(x - cols["position"], n), n, np.zeros(len(x))
 
     @classmethod
     def _curvature(cls, x, cols, v):

@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import NonFiniteError, ShapeError
+from . import rounded
 from .errors import UnknownObstacleError, WorldError
 from .obstacle import LIMIT, Obstacle
 from .shapes import _dot
@@ -76,6 +77,23 @@ class Proximity(NamedTuple):
         return np.einsum("mj,mj->m", self.normal, xd[self.point] - self.velocity)
 
 
+class SpherePairs(NamedTuple):
+    """The (sphere, obstacle) pairs within reach (``World._sphere_pairs``), grouped by obstacle kind."""
+
+    sphere: np.ndarray  # (M,) int, row of the spheres
+    obstacle: np.ndarray  # (M,) int, index of the obstacle in the world
+    distance: np.ndarray  # (M,) [m] sphere surface to obstacle, sd(x) − r, negative when overlapping
+    normal: np.ndarray  # (M, 3) unit ∇ₓsd at the centre
+    curvature: np.ndarray  # (M,) uᵀ(∇n)u for the centre's velocity u relative to the obstacle
+    normal_velocity: np.ndarray | None  # (M,) [m/s] nᵀ(v_o + ω × (x − p)), None when nothing moves
+
+
+_NO_PAIRS = SpherePairs(*(np.zeros(0, dtype=np.intp),) * 2, np.zeros(0), np.zeros((0, 3)), np.zeros(0), None)
+for _a in _NO_PAIRS[:5]:
+    _a.flags.writeable = False
+_MAX = np.maximum.reduce
+
+
 class World:
     """Obstacles (``Sphere``, ``Box``, ``Capsule``, ``Cylinder``, ``Plane``, ``Mesh``) and their signed
     distances. Move obstacles by setting their pose between steps, or give them ``trajectory=`` and call
@@ -86,7 +104,10 @@ class World:
         self._obstacles: list[Obstacle] = []
         self._kinds = None  # packed arrays, built at the first query after a change of membership
         self._dirty: dict[int, Obstacle] = {}
-        self._pruning = None  # (max_distance, reach, pruning rows) of the last sparse query, until a change
+        self._pruning = (
+            None  # ((query, max_distance), pruning rows, ...) of the last sparse query, until a change
+        )
+        self._columns = None  # (radii, columns) of the last sphere query (``_sphere_columns``)
         self.time: float | None = None  # the t of the last update(t)
         for obstacle in obstacles:
             self.add(obstacle)
@@ -203,6 +224,7 @@ class World:
         if V is not None:
             self._vel[slots] = V
         self._bc = self._pos + self._bc_offset
+        self._rounded_rows[:, 0:3] = self._pos[: self._rounded_end]
         for _, s0, s1, pack in self._kinds:
             pack["position"][:] = self._pos[s0:s1]
         self._derive()
@@ -229,7 +251,11 @@ class World:
         by_kind: dict[type, list[int]] = {}
         for k, o in enumerate(self._obstacles):
             by_kind.setdefault(type(o), []).append(k)
+        # The rounded-box kinds (spheres, boxes, capsules) first: one family, one kernel (``rounded``).
+        by_kind = dict(sorted(by_kind.items(), key=lambda item: not hasattr(item[0], "_rounded")))
         K = len(self._obstacles)
+        self._rounded_end = sum(len(ks) for cls, ks in by_kind.items() if hasattr(cls, "_rounded"))
+        self._rounded_rows = np.empty((self._rounded_end, rounded.WIDTH))
         self._world_of_slot = np.array([k for ks in by_kind.values() for k in ks], dtype=np.intp)
         self._slot_of_world = np.argsort(self._world_of_slot)
         self._in_world_order = bool((self._world_of_slot == np.arange(K)).all())
@@ -256,6 +282,8 @@ class World:
 
     def _write(self, o: Obstacle) -> None:
         slot, pack, row = self._where[id(o)]
+        if slot < self._rounded_end:
+            self._rounded_rows[slot] = rounded.row(o._p, o._R, *o._rounded())
         for c, v in o._row().items():
             pack[c][row] = v[()] if v.dtype == object else v
         self._pos[slot], self._vel[slot], self._omega[slot] = o._p, o._v, o._w
@@ -313,46 +341,123 @@ class World:
             raise WorldError(f"signed_distance: max_distance must be a number or +inf, got {max_distance!r}")
         return self._sparse(x, m)
 
-    def _normals(self, x: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-        """Unit normals ∇ₓd (..., M, 3) at points x (..., M, 3), column m against obstacle ``obstacles[m]``
-        (world indices (M,), grouped by kind in the world's kind order, as a Proximity's are): one vectorised
-        evaluation per kind (ObstacleDistances' curvature term asks for them)."""
-        self._sync()
-        slots = self._slot_of_world.take(obstacles)
-        bounds = np.searchsorted(slots, self._kind_starts).tolist()
-        parts = []
-        for (cls, s0, _, pack), a, b in zip(self._kinds, bounds[:-1], bounds[1:]):
-            if a < b:
-                cols = {c: col.take(slots[a:b] - s0, axis=0) for c, col in pack.items()}
-                parts.append(cls._evaluate(x[..., a:b, :], cols)[1])
-        if len(parts) == 1:
-            return np.asarray(parts[0])
-        return np.concatenate(parts, axis=-2) if parts else np.empty(x.shape)
-
     def _curvatures(self, x: np.ndarray, obstacles: np.ndarray, v: np.ndarray) -> np.ndarray:
         """vᵀ(∇ₓn)v (M,) at points x (M, 3) along directions v (M, 3), row m against obstacle
         ``obstacles[m]`` (grouped by kind, as a Proximity's are): the rate ṅᵀv of the outward normal for a
-        point moving at v, from each shape's exact formula (``_curvature``), or, for shapes without one
-        (meshes), a central difference of the normal along v (a 1 µm step, ~1e-8 relative)."""
+        point moving at v (each shape's ``_pair_terms``)."""
         self._sync()
         slots = self._slot_of_world.take(obstacles)
         bounds = np.searchsorted(slots, self._kind_starts).tolist()
         out = np.empty(len(obstacles))
         for (cls, s0, _, pack), a, b in zip(self._kinds, bounds[:-1], bounds[1:]):
+            if a < b:
+                cols = {c: col.take(slots[a:b] - s0, axis=0) for c, col in pack.items()}
+                out[a:b] = cls._pair_terms(x[a:b], cols, v[a:b])[2]
+        return out
+
+    def _sphere_pairs(self, x: np.ndarray, radii: np.ndarray, v: np.ndarray, m: float) -> SpherePairs:
+        """The (sphere, obstacle) pairs whose surface distance d = sd(x_i) − r_i is below m [m], for sphere
+        centres x (N, 3) (checked finite by the caller) of radii r (N,) moving at v (N, 3) [m/s]: the hot path
+        of ``ObstacleDistances``, everything it needs in one pass per kind of obstacle (``_pair_terms``).
+
+        Pairs are pruned by bounding spheres with each sphere's own radius (‖x_i − c‖ ≥ ρ + m + r_i implies
+        d ≥ m), so for sphere obstacles the pruning is already exact. The velocity relative to the obstacle
+        is that of its material point at x_i, u = v_i − v_o − ω × (x_i − p): nᵀu is ḋ (the same as at the
+        witness point, as ω × (d n) ⊥ n) and uᵀ(∇n)u the normal's rate along it.
+        """
+        self._sync()
+        if not len(x) or not self._obstacles:
+            return _NO_PAIRS
+        lhs = self._sphere_pruning(m)
+        rhs = self._sphere_columns(x, radii)
+        if len(self._obstacles) > _COARSE_FROM:  # first the obstacles within reach of all the spheres
+            cx = (x.min(axis=0) + x.max(axis=0)) / 2.0
+            rx = float(np.sqrt(_dot(x - cx, x - cx).max())) + float(radii.max())
+            dc = self._bc - cx
+            reach = np.clip(self._br + m, 0.0, 1e150)
+            cand = np.flatnonzero(_dot(dc, dc) <= ((reach + rx) * (1.0 + _PRUNE_SLACK)) ** 2)
+            kk, ii = np.nonzero(lhs.take(cand, axis=0) @ rhs <= 0.0)
+            slots = cand.take(kk)
+        else:
+            slots, ii = np.nonzero(lhs @ rhs <= 0.0)  # slots ascending: one run of pairs per kind
+        if not len(ii):
+            return _NO_PAIRS
+        F = self._rounded_end
+        if F == len(self._obstacles):  # spheres, boxes and capsules only: one kernel for all pairs
+            runs = [(None, 0, 0, len(ii))]
+        else:
+            bounds = np.searchsorted(slots, self._kind_starts).tolist()
+            runs = [(None, 0, 0, int(np.searchsorted(slots, F)))]
+            runs += [
+                (k, s0, a, b)
+                for k, s0, a, b in zip(self._kinds, self._kind_starts, bounds[:-1], bounds[1:])
+                if s0 >= F
+            ]
+        parts = []
+        for kind, s0, a, b in runs:
             if a == b:
                 continue
-            cols = {c: col.take(slots[a:b] - s0, axis=0) for c, col in pack.items()}
-            xa, va = x[a:b], v[a:b]
-            exact = getattr(cls, "_curvature", None)
-            if exact is not None:
-                out[a:b] = exact(xa, cols, va)
-                continue
-            speed = np.sqrt(_dot(va, va))
-            h = 1e-6 / np.maximum(speed, 1e-300)
-            step = h[:, None] * va
-            n_plus, n_minus = cls._evaluate(xa + step, cols)[1], cls._evaluate(xa - step, cols)[1]
-            out[a:b] = np.where(speed > 1e-12, _dot(n_plus - n_minus, va) / (2 * h), 0.0)
-        return out
+            sl, pi = (slots, ii) if b - a == len(ii) else (slots[a:b], ii[a:b])
+            xi, u = x.take(pi, axis=0), v.take(pi, axis=0)
+            vo = None
+            if self._moving:
+                vo = self._vel.take(sl, axis=0)
+                if self._spinning:
+                    vo += np.cross(self._omega.take(sl, axis=0), xi - self._pos.take(sl, axis=0))
+                u = u - vo
+            if kind is None:
+                d, n, curvature = rounded.terms(xi, self._rounded_rows.take(sl, axis=0), u)
+            else:
+                cls, pack = kind[0], kind[3]
+                rows = sl - s0
+                d, n, curvature = cls._pair_terms(
+                    xi, {c: col.take(rows, axis=0) for c, col in pack.items()}, u
+                )
+            d = d - radii.take(pi)
+            if not _MAX(d) < m:
+                keep = np.flatnonzero(d < m)
+                pi, sl, d, n, curvature = pi[keep], sl[keep], d[keep], n[keep], curvature[keep]
+                if vo is not None:
+                    vo = vo[keep]
+            parts.append((pi, sl, d, n, curvature, None if vo is None else _dot(n, vo)))
+        if not parts:
+            return _NO_PAIRS
+        if len(parts) == 1:
+            pi, sl, d, n, curvature, nvo = parts[0]
+        else:
+            pi, sl, d, n, curvature = (np.concatenate(p) for p in list(zip(*parts))[:5])
+            nvo = None if parts[0][5] is None else np.concatenate([p[5] for p in parts])
+        obstacle = sl if self._in_world_order else self._world_of_slot.take(sl)
+        return SpherePairs(pi, obstacle, d, n, curvature, nvo)
+
+    def _sphere_pruning(self, m: float) -> np.ndarray:
+        """Rows (K, 7) [−2c, 1 − ε, (1 − ε)‖c‖² − (ρ + m)², −2(ρ + m), −1] whose product with the columns
+        [x, ‖x‖², 1, r, r²] is ≤ 0 exactly when ‖x − c‖ ≤ ρ + m + r (up to the slack ε, towards keeping):
+        kept for the next query with this m, until an obstacle changes."""
+        cached = self._pruning
+        if cached is not None and cached[0] == ("spheres", m):
+            return cached[1]
+        reach = np.clip(self._br + m, 0.0, 1e150)  # capped: a plane's ρ is inf, and inf · 0 is NaN
+        lhs = np.empty((len(self._br), 7))
+        lhs[:, :5] = self._prune_lhs
+        lhs[:, 4] -= reach * reach
+        lhs[:, 5] = -2.0 * reach
+        lhs[:, 6] = -1.0
+        self._pruning = (("spheres", m), lhs)
+        return lhs
+
+    def _sphere_columns(self, x: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """The columns (7, N) [x, ‖x‖², 1, r, r²] of :meth:`_sphere_pruning`'s product; the constant rows are
+        kept for the next query with the same radii."""
+        cached = self._columns
+        if cached is None or cached[0] is not radii:
+            rhs = np.empty((7, len(radii)))
+            rhs[4], rhs[5], rhs[6] = 1.0, radii, radii * radii
+            self._columns = cached = (radii, rhs)
+        rhs = cached[1]
+        rhs[:3] = x.T
+        rhs[3] = _dot(x, x)
+        return rhs
 
     def _velocity(self, w: np.ndarray, slot) -> np.ndarray:
         """v + ω × (w − p) for witness points w (..., 3) on the obstacles of ``slot`` (index or slice)."""
@@ -390,12 +495,12 @@ class World:
         # ρ, or m = inf); (1e150)² still exceeds any ‖x − c‖² of finite points. Kept for the next query with
         # this m, until an obstacle changes.
         pruning = self._pruning
-        if pruning is None or pruning[0] != m:
+        if pruning is None or pruning[0] != ("points", m):
             reach = np.clip(self._br + m, 0.0, 1e150)
             lhs = self._prune_lhs.copy()
             lhs[:, 4] -= reach * reach
-            pruning = self._pruning = (m, reach, lhs)
-        _, reach, lhs = pruning
+            pruning = self._pruning = (("points", m), lhs, reach)
+        _, lhs, reach = pruning
         if len(self._obstacles) > _COARSE_FROM:
             # Coarse: the obstacles within reach of the points' bounding sphere (O(K)).
             cx = (x.min(axis=0) + x.max(axis=0)) / 2.0

@@ -1,0 +1,134 @@
+"""The hot path of ObstacleDistances, ``World._sphere_pairs``: the same pairs, distances, normals, curvature
+terms and obstacle velocities as each obstacle's own formulas, for every kind, moving and spinning, after
+in-place changes, and with the coarse pass of large worlds."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from rmptree.world import Box, Capsule, Cylinder, Mesh, Plane, Sphere, World, rounded
+
+
+def turn(rng):
+    Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q * np.sign(np.diag(R))
+    return Q if np.linalg.det(Q) > 0 else -Q
+
+
+def mixed(rng, moving=True):
+    def motion():
+        if not moving:
+            return {}
+        return {"velocity": rng.normal(size=3), "angular_velocity": rng.normal(size=3)}
+
+    return World(
+        [
+            Box(rng.uniform(-0.5, 0.5, 3), rng.uniform(0.1, 0.5, 3), rotation=turn(rng), **motion()),
+            Sphere(rng.uniform(-0.5, 0.5, 3), 0.2, **motion()),
+            Cylinder(rng.uniform(-0.5, 0.5, 3), 0.15, 0.4, rotation=turn(rng), **motion()),
+            Capsule(rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.5, 0.5, 3), 0.1, **motion()),
+            Plane([0, 0, -0.6], rng.normal(size=3) * 0.1 + [0, 0, 1], **motion()),
+            Mesh(trimesh.creation.icosphere(1, radius=0.25), **motion()),
+            Box(rng.uniform(-0.5, 0.5, 3), rng.uniform(0.1, 0.5, 3), **motion()),
+            Sphere(rng.uniform(-0.5, 0.5, 3), 0.05, **motion()),
+            Capsule([0.1, 0.1, 0.1], [0.1, 0.1, 0.1], 0.1, **motion()),  # a = b: a ball
+        ]
+    )
+
+
+def reference(world, x, r, v, m):
+    """Brute force: every (sphere, obstacle) pair from the obstacle's own formulas, sorted by pair."""
+    rows = []
+    for k, o in enumerate(world):
+        d, n = o.signed_distance(x)
+        d = d - r
+        for i in np.flatnonzero(d < m):
+            vo = o.surface_velocity(x[i])[0]
+            u = (v[i] - vo)[None]
+            _, _, c = type(o)._pair_terms(x[i][None], o._row(), u)
+            rows.append((i, k, d[i], n[i], float(np.squeeze(c)), float(n[i] @ vo)))
+    rows.sort(key=lambda row: (row[0], row[1]))
+    return rows
+
+
+def check(world, x, r, v, m):
+    got = world._sphere_pairs(x, r, v, m)
+    want = reference(world, x, r, v, m)
+    order = np.lexsort((got.obstacle, got.sphere))
+    assert len(order) == len(want)
+    if not want:
+        return got
+    i, k, d, n, c, nvo = (np.array(col) for col in zip(*want))
+    np.testing.assert_array_equal(got.sphere[order], i)
+    np.testing.assert_array_equal(got.obstacle[order], k)
+    np.testing.assert_allclose(got.distance[order], d, atol=1e-12)
+    np.testing.assert_allclose(got.normal[order], n, atol=1e-12)
+    np.testing.assert_allclose(got.curvature[order], c, rtol=1e-6, atol=1e-6)  # meshes: a difference
+    if world._moving:
+        np.testing.assert_allclose(got.normal_velocity[order], nvo, atol=1e-12)
+    else:
+        assert got.normal_velocity is None
+    return got
+
+
+@pytest.mark.parametrize("moving", [False, True])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sphere_pairs_equal_each_obstacles_own_formulas(seed, moving):
+    rng = np.random.default_rng(seed)
+    world = mixed(rng, moving)
+    x = rng.uniform(-0.8, 0.8, size=(80, 3))  # many inside boxes, spheres, capsules: the masked branch
+    r = rng.uniform(0.0, 0.1, size=80)
+    v = rng.normal(size=(80, 3))
+    for m in (0.0, 0.1, 0.3, 2.0):
+        got = check(world, x, r, v, m)
+    assert (got.distance < -0.05).any() and len(got.sphere) > 100  # deep overlaps were among them
+
+
+def test_sphere_pairs_follow_changes_in_place_and_set_positions():
+    rng = np.random.default_rng(5)
+    world = mixed(rng, moving=False)
+    x, r, v = rng.uniform(-0.8, 0.8, (50, 3)), rng.uniform(0, 0.1, 50), rng.normal(size=(50, 3))
+    check(world, x, r, v, 0.3)
+    box, sphere, _, capsule = list(world)[:4]
+    box.size, box.rotation = [0.6, 0.1, 0.2], turn(rng)
+    sphere.radius = 0.35
+    capsule.b = [0.4, -0.3, 0.2]
+    check(world, x, r, v, 0.3)
+    world.set_positions(rng.uniform(-0.5, 0.5, (len(world), 3)), rng.normal(size=(len(world), 3)))
+    check(world, x, r, v, 0.3)
+    world.add(Box([0.0, 0.0, 0.0], [0.3, 0.3, 0.3]))
+    world.remove(sphere)
+    check(world, x, r, v, 0.3)
+
+
+@pytest.mark.parametrize("K", [30, 400])  # without and with the coarse pass
+def test_sphere_pairs_never_drop_a_near_pair_far_from_the_origin(K):
+    rng = np.random.default_rng(6)
+    base = np.array([1e4, -2e4, 5e3])
+    obstacles = [Sphere(base + 4.0 * rng.normal(size=3), 0.1) for _ in range(K // 2)]
+    obstacles += [Box(base + 4.0 * rng.normal(size=3), [0.2, 0.1, 0.3]) for _ in range(K // 2)]
+    world = World(obstacles)
+    x = base + 2.0 * rng.normal(size=(40, 3))
+    r, v = rng.uniform(0.0, 0.2, 40), rng.normal(size=(40, 3))
+    for m in (0.05, 0.5, 3.0):
+        check(world, x, r, v, m)
+
+
+def test_rounded_boxes_are_spheres_boxes_and_capsules():
+    """The one kernel of the family against each shape's own formulas, pair by pair."""
+    rng = np.random.default_rng(7)
+    shapes = [
+        Sphere([0.1, 0.2, 0.3], 0.2),
+        Box([0.0, 0.1, 0.0], [0.3, 0.2, 0.4], rotation=turn(rng)),
+        Capsule([0.0, 0.0, 0.0], [0.3, 0.1, -0.2], 0.1),
+    ]
+    x, v = 0.4 * rng.normal(size=(2000, 3)), rng.normal(size=(2000, 3))
+    for shape in shapes:
+        packed = np.tile(rounded.row(shape._p, shape._R, *shape._rounded()), (len(x), 1))
+        d, n, c = rounded.terms(x, packed, v)
+        d_ref, n_ref = shape.signed_distance(x)
+        c_ref = type(shape)._curvature(x, shape._row(), v)
+        np.testing.assert_allclose(d, d_ref, atol=1e-13, err_msg=type(shape).__name__)
+        np.testing.assert_allclose(n, n_ref, atol=1e-12, err_msg=type(shape).__name__)
+        np.testing.assert_allclose(c, c_ref, rtol=1e-9, atol=1e-9, err_msg=type(shape).__name__)
+        assert (d < 0).any() and (d > 0).any()
