@@ -94,6 +94,14 @@ for _a in _NO_PAIRS[:5]:
 _MAX = np.maximum.reduce
 
 
+def _pairs_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, columns) of the True entries of a C-contiguous 2-D mask, row-major: np.nonzero on the flat
+    view and a division, ~5x faster than np.nonzero's 2-D form on a mostly False (K, N) mask."""
+    flat = mask.reshape(-1).nonzero()[0]
+    rows = flat // mask.shape[1]
+    return rows, flat - rows * mask.shape[1]
+
+
 class World:
     """Obstacles (``Sphere``, ``Box``, ``Capsule``, ``Cylinder``, ``Plane``, ``Mesh``) and their signed
     distances. Move obstacles by setting their pose between steps, or give them ``trajectory=`` and call
@@ -376,10 +384,10 @@ class World:
             dc = self._bc - cx
             reach = np.clip(self._br + m, 0.0, 1e150)
             cand = np.flatnonzero(_dot(dc, dc) <= ((reach + rx) * (1.0 + _PRUNE_SLACK)) ** 2)
-            kk, ii = np.nonzero(lhs.take(cand, axis=0) @ rhs <= 0.0)
+            kk, ii = _pairs_of(lhs.take(cand, axis=0) @ rhs <= 0.0)
             slots = cand.take(kk)
         else:
-            slots, ii = np.nonzero(lhs @ rhs <= 0.0)  # slots ascending: one run of pairs per kind
+            slots, ii = _pairs_of(lhs @ rhs <= 0.0)  # slots ascending: one run of pairs per kind
         if not len(ii):
             return _NO_PAIRS
         F = self._rounded_end
@@ -516,7 +524,7 @@ class World:
         rhs[:3] = x.T
         rhs[3] = _dot(x, x)
         rhs[4] = 1.0
-        kk, ii = np.nonzero(lhs @ rhs <= 0.0)  # kk ascending: one run of pairs per kind
+        kk, ii = _pairs_of(lhs @ rhs <= 0.0)  # kk ascending: one run of pairs per kind
         slots = kk if cand is None else cand.take(kk)
         bounds = np.searchsorted(slots, self._kind_starts).tolist()
         parts = []
