@@ -239,9 +239,11 @@ def bench_world() -> list[tuple[str, float, float, float]]:
     return rows
 
 
-def bench_record(runs: int = 5) -> list[tuple[str, float, float, float]]:
+def bench_record(runs: int = 9) -> list[tuple[str, float, float, float]]:
     """What recording costs a robot rollout: the Panda reach tree, 1440 steps at 1/240 s, with and without a
-    Recorder at the default display rate (30 frames per simulated second); medians of paired runs."""
+    Recorder at the default display rate (30 frames per simulated second). Runs come in back-to-back pairs,
+    their order alternating, and the overhead is the median of the pairs' ratios: on a shared machine the
+    speed drifts between runs more than recording costs."""
     import tempfile
     from pathlib import Path
 
@@ -254,11 +256,14 @@ def bench_record(runs: int = 5) -> list[tuple[str, float, float, float]]:
     dt, steps = 1 / 240, 1440
     plain, loop, close = [], [], []
     with tempfile.TemporaryDirectory() as folder:
-        for k in range(runs):
+
+        def run_plain():
             tree = presets.reach(robot, target)
             start = _clock()
             rollout(tree, robot.q0, dt=dt, steps=steps)
             plain.append(_clock() - start)
+
+        def run_recorded(k):
             tree = presets.reach(robot, target)
             rec = Recorder(Path(folder) / f"run{k}.rrd", every=display_every(dt))
             on_step = rec.robot_logger(robot, tree)  # the static meshes go out here, before the loop
@@ -268,11 +273,22 @@ def bench_record(runs: int = 5) -> list[tuple[str, float, float, float]]:
             rec.close()
             loop.append(mid - start)
             close.append(_clock() - mid)
+
+        run_plain()  # warm-up: imports, caches
+        plain.clear()
+        for k in range(runs):
+            if k % 2:
+                run_recorded(k)
+                run_plain()
+            else:
+                run_plain()
+                run_recorded(k)
     per_step = 1e6 / (steps + 1)
     base, rec_loop, rec_close = (statistics.median(v) * per_step for v in (plain, loop, close))
+    overhead = statistics.median(b / a - 1 for a, b in zip(plain, loop)) * 100
     return [
         ("Panda reach rollout step, not recorded", base, float("nan"), float("nan")),
-        (f"  recorded at 30 fps (+{(rec_loop / base - 1) * 100:.1f} %)", rec_loop, float("nan"), 1.1 * base),
+        (f"  recorded at 30 fps (+{overhead:.1f} % paired)", rec_loop, float("nan"), 1.1 * base),
         (
             f"  closing the recording, per step (+{rec_close / base * 100:.1f} %)",
             rec_close,

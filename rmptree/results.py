@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # not frozen: a frozen dataclass's __init__ costs 2 µs more per leaf (recordings)
 class LeafTerm:
     """One leaf's part of an evaluation.
 
@@ -63,9 +63,9 @@ class Resolved:
         (a pass per leaf; ``root=False`` skips it and leaves ``root_metric``/``root_force`` None)."""
         return self._record.leaf_terms(root) if self._record is not None else []
 
-    def states(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Every node's (x, ẋ) by path: the pushforward of this evaluation."""
-        return self._record.states() if self._record is not None else {}
+    def states(self, paths=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Every node's (x, ẋ) by path (or only those of ``paths``): the pushforward of this evaluation."""
+        return self._record.states(paths) if self._record is not None else {}
 
 
 @dataclass(slots=True)
@@ -93,6 +93,6 @@ class NaturalGradient:
         """Each leaf's metric and gradient (in the ``force`` field), own space and (``root``) pulled back."""
         return self._record.leaf_terms(root) if self._record is not None else []
 
-    def states(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Every node's (x, ẋ = 0) by path."""
-        return self._record.states() if self._record is not None else {}
+    def states(self, paths=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Every node's (x, ẋ = 0) by path (or only those of ``paths``)."""
+        return self._record.states(paths) if self._record is not None else {}

@@ -106,6 +106,14 @@ def _accumulate(Ms: list, fs: list, own: list, i: int, M: np.ndarray, f: np.ndar
     own[i] = True
 
 
+def _diag(d: np.ndarray) -> np.ndarray:
+    """The square matrix of a diagonal (np.diag's Python wrapper costs 3x this)."""
+    n = d.shape[0]
+    M = np.zeros((n, n))
+    M.reshape(-1)[:: n + 1] = d
+    return M
+
+
 def _sum(x: np.ndarray) -> float:
     """Σx, a NaN/inf detector (inf − inf is NaN too): Python's sum of a short list beats a numpy call."""
     return sum(x.tolist()) if x.shape[0] <= 64 else float(x.sum())
@@ -229,6 +237,13 @@ class _Plan:
             base = self.paths[id(self.nodes[i])]
             self.leaf_paths.append(f"{base}/{leaf._label()}")
         self.leaf_paths = _dedupe(self.leaf_paths)
+        self._path_index: dict[str, int] | None = None
+
+    def path_index(self) -> dict[str, int]:
+        """Node index by path (built at the first use)."""
+        if self._path_index is None:
+            self._path_index = {self.paths[id(n)]: i for i, n in enumerate(self.nodes)}
+        return self._path_index
 
     def _fuse(self, index, alive, batched) -> None:
         """Group each node's isomorphic alive children (≥ 2 alike) into batches; see ``rmptree._batch``."""
@@ -508,8 +523,13 @@ class _Record:
                 group.scatter(self, self.store)
             self._scattered = True
 
-    def states(self):
+    def states(self, paths=None):
         self._scatter()
+        if paths is not None:  # only these nodes: a recording's few anchors, without the whole dictionary
+            index = self.plan.path_index()
+            return {
+                p: (self.xs[index[p]], self.xds[index[p]]) for p in paths if self.xs[index[p]] is not None
+            }
         nodes, paths = self.plan.nodes, self.plan.paths
         return {
             paths[id(nodes[i])]: (self.xs[i], self.xds[i])
@@ -528,7 +548,7 @@ class _Record:
         self._scatter()
         terms = []
         for (i, leaf), path, (M, f) in zip(self.plan.leaves, self.plan.leaf_paths, self.leaf_out):
-            M = np.diag(M) if M.ndim == 1 else M
+            M = _diag(M) if M.ndim == 1 else M
             rM = rf = None
             if root:  # pull this leaf alone back to the root through its chain
                 rM, rf = M, f

@@ -27,15 +27,53 @@ _package = sys.modules[__name__.rpartition(".")[0]]
 DISPLAY_FPS = 30.0  # frames per simulated second that recordings aim for (the viewer plays ~60)
 
 
+class _Term:
+    """A leaf's part of a recorded step, as the leaf returned it: ``raw`` is its metric as given (a diagonal
+    stays 1-D), ``metric`` the square matrix, made when first asked for (most loggers only need ``raw``)."""
+
+    __slots__ = ("path", "leaf", "x", "xd", "raw", "force", "_full")
+
+    def __init__(self, path, leaf, x, xd, raw, force):
+        self.path, self.leaf, self.x, self.xd, self.raw, self.force = path, leaf, x, xd, raw, force
+        self._full = None
+
+    @property
+    def metric(self) -> np.ndarray:
+        if self._full is None:
+            self._full = np.diag(self.raw) if self.raw.ndim == 1 else self.raw
+        return self._full
+
+
+def _raw(term) -> np.ndarray:
+    """A term's metric as the leaf gave it (a LeafTerm's is always square)."""
+    return term.raw if type(term) is _Term else term.metric
+
+
 def _varying_weight(M: np.ndarray) -> float:
     """The weight (largest eigenvalue) of a metric whose size varies: the largest diagonal entry of a diagonal
     metric (an elementwise leaf's, e.g. CollisionAvoidance over the active pairs), 0 with no coordinate."""
     if M.size == 0:
         return 0.0
+    if M.ndim == 1:
+        return float(M.max())
     d = M.diagonal()
     if np.count_nonzero(M) > np.count_nonzero(d):
         return float(np.linalg.eigvalsh(M)[-1])
     return float(d.max())
+
+
+def _leaf_outputs(result) -> list:
+    """Each leaf's output at this step as :class:`_Term` (what ``leaf_terms(root=False)`` gives, without
+    squaring the diagonal metrics nor building the public dataclasses)."""
+    rec = getattr(result, "_record", None)
+    if rec is None:
+        return result.leaf_terms(root=False) if hasattr(result, "leaf_terms") else []
+    rec._scatter()
+    xs, xds = rec.xs, rec.xds
+    return [
+        _Term(path, leaf, xs[i], xds[i], M, f)
+        for (i, leaf), path, (M, f) in zip(rec.plan.leaves, rec.plan.leaf_paths, rec.leaf_out)
+    ]
 
 
 def display_every(dt: float, fps: float = DISPLAY_FPS) -> int:
@@ -252,9 +290,9 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
             # The leaves' metrics, copied into one row; their largest eigenvalues are taken, batched, when sent.
             # A leaf whose metric changes size (on a node of varying dimension) has its weight taken now.
             block, fixed, varying = self._weights_block(terms)
-            row = [terms[i].metric.ravel() for i in fixed]
+            row = [_raw(terms[i]).ravel() for i in fixed]
             if varying:
-                row.append(np.array([_varying_weight(terms[i].metric) for i in varying]))
+                row.append(np.array([_varying_weight(_raw(terms[i])) for i in varying]))
             self._append(block, [np.concatenate(row)])
         self.steps_logged += 1
         if extra is not None:
@@ -264,16 +302,17 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         """The block of the leaves' weights for this tree's leaves (one per leaf-path list), with the leaves whose
         metrics go into the row (``fixed``) and those whose weight does (``varying``: on a node of varying
         dimension, such as ObstacleDistances, or seen to change size). At send time the fixed leaves are grouped
-        by metric size, so one batched eigvalsh per group gives every frame's weights."""
+        by metric shape, so one batched eigvalsh per group of square metrics (a max per diagonal one) gives
+        every frame's weights."""
         paths = self._paths
         plan = self._weights_plan
         if plan is not None and plan[0] == paths:
-            block, fixed, varying, sizes = plan[1:]
-            if all(terms[i].metric.shape[0] == m for i, m in zip(fixed, sizes)):
+            block, fixed, varying, shapes = plan[1:]
+            if all(_raw(terms[i]).shape == m for i, m in zip(fixed, shapes)):
                 return block, fixed, varying
-            # A metric changed size: send the rows buffered so far, and take that leaf's weight at each step.
+            # A metric changed shape: send the rows buffered so far, and take that leaf's weight at each step.
             block.flush(self._rr)
-            changed = (terms[i].path for i, m in zip(fixed, sizes) if terms[i].metric.shape[0] != m)
+            changed = (terms[i].path for i, m in zip(fixed, shapes) if _raw(terms[i]).shape != m)
             self._varying_leaves.update(changed)
         varies = set(self._varying_leaves)
         if self._tree is not None:
@@ -281,15 +320,15 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         fixed, varying = [], []
         for i, term in enumerate(terms):
             node = term.path.rpartition("/")[0]
-            (varying if term.path in varies or node in varies or term.metric.size == 0 else fixed).append(i)
-        sizes = {i: int(np.shape(terms[i].metric)[0]) for i in fixed}
-        groups: dict[int, list[int]] = {}  # metric size m → leaves
+            (varying if term.path in varies or node in varies or _raw(term).size == 0 else fixed).append(i)
+        shapes = {i: _raw(terms[i]).shape for i in fixed}
+        groups: dict[tuple, list[int]] = {}  # metric shape (m,) or (m, m) → leaves
         starts, start = {}, 0
         for i in fixed:
-            m = sizes[i]
-            groups.setdefault(m, []).append(i)
+            shape = shapes[i]
+            groups.setdefault(shape, []).append(i)
             starts[i] = start
-            start += m * m
+            start += int(np.prod(shape))
         entities = {i: "/".join(["tree", *term.path.split("/"), "weight"]) for i, term in enumerate(terms)}
         rr = self._rr
         for i, term in enumerate(terms):
@@ -299,13 +338,17 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         def send(_, indexes, items):
             # (frames, Σ m² + varying): every fixed leaf's metric, row by row, then the varying leaves' weights
             A = np.stack(items)
-            for m, idx in groups.items():
+            for shape, idx in groups.items():
+                size = int(np.prod(shape))
                 stacked = np.stack(
-                    [A[:, starts[i] : starts[i] + m * m].reshape(-1, m, m) for i in idx], axis=1
+                    [A[:, starts[i] : starts[i] + size].reshape(-1, *shape) for i in idx], axis=1
                 )
-                lam = (
-                    stacked[..., 0, 0] if m == 1 else np.linalg.eigvalsh(stacked)[..., -1]
-                )  # (frames, leaves)
+                if len(shape) == 1:  # diagonal metrics: the largest entry
+                    lam = stacked.max(axis=-1)
+                elif shape[0] == 1:
+                    lam = stacked[..., 0, 0]
+                else:
+                    lam = np.linalg.eigvalsh(stacked)[..., -1]  # (frames, leaves)
                 for j, i in enumerate(idx):
                     columns = rr.Scalars.columns(scalars=np.ascontiguousarray(lam[:, j]))
                     self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
@@ -314,7 +357,7 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
                 self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
 
         block = self._blocks[("weights", paths, tuple(varying))] = _Block([0], send)
-        self._weights_plan = (paths, block, fixed, varying, [sizes[i] for i in fixed])
+        self._weights_plan = (paths, block, fixed, varying, [shapes[i] for i in fixed])
         return block, fixed, varying
 
     def _append(self, block: _Block, items) -> None:
@@ -340,9 +383,9 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         if (
             cached is None
             or cached[0] is not result
-            or (root and cached[1] and cached[1][0].root_metric is None)
+            or (root and cached[1] and getattr(cached[1][0], "root_metric", None) is None)
         ):
-            terms = result.leaf_terms(root=root)
+            terms = result.leaf_terms(root=True) if root else _leaf_outputs(result)
             self._paths = tuple(t.path for t in terms)  # the leaves' paths: the key of the blocks' plans
             self._terms_of = (result, terms)
         return self._terms_of[1]

@@ -53,11 +53,11 @@ def _anchor_kind(node) -> str | None:
     return None
 
 
-def _node_states(result, tree) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Every node's (x, ẋ) by path: a second-order result keeps them (``states()``); for a first-order one
-    (which keeps none) the maps are evaluated again at q with q̇ = 0."""
+def _node_states(result, tree, paths=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The nodes' (x, ẋ) by path (all, or those of ``paths``): a result keeps them (``states()``); for
+    anything else the maps are evaluated again at q with q̇ = 0."""
     if hasattr(result, "states"):
-        return result.states()
+        return result.states(paths)
     out = {}
     for node in tree.nodes():
         if node.parent is None:
@@ -129,7 +129,7 @@ class TaskGeometryMixin:
         block, anchors = self._task_block(terms, tree, force_scale, metric_scale, axis_length, entity)
         if not anchors:
             return 0
-        states = _node_states(result, tree)
+        states = _node_states(result, tree, self._task_plan[4])
         # A first-order result's leaves hold gradients: draw the descent direction −∇ψ.
         sign = -1.0 if isinstance(result, NaturalGradient) else 1.0
         q = result.q
@@ -196,5 +196,6 @@ class TaskGeometryMixin:
                 rec.send_columns(f"{a.entity}/metric", indexes=indexes, columns=columns)
 
         block = self._blocks[("task", *key)] = _Block([0], send)
-        self._task_plan = (key, block, anchors, robots)
+        needed = {a.anchor for a in anchors} | {node.parent.path for a in anchors for node in a.chain}
+        self._task_plan = (key, block, anchors, robots, needed)
         return block, anchors
