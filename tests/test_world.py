@@ -574,6 +574,23 @@ def test_trajectory_of_positions():
     assert "trajectory=<lambda>" in repr(ball)
 
 
+def test_trajectories_set_or_added_later_are_followed():
+    box = Box([5, 0, 0], [1, 1, 1])
+    world = World([box])
+    world.update(1.0)  # nothing moves: the world keeps that no obstacle has a trajectory
+    box.trajectory = lambda t: ([5, t, 0], [0, 1, 0])
+    world.update(2.0)
+    np.testing.assert_allclose(box.center, [5, 2, 0])
+    ball = world.add(Sphere([0, 0, 0], 0.1, trajectory=lambda t: ([0, 0, t], [0, 0, 1])))
+    world.update(3.0)
+    np.testing.assert_allclose(ball.center, [0, 0, 3])
+    box.trajectory = None
+    world.remove(ball)
+    world.update(4.0)
+    np.testing.assert_allclose(box.center, [5, 3, 0])
+    np.testing.assert_allclose(ball.center, [0, 0, 3])
+
+
 def test_bad_trajectories_keep_the_last_valid_state():
     def broken(t):
         if t > 1:

@@ -244,7 +244,7 @@ class VelocityCap(Leaf):
         vmax = self.max_velocity
         v0 = self.onset * vmax
         speed = np.abs(xd)
-        if not np.any(speed > v0):  # the common case: every joint below its onset
+        if not (speed > v0).any():  # the common case: every joint below its onset
             n = x.shape[0]
             return np.zeros(n), np.zeros(n)
         span = vmax - v0

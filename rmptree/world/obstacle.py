@@ -153,6 +153,8 @@ class Obstacle:
                 f"{self._what('trajectory')}: expected a callable t -> (pose, velocity), got {value!r}"
             )
         self._trajectory = value
+        for world in getattr(self, "_owners", ()):
+            world._timed = None  # its list of obstacles with trajectories
 
     @property
     def position(self) -> np.ndarray:

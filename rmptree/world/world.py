@@ -117,6 +117,7 @@ class World:
         )
         self._columns = None  # (radii, columns) of the last sphere query (``_sphere_columns``)
         self.time: float | None = None  # the t of the last update(t)
+        self._timed: list[Obstacle] | None = None  # the obstacles with a trajectory (``update``)
         for obstacle in obstacles:
             self.add(obstacle)
 
@@ -140,7 +141,7 @@ class World:
                 raise WorldError(f"World.add: the name {obstacle.name!r} is taken (names: {names})")
             self._obstacles.append(obstacle)
             obstacle._owners.append(self)
-            self._kinds = None
+            self._kinds = self._timed = None
         return obstacle
 
     def remove(self, key) -> Obstacle:
@@ -150,7 +151,7 @@ class World:
             if o is obstacle:
                 del self._obstacles[i]
                 obstacle._owners = [w for w in obstacle._owners if w is not self]
-                self._kinds = None
+                self._kinds = self._timed = None
                 return obstacle
         raise UnknownObstacleError(f"World.remove: {obstacle!r} is not in this world (names: {self.names})")
 
@@ -206,9 +207,11 @@ class World:
             raise WorldError(f"World.update: t must be a number, got {t!r}") from exc
         if not np.isfinite(t):
             raise WorldError(f"World.update: t must be finite, got {t}")
-        for obstacle in self._obstacles:
-            if obstacle._trajectory is not None:
-                obstacle.update(t)
+        timed = self._timed
+        if timed is None:  # kept until membership or a trajectory changes: static obstacles cost nothing here
+            timed = self._timed = [o for o in self._obstacles if o._trajectory is not None]
+        for obstacle in timed:
+            obstacle.update(t)
         self.time = t
 
     def set_positions(self, positions, velocities=None) -> None:
@@ -422,11 +425,12 @@ class World:
                     xi, {c: col.take(rows, axis=0) for c, col in pack.items()}, u
                 )
             d = d - radii.take(pi)
-            if not _MAX(d) < m:
-                keep = np.flatnonzero(d < m)
-                pi, sl, d, n, curvature = pi[keep], sl[keep], d[keep], n[keep], curvature[keep]
+            if not _MAX(d) < m:  # pairs the bounding spheres let through (boxes, capsules, meshes)
+                keep = (d < m).nonzero()[0]
+                pi, sl, d, curvature = pi.take(keep), sl.take(keep), d.take(keep), curvature.take(keep)
+                n = n.take(keep, axis=0)
                 if vo is not None:
-                    vo = vo[keep]
+                    vo = vo.take(keep, axis=0)
             parts.append((pi, sl, d, n, curvature, None if vo is None else _dot(n, vo)))
         if not parts:
             return _NO_PAIRS
