@@ -153,11 +153,10 @@ class RobotMixin:
         unbounded = (np.abs(lower) > 1e10) & (np.abs(upper) > 1e10)
 
         def send(_, indexes, items):
-            # Per frame: (q, joint rotations (nj, 3, 3), joint origins (nj, 3)); all the arithmetic is batched
-            # over the frames here, so log_robot_state only keeps references.
+            # Per frame: (q, joint poses [R | p] (nj, 3, 4)); all the arithmetic is batched over the frames here.
             Q = np.stack([it[0] for it in items])
-            R = np.stack([it[1] for it in items])
-            P = np.stack([it[2] for it in items])
+            RP = np.stack([it[1] for it in items])
+            R, P = RP[..., :3], RP[..., 3]
             frames = len(items)
             Rj = R[:, view.joints]
             R_link = Rj @ view.R_joint_link
@@ -211,8 +210,9 @@ class RobotMixin:
             self.set_time(0, 0.0)
         q = np.array(q, dtype=float)  # a copy: the caller may reuse its array
         state = robot.state(q, np.zeros_like(q) if qd is None else np.asarray(qd, dtype=float))
-        # The state's arrays are made afresh for every (q, q̇) and never changed: keeping them is safe.
-        self._append(self._blocks[("robot", view.path)], [(q, state.R, state.p)])
+        # The joint poses only, copied (~1 KB a frame): keeping the whole state alive costs the loop more, in
+        # memory it cannot reuse.
+        self._append(self._blocks[("robot", view.path)], [(q, state.T[:, :3].copy())])
 
     def log_target(
         self,

@@ -4,6 +4,10 @@ A query evaluates each kind of obstacle for all its (point, obstacle) pairs in o
 Python loop per obstacle or per point, meshes excepted: fcl is called per pair). The packed arrays are
 built once and then rewritten only for the obstacles that changed since the last query.
 
+The robot's hot path, ``_sphere_pairs`` (``ObstacleDistances``), goes further: spheres, boxes and capsules
+are one family (rounded boxes, :mod:`rmptree.world.rounded`) evaluated by one kernel, which also gives the
+curvature term, so a world of those costs one call whatever its mix (~40 µs for ~70 pairs).
+
 Cost (50 points, spheres and boxes, 2-core machine, medians, ±30 %): with ``max_distance=0.3`` ~20–50 µs
 for 10 obstacles, ~100 µs for 100, ~150 µs for 1000 mostly far ones (~350 µs if all are near); the dense
 table ~70 µs for 10, ~250 µs for 100, ~3.5 ms for 1000. Moving one obstacle by a setter adds ~13 µs;
