@@ -243,7 +243,8 @@ def bench_record(runs: int = 9) -> list[tuple[str, float, float, float]]:
     """What recording costs a robot rollout: the Panda reach tree, 1440 steps at 1/240 s, with and without a
     Recorder at the default display rate (30 frames per simulated second). Runs come in back-to-back pairs,
     their order alternating, and the overhead is the median of the pairs' ratios: on a shared machine the
-    speed drifts between runs more than recording costs."""
+    speed drifts between runs more than recording costs. A third row times the recorder's own work inside
+    the loop (its ``on_step``), which that drift leaves out."""
     import tempfile
     from pathlib import Path
 
@@ -274,8 +275,25 @@ def bench_record(runs: int = 9) -> list[tuple[str, float, float, float]]:
             loop.append(mid - start)
             close.append(_clock() - mid)
 
+        def run_inside():  # the time spent inside the recorder's on_step, which drift between runs leaves out
+            tree = presets.reach(robot, target)
+            rec = Recorder(Path(folder) / "inside.rrd", every=display_every(dt))
+            on_step, spent = rec.robot_logger(robot, tree), [0.0]
+
+            def timed(*args):
+                start = _clock()
+                on_step(*args)
+                spent[0] += _clock() - start
+
+            rollout(tree, robot.q0, dt=dt, steps=steps, on_step=timed)
+            rec.close()
+            inside.append(spent[0])
+
+        inside: list[float] = []
         run_plain()  # warm-up: imports, caches
         plain.clear()
+        for _ in range(3):
+            run_inside()
         for k in range(runs):
             if k % 2:
                 run_recorded(k)
@@ -286,9 +304,16 @@ def bench_record(runs: int = 9) -> list[tuple[str, float, float, float]]:
     per_step = 1e6 / (steps + 1)
     base, rec_loop, rec_close = (statistics.median(v) * per_step for v in (plain, loop, close))
     overhead = statistics.median(b / a - 1 for a, b in zip(plain, loop)) * 100
+    in_step = statistics.median(inside) * per_step
     return [
         ("Panda reach rollout step, not recorded", base, float("nan"), float("nan")),
         (f"  recorded at 30 fps (+{overhead:.1f} % paired)", rec_loop, float("nan"), 1.1 * base),
+        (
+            f"  of which inside the recorder (+{in_step / base * 100:.1f} %)",
+            in_step,
+            float("nan"),
+            float("nan"),
+        ),
         (
             f"  closing the recording, per step (+{rec_close / base * 100:.1f} %)",
             rec_close,
