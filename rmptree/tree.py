@@ -229,6 +229,12 @@ class _Plan:
             for i in self.order
         ]
         self.pull = [(i, self.parent[i], self.identity[i], self.linear[i]) for i in reversed(self.order)]
+        # Linear maps whose Jacobian rows are ±1 at one column: (columns, signs, parent dimension).
+        self.signed = {
+            i: (m.signed_rows[0], m.signed_rows[1], self.nodes[self.parent[i]].dim)
+            for i, m in enumerate(self.maps)
+            if m is not None and m.is_linear and m.signed_rows is not None
+        }
         # Nodes of varying dimension (active pairs): at zero pairs their leaves are skipped.
         self.varying = {i for i, node in enumerate(self.nodes) if node.dim is None}
         self.paths = _unique_paths(tree.root)
@@ -481,6 +487,7 @@ class _Record:
         self.leaf_out = out
         self._scattered = not plan.groups
         curving = order == 2
+        signed = plan.signed
         for i, p, identity, linear in plan.pull:
             M = Ms[i]
             if M is None:
@@ -488,6 +495,10 @@ class _Record:
             f = fs[i]
             if identity:
                 pM, pf, fresh = M, f, own[i]
+            elif M.ndim == 1 and i in signed:  # a diagonal through ±1 rows: sums per column, still diagonal
+                cols, signs, n = signed[i]
+                pM = np.bincount(cols, weights=M, minlength=n)
+                pf, fresh = np.bincount(cols, weights=signs * f, minlength=n), True
             elif M.ndim == 1:  # a diagonal metric (many distances): Jᵀ(d·J), never the m × m matrix
                 if curving and not linear:
                     f = f - M * jdx[i]

@@ -24,7 +24,10 @@ class Map:
 
     Subclasses set ``input_dim`` (None when any n works) and implement ``output_dim_for(n)``. A subclass whose
     J̇ẋ is identically zero sets ``is_linear = True`` so the tree skips the curvature term; one whose Jacobian
-    is the identity sets ``identity_jacobian = True`` so the tree skips the pullback products.
+    is the identity sets ``identity_jacobian = True`` so the tree skips the pullback products. A linear map
+    whose Jacobian rows are each ±1 at one column (a selection, joint-limit gaps) sets ``signed_rows =
+    (columns, signs)``: the tree then pulls a diagonal metric back as sums, JᵀdJ = diag(Σ_{rows of column j} d)
+    and Jᵀf = Σ sign·f per column, instead of matrix products.
 
     Every map class defined inside rmptree is registered, and must provide ``example(rng)`` (a random
     instance and its input dimension): one parametrised test checks every registered map's J and J̇ẋ against
@@ -37,6 +40,7 @@ class Map:
     generation: ClassVar[int] = 0
     is_linear: ClassVar[bool] = False
     identity_jacobian: bool = False
+    signed_rows: tuple[np.ndarray, np.ndarray] | None = None
     name: str | None = None
 
     def __init_subclass__(cls, **kwargs):

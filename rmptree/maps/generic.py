@@ -123,6 +123,7 @@ class Select(Map):
         if np.any(idx < 0):
             raise ShapeError(f"Select: indices must be non-negative, got {indices!r}")
         self.indices = idx.astype(np.intp)
+        self.signed_rows = (self.indices, np.ones(idx.size))
         self.name = name
         self._jac: dict[int, np.ndarray] = {}
         self._zeros = np.zeros(idx.size)

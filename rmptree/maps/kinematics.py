@@ -262,6 +262,10 @@ class JointLimitGaps(_RobotMap):
         self.lower, self.upper = lo, hi
         eye = np.eye(robot.dof)
         self._J = np.vstack([eye[self.lower_rows], -eye[self.upper_rows]])
+        self.signed_rows = (
+            np.concatenate([self.lower_rows, self.upper_rows]),
+            np.concatenate([np.ones(len(self.lower_rows)), -np.ones(len(self.upper_rows))]),
+        )
         self._b = np.concatenate([-lo[self.lower_rows], hi[self.upper_rows]])
         self.output_dim = self._J.shape[0]
         self._zeros = np.zeros(self.output_dim)
