@@ -70,27 +70,29 @@ class ObstacleAvoidance(Leaf):
             soften=self.soften,
         )
 
-    def _weights(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(w, ∂w/∂x) elementwise; below 0, w continues along its tangent at 0; beyond the cutoff, 0.
-        (In place on fresh arrays: on the hot path, with tens of pairs, the cost is the number of numpy calls.)"""
+    def _weights(self, x: np.ndarray, slope: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """(w, slope·∂w/∂x) elementwise; below 0, w continues along its tangent at 0; beyond the cutoff, 0.
+
+        On the hot path, with tens of pairs, the cost is the number of numpy calls, so they are few and in
+        place: with c = μ^¼, v = cℓ/(x⁺ + δℓ) = c/(s + δ) gives μ/(s + δ)⁴ = v⁴, and the caller's factor
+        ``slope`` goes into the derivative's constants."""
         ell, rc = self.length_scale, self.cutoff
+        c = self.weight**0.25
         xp = np.minimum(np.maximum(x, 0.0), rc)
-        inv = xp * (1.0 / ell)
-        inv += self.soften
-        np.reciprocal(inv, out=inv)  # 1/(s + δ)
-        base = inv * inv
-        base *= base
-        base *= self.weight  # μ/(s + δ)⁴
+        v = xp + self.soften * ell
+        np.divide(c * ell, v, out=v)  # c/(s + δ)
+        base = v * v
+        base *= base  # μ/(s + δ)⁴
         gap = xp * (-1.0 / rc)
         gap += 1.0  # h = gap²
-        base *= gap  # μ·gap/(s + δ)⁴
+        base *= gap
         w = base * gap
-        dw = gap * inv
-        dw *= -4.0 / ell
-        dw += -2.0 / rc
-        dw *= base  # μ[h'/(s+δ)⁴ − 4h/(ℓ(s+δ)⁵)]
-        if x.size and np.minimum.reduce(x) < 0.0:  # dw is the slope at 0 there
-            w = np.where(x < 0.0, w + dw * x, w)
+        dw = gap * v
+        dw *= slope * -4.0 / (ell * c)
+        dw += slope * -2.0 / rc
+        dw *= base  # slope·μ[h'/(s+δ)⁴ − 4h/(ℓ(s+δ)⁵)]
+        if x.size and np.minimum.reduce(x) < 0.0:  # the slope at 0 continues w there
+            w = np.where(x < 0.0, w + dw * (x / slope), w)
         return w, dw
 
     def _phi_scale(self) -> float:
@@ -98,7 +100,7 @@ class ObstacleAvoidance(Leaf):
         return 0.25 * self.gain * self.epsilon * self.length_scale**2
 
     def evaluate(self, x, xd):
-        w, dw = self._weights(x)
+        w, dw_half = self._weights(x, -0.5)  # −½∂w/∂x
         a2 = np.minimum(xd, 0.0)
         a2 *= a2  # min(0, ẋ)²
         u = a2 + self.epsilon
@@ -106,9 +108,8 @@ class ObstacleAvoidance(Leaf):
         m *= w  # w·(ε + 2·min(0, ẋ)²)
         f = xd * xd
         f *= u
-        f *= -0.5
-        f -= self._phi_scale()
-        f *= dw  # −(Φ-scale + ½ẋ²u)·∂w/∂x
+        f += 2.0 * self._phi_scale()
+        f *= dw_half  # −(Φ-scale + ½ẋ²u)·∂w/∂x
         if self.damping:
             f -= self.damping * w * u * xd
         return m, f  # the diagonal
