@@ -100,7 +100,10 @@ def fmt(values) -> str:
 
 class Obstacle:
     """A rigid obstacle. Subclasses define the shape: ``_row`` (the arrays a World packs, one row per
-    obstacle) and ``_evaluate`` (the batched distance over such rows), ``bounding_radius``, ``_shape_repr``.
+    obstacle) and ``_evaluate`` (the batched distance over such rows), ``bounding_radius``, ``_shape_repr``;
+    optionally ``_curvature`` (the exact vᵀ(∇n)v, else a difference of normals) and, for a rounded box (a
+    sphere, a box, a capsule), ``_rounded()`` → (half sizes, radius), which puts it in the World's one-kernel
+    family (:mod:`rmptree.world.rounded`).
 
     Set ``pose``, ``position``, ``rotation``, ``velocity``, ``angular_velocity`` (or a shape parameter)
     between steps; each value is checked where it enters, and the worlds holding the obstacle see the change
