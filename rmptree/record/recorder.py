@@ -44,9 +44,41 @@ class _Term:
         return self._full
 
 
+class _LeafOutputs:
+    """A recorded step's leaf outputs as a sequence of :class:`_Term`, each made when first indexed: a step
+    reads every leaf's raw metric (``raws``) but the terms of few (the drawn anchors)."""
+
+    __slots__ = ("_rec", "_made", "raws", "paths")
+
+    def __init__(self, rec):
+        self._rec = rec
+        self.raws = [M for M, _ in rec.leaf_out]
+        self._made: list[_Term | None] = [None] * len(self.raws)
+        self.paths = rec.plan.leaf_paths
+
+    def __len__(self) -> int:
+        return len(self._made)
+
+    def __getitem__(self, i: int) -> _Term:
+        term = self._made[i]
+        if term is None:
+            rec = self._rec
+            k, leaf = rec.plan.leaves[i]
+            term = self._made[i] = _Term(self.paths[i], leaf, rec.xs[k], rec.xds[k], *rec.leaf_out[i])
+        return term
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self._made)))
+
+
 def _raw(term) -> np.ndarray:
     """A term's metric as the leaf gave it (a LeafTerm's is always square)."""
     return term.raw if type(term) is _Term else term.metric
+
+
+def _raws(terms) -> list[np.ndarray]:
+    """Every term's metric as its leaf gave it."""
+    return terms.raws if type(terms) is _LeafOutputs else [_raw(t) for t in terms]
 
 
 def _varying_weight(M: np.ndarray) -> float:
@@ -69,11 +101,7 @@ def _leaf_outputs(result) -> list:
     if rec is None:
         return result.leaf_terms(root=False) if hasattr(result, "leaf_terms") else []
     rec._scatter()
-    xs, xds = rec.xs, rec.xds
-    return [
-        _Term(path, leaf, xs[i], xds[i], M, f)
-        for (i, leaf), path, (M, f) in zip(rec.plan.leaves, rec.plan.leaf_paths, rec.leaf_out)
-    ]
+    return _LeafOutputs(rec)
 
 
 def display_every(dt: float, fps: float = DISPLAY_FPS) -> int:
@@ -132,6 +160,7 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         self._trails: dict[str, list[np.ndarray]] = {}
         self._terms_of: tuple[object, list] | None = None
         self._paths: tuple[str, ...] = ()
+        self._paths_source: list | None = None  # the list _paths was made from (a tree plan's leaf paths)
         self._pending: tuple[tuple, Callable | None] | None = None
         self._blocks: dict[tuple, _Block] = {}
         self._styled: set[str] = set()
@@ -289,39 +318,47 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
             terms = self._terms(result)
             # The leaves' metrics, copied into one row; their largest eigenvalues are taken, batched, when sent.
             # A leaf whose metric changes size (on a node of varying dimension) has its weight taken now.
-            block, fixed, varying = self._weights_block(terms)
-            row = [_raw(terms[i]).ravel() for i in fixed]
+            raws = _raws(terms)
+            block, fixed, varying, width = self._weights_block(terms, raws)
+            row = [raws[i].ravel() for i in fixed]
             if varying:
-                row.append(np.array([_varying_weight(_raw(terms[i])) for i in varying]))
-            self._append(block, [np.concatenate(row)])
+                row.append(np.array([_varying_weight(raws[i]) for i in varying]))
+            row = np.concatenate(row)
+            if row.shape[0] != width:  # a metric changed shape: a new plan, with that leaf's weight per step
+                block, fixed, varying, width = self._weights_block(terms, raws, changed=True)
+                row = [raws[i].ravel() for i in fixed]
+                row.append(np.array([_varying_weight(raws[i]) for i in varying]))
+                row = np.concatenate(row)
+            self._append(block, [row])
         self.steps_logged += 1
         if extra is not None:
             extra(k, t, q, qd, result)
 
-    def _weights_block(self, terms) -> tuple[_Block, list[int], list[int]]:
+    def _weights_block(self, terms, raws, changed: bool = False) -> tuple[_Block, list[int], list[int], int]:
         """The block of the leaves' weights for this tree's leaves (one per leaf-path list), with the leaves whose
         metrics go into the row (``fixed``) and those whose weight does (``varying``: on a node of varying
         dimension, such as ObstacleDistances, or seen to change size). At send time the fixed leaves are grouped
         by metric shape, so one batched eigvalsh per group of square metrics (a max per diagonal one) gives
-        every frame's weights."""
+        every frame's weights. Returns (block, fixed, varying, the row's width): the caller checks the width,
+        which changes with any fixed leaf's metric shape (a diagonal and a square of one size differ in width
+        unless both are 1 x 1, whose weight is the same), and asks again with ``changed``."""
         paths = self._paths
         plan = self._weights_plan
-        if plan is not None and plan[0] == paths:
-            block, fixed, varying, shapes = plan[1:]
-            if all(_raw(terms[i]).shape == m for i, m in zip(fixed, shapes)):
-                return block, fixed, varying
+        if plan is not None and plan[0] is paths:
+            block, fixed, varying, shapes, width = plan[1:]
+            if not changed:
+                return block, fixed, varying, width
             # A metric changed shape: send the rows buffered so far, and take that leaf's weight at each step.
             block.flush(self._rr)
-            changed = (terms[i].path for i, m in zip(fixed, shapes) if _raw(terms[i]).shape != m)
-            self._varying_leaves.update(changed)
+            self._varying_leaves.update(terms[i].path for i, m in zip(fixed, shapes) if raws[i].shape != m)
         varies = set(self._varying_leaves)
         if self._tree is not None:
             varies |= {node.path for node in self._tree.nodes() if node.dim is None}
         fixed, varying = [], []
         for i, term in enumerate(terms):
             node = term.path.rpartition("/")[0]
-            (varying if term.path in varies or node in varies or _raw(term).size == 0 else fixed).append(i)
-        shapes = {i: _raw(terms[i]).shape for i in fixed}
+            (varying if term.path in varies or node in varies or raws[i].size == 0 else fixed).append(i)
+        shapes = {i: raws[i].shape for i in fixed}
         groups: dict[tuple, list[int]] = {}  # metric shape (m,) or (m, m) → leaves
         starts, start = {}, 0
         for i in fixed:
@@ -357,8 +394,9 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
                 self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
 
         block = self._blocks[("weights", paths, tuple(varying))] = _Block([0], send)
-        self._weights_plan = (paths, block, fixed, varying, [shapes[i] for i in fixed])
-        return block, fixed, varying
+        width = start + len(varying)
+        self._weights_plan = (paths, block, fixed, varying, [shapes[i] for i in fixed], width)
+        return block, fixed, varying, width
 
     def _append(self, block: _Block, items) -> None:
         block.append(self.step, self.time, items)
@@ -386,7 +424,11 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
             or (root and cached[1] and getattr(cached[1][0], "root_metric", None) is None)
         ):
             terms = result.leaf_terms(root=True) if root else _leaf_outputs(result)
-            self._paths = tuple(t.path for t in terms)  # the leaves' paths: the key of the blocks' plans
+            # The leaves' paths, the key of the blocks' plans: one tuple per tree plan, so keys compare fast.
+            paths = terms.paths if type(terms) is _LeafOutputs else [t.path for t in terms]
+            if paths is not self._paths_source and list(self._paths) != paths:
+                self._paths = tuple(paths)
+            self._paths_source = paths
             self._terms_of = (result, terms)
         return self._terms_of[1]
 
