@@ -132,7 +132,8 @@ class LinkSpheres(_Points):
             joints.append(joint)
             offsets.append(t + R @ c)
         self._set_points(joints, offsets)
-        self.radii = np.asarray(spheres.radii, dtype=float)
+        self.radii = np.array(spheres.radii, dtype=float)
+        self.radii.flags.writeable = False  # maps and worlds keep values derived from the radii
         self.links = tuple(spheres.links)
         self.name = name
 
