@@ -65,8 +65,9 @@ class SignedDistance(NamedTuple):
 
 
 class Proximity(NamedTuple):
-    """The (point, obstacle) pairs with d < max_distance, ordered by obstacle kind (in order of first
-    appearance in the world), then obstacle, then point."""
+    """The (point, obstacle) pairs with d < max_distance, ordered by obstacle kind (spheres, boxes and
+    capsules first, then the other kinds, each group in order of first appearance in the world), then
+    obstacle, then point."""
 
     point: np.ndarray  # (M,) int, row of the query points
     obstacle: np.ndarray  # (M,) int, index of the obstacle in the world
@@ -116,9 +117,7 @@ class World:
         self._obstacles: list[Obstacle] = []
         self._kinds = None  # packed arrays, built at the first query after a change of membership
         self._dirty: dict[int, Obstacle] = {}
-        self._pruning = (
-            None  # ((query, max_distance), pruning rows, ...) of the last sparse query, until a change
-        )
+        self._pruning = None  # ((query, max_distance), rows, ...) of the last sparse query, until a change
         self._columns = None  # (radii, columns) of the last sphere query (``_sphere_columns``)
         self.time: float | None = None  # the t of the last update(t)
         self._timed: list[Obstacle] | None = None  # the obstacles with a trajectory (``update``)
