@@ -355,20 +355,6 @@ class World:
             raise WorldError(f"signed_distance: max_distance must be a number or +inf, got {max_distance!r}")
         return self._sparse(x, m)
 
-    def _curvatures(self, x: np.ndarray, obstacles: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """vᵀ(∇ₓn)v (M,) at points x (M, 3) along directions v (M, 3), row m against obstacle
-        ``obstacles[m]`` (grouped by kind, as a Proximity's are): the rate ṅᵀv of the outward normal for a
-        point moving at v (each shape's ``_pair_terms``)."""
-        self._sync()
-        slots = self._slot_of_world.take(obstacles)
-        bounds = np.searchsorted(slots, self._kind_starts).tolist()
-        out = np.empty(len(obstacles))
-        for (cls, s0, _, pack), a, b in zip(self._kinds, bounds[:-1], bounds[1:]):
-            if a < b:
-                cols = {c: col.take(slots[a:b] - s0, axis=0) for c, col in pack.items()}
-                out[a:b] = cls._pair_terms(x[a:b], cols, v[a:b])[2]
-        return out
-
     def _sphere_pairs(self, x: np.ndarray, radii: np.ndarray, v: np.ndarray, m: float) -> SpherePairs:
         """The (sphere, obstacle) pairs whose surface distance d = sd(x_i) − r_i is below m [m], for sphere
         centres x (N, 3) (checked finite by the caller) of radii r (N,) moving at v (N, 3) [m/s]: the hot path
