@@ -272,8 +272,8 @@ class Obstacle:
         """(d (M,) [m], n (M, 3), vᵀ(∇ₓn)v (M,) [1/s² for v in m/s]) for gathered pairs: points x (M, 3) moving
         at v (M, 3) relative to the obstacle, against columns (M, ...). The curvature term is the rate ṅᵀv of
         the outward normal, from the shape's exact ``_curvature`` or, for shapes without one (meshes), a
-        central difference of the normal along v (a 1 µm step, ~1e-8 relative). Shapes on the hot path
-        override this with one pass that shares the work of the three."""
+        central difference of the normal along v (a 1 µm step, ~1e-8 relative). A plane overrides it (its
+        normal is constant); a World evaluates spheres, boxes and capsules by the rounded-box kernel instead."""
         d, n = cls._evaluate(x, cols)
         exact = getattr(cls, "_curvature", None)
         if exact is not None:

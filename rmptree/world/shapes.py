@@ -475,6 +475,7 @@ class Plane(Obstacle):
 
     @classmethod
     def _pair_terms(cls, x, cols, v):
+        """(d, n, 0): the normal is constant, so is its rate."""
         n = cols["normal"]
         return _dot(x - cols["position"], n), n, np.zeros(len(x))
 
