@@ -8,6 +8,15 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 
+def time_indexes(rr, steps, times) -> list:
+    """The time columns of buffered rows: ``step`` always, ``sim_time`` when every row has a time (s)."""
+    times = np.asarray(times, dtype=float)
+    indexes = [rr.TimeColumn("step", sequence=np.asarray(steps, dtype=np.int64))]
+    if not np.isnan(times).any():
+        indexes.append(rr.TimeColumn("sim_time", duration=times))
+    return indexes
+
+
 class _Block:
     """Rows of one kind of per-step data, one row per recorded frame, buffered and sent as columns.
 
@@ -33,10 +42,7 @@ class _Block:
     def flush(self, rr) -> None:
         if not self.rows:
             return
-        times = np.asarray(self.times)
-        indexes = [rr.TimeColumn("step", sequence=np.asarray(self.steps, dtype=np.int64))]
-        if not np.isnan(times).any():
-            indexes.append(rr.TimeColumn("sim_time", duration=times))
+        indexes = time_indexes(rr, self.steps, self.times)
         for i, key in enumerate(self.keys):
             self.send(key, indexes, [row[i] for row in self.rows])
         self.steps, self.times, self.rows = [], [], []

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from .columns import _Block, _Series
+from .columns import _Block, _Series, time_indexes
 from .drawing import DrawingMixin, _entity
 from .errors import RecorderError
 from .files import default_log_dir
@@ -474,10 +474,7 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         for key, s in self._series.items():
             if not s.steps:
                 continue
-            times = np.asarray(s.times)
-            indexes = [rr.TimeColumn("step", sequence=np.asarray(s.steps, dtype=np.int64))]
-            if not np.isnan(times).any():
-                indexes.append(rr.TimeColumn("sim_time", duration=times))
+            indexes = time_indexes(rr, s.steps, s.times)
             values = np.concatenate(s.values)
             columns = rr.Scalars.columns(scalars=values)
             if s.width > 1:

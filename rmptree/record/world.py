@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .columns import _Block
+from .columns import _Block, time_indexes
 from .errors import RecorderError
 from .geometry import PALETTE, _quaternion_xyzw, _quaternions_xyzw
 
@@ -114,11 +114,8 @@ class _PoseBlock(_Block):
                 e = per.setdefault(entity, ([], [], []))
                 e[0].append(k), e[1].append(p), e[2].append(R)
         steps, times = np.asarray(self.steps, dtype=np.int64), np.asarray(self.times)
-        timed = not np.isnan(times).any()
         for entity, (ks, P, R) in per.items():
-            indexes = [rr.TimeColumn("step", sequence=steps[ks])]
-            if timed:
-                indexes.append(rr.TimeColumn("sim_time", duration=times[ks]))
+            indexes = time_indexes(rr, steps[ks], times[ks])
             self.send(entity, indexes, (np.array(P), np.array(R)))
         self.steps, self.times, self.rows = [], [], []
 
