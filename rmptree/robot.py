@@ -72,8 +72,9 @@ def skew(v: np.ndarray) -> np.ndarray:
 def _state_constants() -> tuple[np.ndarray, np.ndarray]:
     """The constant matrices that turn pinocchio's Jacobians into the state's stacked per-joint terms.
 
-    ``_BC`` (30, 12): with s = [v0, w, a0, α] (12,) and o = w ⊗ [v0, w] (18,), [s, o] @ _BC is [B | c] (3, 4)
-    row-major, B = [α]× + w wᵀ − ‖w‖² I (= [α]× + [w]×²) and c = a0 + w × v0.
+    ``_BC`` (30, 24): with s = [v0, w, a0, α] (12,) and o = w ⊗ [v0, w] (18,), [s, o] @ _BC is [B | c] (3, 4)
+    then [[w]× | v0] (3, 4), row-major: B = [α]× + w wᵀ − ‖w‖² I (= [α]× + [w]×²), c = a0 + w × v0, so that
+    a point P on the joint has J̇q̇ = [B | c] @ [P, 1] and velocity J q̇ = [[w]× | v0] @ [P, 1].
     ``_KT`` (12, 6): (_KT @ J).reshape(4, 3·dof) is K, K[s, r·dof + k] = [Ja[:, k]]×[r, s] for s < 3 and
     Jl[r, k] for s = 3, so that [P, 1] @ K is the Jacobian (3, dof) of a point P, row-major.
     """
@@ -88,7 +89,10 @@ def _state_constants() -> tuple[np.ndarray, np.ndarray]:
         (2, 1, 0, 1),
     ):
         cross[r, s_, m] = sign
-    bc = np.zeros((30, 3, 4))
+    bc = np.zeros((30, 6, 4))
+    for r in range(3):
+        bc[3:6, 3 + r, :3] = cross[r].T  # [w]×[r, s] = Σ_a cross[r, s, a] w_a
+        bc[r, 3 + r, 3] = 1.0  # v0
     for r in range(3):
         for s_ in range(3):
             bc[9:12, r, s_] = cross[r, s_]  # [α]×
@@ -105,7 +109,7 @@ def _state_constants() -> tuple[np.ndarray, np.ndarray]:
         for s_ in range(3):
             kt[s_, r, 3:] = cross[r, s_]
         kt[3, r, r] = 1.0
-    return bc.reshape(30, 12), kt.reshape(12, 6)
+    return bc.reshape(30, 24), kt.reshape(12, 6)
 
 
 _BC, _KT = _state_constants()
@@ -123,15 +127,16 @@ class KinematicState:
     c = a0 + w × v0 and B = [α]× + [w]×² (both linear in P, so computed once per joint, not per point).
 
     The same terms are stored stacked for batched products, every field above being a view of them:
-    ``T`` (nj, 4, 4) the joint poses; ``Bc`` (nj, 3, 4) = [B | c], so J̇q̇ = Bc[j] @ [P, 1]; ``K`` (4, 3·dof),
+    ``T`` (nj, 4, 4) the joint poses; ``BcV`` (nj, 6, 4) = [B | c] over [[w]× | v0], so J̇q̇ = Bc[j] @ [P, 1]
+    (``Bc`` its first three rows) and J q̇ = BcV[j, 3:] @ [P, 1]; ``K`` (4, 3·dof),
     so the Jacobian of P is ([P, 1] @ K).reshape(3, dof) times the mask; ``sums`` (nj, 12) = [v0, w, a0, α];
     ``J`` (6, dof) = [Jl; Ja]. Every array is made afresh for each (q, q̇) and never changed.
     """
 
-    __slots__ = ("T", "sums", "Bc", "K", "_J", "_jac_skew")
+    __slots__ = ("T", "sums", "BcV", "K", "_J", "_jac_skew")
 
-    def __init__(self, T: np.ndarray, sums: np.ndarray, Bc: np.ndarray, K: np.ndarray):
-        self.T, self.sums, self.Bc, self.K = T, sums, Bc, K
+    def __init__(self, T: np.ndarray, sums: np.ndarray, BcV: np.ndarray, K: np.ndarray):
+        self.T, self.sums, self.BcV, self.K = T, sums, BcV, K
         self._J = self._jac_skew = None
 
     R = property(lambda self: self.T[:, :3, :3], doc="joint rotations (nj, 3, 3)")
@@ -142,6 +147,7 @@ class KinematicState:
     w = property(lambda self: self.sums[:, 3:6])
     a0 = property(lambda self: self.sums[:, 6:9])
     alpha = property(lambda self: self.sums[:, 9:12])
+    Bc = property(lambda self: self.BcV[:, :3], doc="[B | c] per joint (nj, 3, 4)")
     B = property(lambda self: self.Bc[:, :, :3], doc="[α]× + [w]×² per joint (nj, 3, 3)")
     c = property(lambda self: self.Bc[:, :, 3], doc="a0 + w × v0 per joint (nj, 3)")
 
@@ -384,10 +390,10 @@ class Robot:
         np.matmul(Sq, J.T, out=X[:, 0:6])
         np.matmul(Sq, data.dJ.T, out=X[:, 6:12])
         np.multiply(X[:, 3:6, None], X[:, None, 0:6], out=X[:, 12:].reshape(-1, 3, 6))
-        Bc = (X @ _BC).reshape(-1, 3, 4)
+        BcV = (X @ _BC).reshape(-1, 6, 4)
         K = (_KT @ J).reshape(4, -1)
         sums = X[:, :12]
-        self._state = KinematicState(T, sums, Bc, K)
+        self._state = KinematicState(T, sums, BcV, K)
         self._key = key
         return self._state
 

@@ -237,6 +237,7 @@ def test_link_spheres_match_per_sphere_pinocchio_frames():
     q = np.clip(robot.q0 + 0.3 * rng.normal(size=7), robot.lower, robot.upper)
     qd = rng.normal(size=7)
     y, J, a = spheres.evaluate(q, qd)
+    J3, Y = spheres._columns(q, qd)  # the obstacle map's layout: velocities from the per-joint terms
     pin.forwardKinematics(model, data, q, qd, np.zeros(7))
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
@@ -247,6 +248,9 @@ def test_link_spheres_match_per_sphere_pinocchio_frames():
         np.testing.assert_allclose(J[rows], pin.getFrameJacobian(model, data, fid, LWA)[:3], atol=1e-12)
         acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear
         np.testing.assert_allclose(a[rows], acc, atol=1e-10)
+        vel = pin.getFrameVelocity(model, data, fid, LWA).linear
+        np.testing.assert_allclose(Y[:, :, k], [y[rows], vel, acc], atol=1e-10)
+        np.testing.assert_array_equal(J3[k], J[rows])
 
 
 def test_catalogue():

@@ -46,28 +46,25 @@ def reference(world, x, r, v, m):
             vo = o.surface_velocity(x[i])[0]
             u = (v[i] - vo)[None]
             _, _, c = type(o)._pair_terms(x[i][None], o._row(), u)
-            rows.append((i, k, d[i], n[i], float(np.squeeze(c)), float(n[i] @ vo)))
+            rows.append((i, k, d[i], n[i], float(np.squeeze(c)), float(n[i] @ u[0])))
     rows.sort(key=lambda row: (row[0], row[1]))
     return rows
 
 
 def check(world, x, r, v, m):
-    got = world._sphere_pairs(x, r, v, m)
+    got = world._sphere_pairs(np.stack([x.T, v.T]), r, m)
     want = reference(world, x, r, v, m)
     order = np.lexsort((got.obstacle, got.sphere))
     assert len(order) == len(want)
     if not want:
         return got
-    i, k, d, n, c, nvo = (np.array(col) for col in zip(*want))
+    i, k, d, n, c, rate = (np.array(col) for col in zip(*want))
     np.testing.assert_array_equal(got.sphere[order], i)
     np.testing.assert_array_equal(got.obstacle[order], k)
     np.testing.assert_allclose(got.distance[order], d, atol=1e-12)
     np.testing.assert_allclose(got.normal[order], n, atol=1e-12)
     np.testing.assert_allclose(got.curvature[order], c, rtol=1e-6, atol=1e-6)  # meshes: a difference
-    if world._moving:
-        np.testing.assert_allclose(got.normal_velocity[order], nvo, atol=1e-12)
-    else:
-        assert got.normal_velocity is None
+    np.testing.assert_allclose(got.rate[order], rate, atol=1e-12)  # ḋ = nᵀ(v − v_o)
     return got
 
 
@@ -124,11 +121,13 @@ def test_rounded_boxes_are_spheres_boxes_and_capsules():
     ]
     x, v = 0.4 * rng.normal(size=(2000, 3)), rng.normal(size=(2000, 3))
     for shape in shapes:
-        packed = np.tile(rounded.row(shape._p, shape._R, *shape._rounded()), (len(x), 1))
-        d, n, c = rounded.terms(x, packed, v)
+        packed = np.tile(rounded.row(shape._p, shape._R, *shape._rounded())[:, None], (1, len(x)))
+        block = rounded.terms(np.stack([x.T, v.T]), packed)
+        d, n, c, rate = block[0], block[1:4].T, block[4], block[5]
         d_ref, n_ref = shape.signed_distance(x)
         c_ref = type(shape)._curvature(x, shape._row(), v)
         np.testing.assert_allclose(d, d_ref, atol=1e-13, err_msg=type(shape).__name__)
         np.testing.assert_allclose(n, n_ref, atol=1e-12, err_msg=type(shape).__name__)
         np.testing.assert_allclose(c, c_ref, rtol=1e-9, atol=1e-9, err_msg=type(shape).__name__)
+        np.testing.assert_allclose(rate, np.einsum("ij,ij->i", n_ref, v), atol=1e-12)
         assert (d < 0).any() and (d > 0).any()

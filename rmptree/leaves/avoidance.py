@@ -70,26 +70,41 @@ class ObstacleAvoidance(Leaf):
             soften=self.soften,
         )
 
+    def __setattr__(self, name, value):
+        object.__setattr__(self, name, value)
+        if not name.startswith("_"):  # a parameter changed: the hot path's constants follow
+            object.__setattr__(self, "_consts", {})
+
+    def _constants(self, slope: float) -> tuple[np.ndarray, ...]:
+        """The hot path's constants as 0-d arrays (numpy skips converting a Python scalar, ~0.15 µs a call):
+        0, r_c, δℓ, cℓ, −1/r_c, 1, slope·−4/(ℓc), slope·−2/r_c, ε, 2·Φ-scale."""
+        cached = self._consts.get(slope)
+        if cached is None:
+            ell, rc, c = self.length_scale, self.cutoff, self.weight**0.25
+            values = (0.0, rc, self.soften * ell, c * ell, -1.0 / rc, 1.0, slope * -4.0 / (ell * c))
+            values += (slope * -2.0 / rc, self.epsilon, 2.0 * self._phi_scale())
+            cached = self._consts[slope] = tuple(np.array(v) for v in values)
+        return cached
+
     def _weights(self, x: np.ndarray, slope: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """(w, slope·∂w/∂x) elementwise; below 0, w continues along its tangent at 0; beyond the cutoff, 0.
 
         On the hot path, with tens of pairs, the cost is the number of numpy calls, so they are few and in
         place: with c = μ^¼, v = cℓ/(x⁺ + δℓ) = c/(s + δ) gives μ/(s + δ)⁴ = v⁴, and the caller's factor
         ``slope`` goes into the derivative's constants."""
-        ell, rc = self.length_scale, self.cutoff
-        c = self.weight**0.25
-        xp = np.minimum(np.maximum(x, 0.0), rc)
-        v = xp + self.soften * ell
-        np.divide(c * ell, v, out=v)  # c/(s + δ)
+        zero, rc, soft, cell, inv_rc, one, k1, k2 = self._constants(slope)[:8]
+        xp = np.minimum(np.maximum(x, zero), rc)
+        v = xp + soft
+        np.divide(cell, v, out=v)  # c/(s + δ)
         base = v * v
         base *= base  # μ/(s + δ)⁴
-        gap = xp * (-1.0 / rc)
-        gap += 1.0  # h = gap²
+        gap = xp * inv_rc
+        gap += one  # h = gap²
         base *= gap
         w = base * gap
         dw = gap * v
-        dw *= slope * -4.0 / (ell * c)
-        dw += slope * -2.0 / rc
+        dw *= k1
+        dw += k2
         dw *= base  # slope·μ[h'/(s+δ)⁴ − 4h/(ℓ(s+δ)⁵)]
         if x.size and np.minimum.reduce(x) < 0.0:  # the slope at 0 continues w there
             w = np.where(x < 0.0, w + dw * (x / slope), w)
@@ -101,14 +116,16 @@ class ObstacleAvoidance(Leaf):
 
     def evaluate(self, x, xd):
         w, dw_half = self._weights(x, -0.5)  # −½∂w/∂x
-        a2 = np.minimum(xd, 0.0)
+        constants = self._constants(-0.5)
+        zero, eps, phi2 = constants[0], constants[8], constants[9]
+        a2 = np.minimum(xd, zero)
         a2 *= a2  # min(0, ẋ)²
-        u = a2 + self.epsilon
+        u = a2 + eps
         m = a2 + u
         m *= w  # w·(ε + 2·min(0, ẋ)²)
         f = xd * xd
         f *= u
-        f += 2.0 * self._phi_scale()
+        f += phi2
         f *= dw_half  # −(Φ-scale + ½ẋ²u)·∂w/∂x
         if self.damping:
             f -= self.damping * w * u * xd

@@ -62,8 +62,10 @@ class _Points(_RobotMap):
         rows, j = np.arange(n)[:, None], self.joints[:, None]
         self._take_h = rows * (4 * nj) + 4 * j + np.arange(4)  # (N, 4) into the (N, 4·nj) pose product
         self._take_p = self._take_h[:, :3].copy()
-        self._take_a = rows * (3 * nj) + 3 * j + np.arange(3)  # (N, 3) into the (N, 3·nj) J̇q̇ product
+        self._take_a = rows * (6 * nj) + 6 * j + np.arange(3)  # (N, 3) into the (N, 6·nj) BcV product
+        self._take_va = np.stack([self._take_a.T + 3, self._take_a.T])  # (2, 3, N): J q̇ and J̇q̇, by column
         self._mask_rows = np.tile(self.mask[:, 0, :], (1, 3))  # (N, 3·dof), each point's mask per row
+        self._take_pT = self._take_p.T.copy()  # component-major
         # One point: its joint, [offset, 1], and its mask (None when every joint moves it, as at the tip).
         self._joint = int(self.joints[0])
         self._offset_h = self._offsets_h[0]
@@ -87,8 +89,24 @@ class _Points(_RobotMap):
         Ph = H.take(self._take_h)
         J = Ph @ st.K  # (N, 3·dof): row i is point i's Jacobian (3, dof), row-major
         J *= self._mask_rows
-        a = (Ph @ st.Bc.reshape(-1, 4).T).take(self._take_a)
+        a = (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_a)
         return H.take(self._take_p).reshape(-1), J.reshape(-1, dof), a.reshape(-1)
+
+    def _columns(self, x, xd) -> tuple[np.ndarray, np.ndarray]:
+        """(J (N, 3, dof), Y (3, 3, N)): the points' Jacobians and, component-major (a point a column), their
+        positions, velocities J q̇ and J̇q̇ (both from the per-joint ``BcV``): the layout of
+        ``World._sphere_pairs``' kernel."""
+        st = self.robot.state(x, xd)
+        dof = self.robot.dof
+        H = self._offsets_h @ st.T.reshape(-1, 4).T
+        Ph = H.take(self._take_h)
+        J = Ph @ st.K
+        J *= self._mask_rows
+        J = J.reshape(-1, 3, dof)
+        Y = np.empty((3, 3, len(self.joints)))
+        H.take(self._take_pT, out=Y[0], mode="clip")  # indices valid by construction: no checking copy
+        (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_va, out=Y[1:], mode="clip")
+        return J, Y
 
 
 class FramePosition(_Points):

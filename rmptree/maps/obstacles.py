@@ -6,8 +6,9 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import ShapeError
-from ..world.shapes import _dot, _vecmat
 from .kinematics import LinkSpheres, _PairDistances
+
+_SUM = np.add.reduce
 
 
 class ObstacleDistances(_PairDistances):
@@ -42,21 +43,18 @@ class ObstacleDistances(_PairDistances):
         return self.evaluate_with_rate(x, xd)[:3]
 
     def evaluate_with_rate(self, x, xd):
-        """(d, J, J̇q̇, ∂d/∂t): the map's value, Jacobian and curvature term, and the part of ḋ that comes from
-        the obstacles' motion (−nᵀv_w), which the tree adds to J q̇ (None when no obstacle moves)."""
-        dof, N = self.robot.dof, len(self.radii)
-        P, Js, As = self.spheres.evaluate(x, xd)
-        J3 = Js.reshape(N, 3, dof)
-        near = self.world._sphere_pairs(P.reshape(N, 3), self.radii, (Js @ xd).reshape(N, 3), self.influence)
-        i, n = near.sphere, near.normal
+        """(d, J, J̇q̇, ḋ): the map's value, Jacobian, curvature term and velocity ḋ = nᵀ(ċ − v_w), which
+        includes the obstacles' motion (the tree takes it in place of J q̇)."""
+        J3, Y = self.spheres._columns(x, xd)  # Y: centres, velocities, J̇q̇, a sphere a column
+        near = self.world._sphere_pairs(Y[:2], self.radii, self.influence)
+        i, nT = near.sphere, near.normal.T  # normals (3, K)
         self.pairs = (i, near.obstacle)
         if not len(i):
-            return near.distance, np.zeros((0, dof)), near.curvature, None
-        J = _vecmat(n, J3.take(i, axis=0))  # nᵀ J_c, (K, dof)
-        jdx = _dot(n, As.reshape(N, 3).take(i, axis=0))
+            return near.distance, np.zeros((0, self.robot.dof)), near.curvature, near.rate
+        J = np.einsum("ck,kcj->kj", nT, J3.take(i, axis=0))  # nᵀ J_c, (K, dof)
+        jdx = _SUM(nT * Y[2].take(i, axis=1), axis=0)
         jdx += near.curvature
-        nvo = near.normal_velocity
-        return near.distance, J, jdx, None if nvo is None else -nvo
+        return near.distance, J, jdx, near.rate
 
     def __repr__(self) -> str:
         return (

@@ -12,52 +12,67 @@ radius. In the obstacle's frame, q = Rᵀ(x − p), a = |q| − h, o = max(a, 0)
 Rounding shifts d and leaves the normal field, and so its curvature, unchanged; each shape's own formulas
 (``shapes.py``) give the same values, and a test checks that they do. Evaluating the three kinds as one
 costs a World one kernel call instead of one per kind (each ~10-20 µs of numpy calls on a few dozen pairs).
+
+The kernel works component-major: a pair's vectors are columns, (3, M), so every elementwise operation is
+one contiguous loop over all pairs and a 3-vector sum is a reduction over the first axis. (Row-major
+(M, 3) arrays make numpy run M loops of 3 elements per operation; this layout is ~25 % faster here.)
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .shapes import _MIN, _dot, _matvec
+from .shapes import _MIN
 
-WIDTH = 16  # a packed row: p (3), R (9, row-major), h (3), r (1)
+WIDTH = 16  # a packed column: p (3), R (9, row-major), h (3), r (1)
+_ZERO = np.zeros(())  # a 0-d array operand: numpy skips the conversion of a Python scalar (~0.15 µs a call)
+_ONE = np.ones(())
+_SUM = np.add.reduce
 
 
 def row(p: np.ndarray, R: np.ndarray, half: np.ndarray, radius: float) -> np.ndarray:
-    """One obstacle's packed row (16,)."""
+    """One obstacle's packed parameters (16,), a column of the kernel's table."""
     return np.concatenate([p, R.reshape(-1), half, [radius]])
 
 
-def terms(x: np.ndarray, rows: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(d (M,) [m], n (M, 3), vᵀ(∇n)v (M,)) of points x (M, 3) moving at v (M, 3) relative to the rounded
-    boxes of packed ``rows`` (M, 16), pair by pair."""
-    M = len(x)
-    R = rows[:, 3:12].reshape(M, 3, 3)
-    local = np.empty((M, 2, 3))  # rows (x − p)ᵀ and vᵀ, both taken to the obstacle's frame in one product
-    np.subtract(x, rows[:, 0:3], out=local[:, 0])
-    local[:, 1] = v
-    local = np.matmul(local, R)
-    q, vl = local[:, 0], local[:, 1]
-    a = np.abs(q) - rows[:, 12:15]
-    o = np.maximum(a, 0.0)
-    out = np.sqrt(_dot(o, o))
+def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """The block (6, M) [d [m], n (3), vᵀ(∇n)v, ḋ = n·v [m/s]] of points moving relative to rounded boxes, pair
+    by pair: ``xv`` (2, 3, M) the points' positions and velocities [m, m/s] (overwritten), ``cols`` (16, M)
+    the boxes' packed parameters (:func:`row`), both component-major."""
+    block = np.empty((6, xv.shape[2]))
+    xv[0] -= cols[0:3]
+    R = cols[3:12].reshape(3, 3, -1)  # R[c, r, m]: the pair's rotation, row c, column r
+    q, vl = _SUM(xv[:, :, None] * R, axis=1)  # Rᵀ(x − p) and Rᵀv in one product
+    a = np.abs(q)
+    a -= cols[12:15]
+    o = np.maximum(a, _ZERO)
+    out = np.sqrt(_SUM(o * o, axis=0))
     if _MIN(out) > 0.0:  # every point outside its core: the common case, no masks
-        inv = 1.0 / out
-        g = np.copysign(o * inv[:, None], q)
-        nv = _dot(g, vl)
-        past = _dot(np.sign(o) * vl, vl)  # sign(oᵢ) is 1 past face i, else 0
-        return out - rows[:, 15], _matvec(R, g), (past - nv * nv) * inv
+        inv = _ONE / out
+        g = o * inv
+        np.copysign(g, q, out=g)
+        nv = _SUM(g * vl, axis=0, out=block[5])  # n·v, in either frame
+        past = np.sign(o)  # 1 past face i, else 0
+        past *= vl
+        past *= vl
+        curvature = _SUM(past, axis=0, out=block[4])
+        curvature -= nv * nv
+        curvature *= inv
+        np.subtract(out, cols[15], out=block[0])
+        _SUM(R * g, axis=1, out=block[1:4])
+        return block
     inside = out <= 0.0
-    g = o / np.where(inside, 1.0, out)[:, None]
-    ai = a[inside]
-    first = (ai[:, 0] >= ai[:, 1]) & (ai[:, 0] >= ai[:, 2])
-    face = np.where(first, 0, np.where(ai[:, 1] >= ai[:, 2], 1, 2))
+    g = o / np.where(inside, 1.0, out)
+    ai = a[:, inside]
+    first = (ai[0] >= ai[1]) & (ai[0] >= ai[2])
+    face = np.where(first, 0, np.where(ai[1] >= ai[2], 1, 2))
     gi = np.zeros(ai.shape)
-    gi[np.arange(len(face)), face] = 1.0
-    g[inside] = gi
+    gi[face, np.arange(len(face))] = 1.0
+    g[:, inside] = gi
     g = np.copysign(g, q)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
-    nv = _dot(g, vl)
-    past = _dot(np.sign(o) * vl, vl)
-    curvature = np.where(inside, 0.0, (past - nv * nv) / np.where(inside, 1.0, out))
-    d = out + np.minimum(np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2]), 0.0) - rows[:, 15]
-    return d, _matvec(R, g), curvature
+    nv = _SUM(g * vl, axis=0, out=block[5])
+    past = _SUM(np.sign(o) * vl * vl, axis=0)
+    block[4] = np.where(inside, 0.0, (past - nv * nv) / np.where(inside, 1.0, out))
+    block[0] = out + np.minimum(np.maximum(np.maximum(a[0], a[1]), a[2]), 0.0) - cols[15]
+    _SUM(R * g, axis=1, out=block[1:4])
+    return block

@@ -83,28 +83,28 @@ class Proximity(NamedTuple):
 
 
 class SpherePairs(NamedTuple):
-    """The (sphere, obstacle) pairs within reach (``World._sphere_pairs``), grouped by obstacle kind."""
+    """The (sphere, obstacle) pairs within reach (``World._sphere_pairs``), grouped by obstacle kind. The
+    float fields are rows of one (6, M) block, so that dropping pairs is one take."""
 
     sphere: np.ndarray  # (M,) int, row of the spheres
     obstacle: np.ndarray  # (M,) int, index of the obstacle in the world
     distance: np.ndarray  # (M,) [m] sphere surface to obstacle, sd(x) − r, negative when overlapping
-    normal: np.ndarray  # (M, 3) unit ∇ₓsd at the centre
+    normal: np.ndarray  # (M, 3) unit ∇ₓsd at the centre (the transposed view of rows of the block)
     curvature: np.ndarray  # (M,) uᵀ(∇n)u for the centre's velocity u relative to the obstacle
-    normal_velocity: np.ndarray | None  # (M,) [m/s] nᵀ(v_o + ω × (x − p)), None when nothing moves
+    rate: np.ndarray  # (M,) [m/s] ḋ = nᵀu
 
 
-_NO_PAIRS = SpherePairs(*(np.zeros(0, dtype=np.intp),) * 2, np.zeros(0), np.zeros((0, 3)), np.zeros(0), None)
-for _a in _NO_PAIRS[:5]:
+_NO_PAIRS = SpherePairs(*(np.zeros(0, dtype=np.intp),) * 2, np.zeros(0), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+for _a in _NO_PAIRS:
     _a.flags.writeable = False
 _MAX = np.maximum.reduce
+_SUM = np.add.reduce
 
 
 def _pairs_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(rows, columns) of the True entries of a C-contiguous 2-D mask, row-major: np.nonzero on the flat
-    view and a division, ~5x faster than np.nonzero's 2-D form on a mostly False (K, N) mask."""
-    flat = mask.reshape(-1).nonzero()[0]
-    rows = flat // mask.shape[1]
-    return rows, flat - rows * mask.shape[1]
+    view and one divmod, ~5x faster than np.nonzero's 2-D form on a mostly False (K, N) mask."""
+    return np.divmod(mask.reshape(-1).nonzero()[0], mask.shape[1])
 
 
 class World:
@@ -238,7 +238,7 @@ class World:
         if V is not None:
             self._vel[slots] = V
         self._bc = self._pos + self._bc_offset
-        self._rounded_rows[:, 0:3] = self._pos[: self._rounded_end]
+        self._rounded_cols[0:3] = self._pos[: self._rounded_end].T
         for _, s0, s1, pack in self._kinds:
             pack["position"][:] = self._pos[s0:s1]
         self._derive()
@@ -269,7 +269,7 @@ class World:
         by_kind = dict(sorted(by_kind.items(), key=lambda item: not hasattr(item[0], "_rounded")))
         K = len(self._obstacles)
         self._rounded_end = sum(len(ks) for cls, ks in by_kind.items() if hasattr(cls, "_rounded"))
-        self._rounded_rows = np.empty((self._rounded_end, rounded.WIDTH))
+        self._rounded_cols = np.empty((rounded.WIDTH, self._rounded_end))  # the kernel's table, a column each
         self._world_of_slot = np.array([k for ks in by_kind.values() for k in ks], dtype=np.intp)
         self._slot_of_world = np.argsort(self._world_of_slot)
         self._in_world_order = bool((self._world_of_slot == np.arange(K)).all())
@@ -297,7 +297,7 @@ class World:
     def _write(self, o: Obstacle) -> None:
         slot, pack, row = self._where[id(o)]
         if slot < self._rounded_end:
-            self._rounded_rows[slot] = rounded.row(o._p, o._R, *o._rounded())
+            self._rounded_cols[:, slot] = rounded.row(o._p, o._R, *o._rounded())
         for c, v in o._row().items():
             pack[c][row] = v[()] if v.dtype == object else v
         self._pos[slot], self._vel[slot], self._omega[slot] = o._p, o._v, o._w
@@ -355,10 +355,11 @@ class World:
             raise WorldError(f"signed_distance: max_distance must be a number or +inf, got {max_distance!r}")
         return self._sparse(x, m)
 
-    def _sphere_pairs(self, x: np.ndarray, radii: np.ndarray, v: np.ndarray, m: float) -> SpherePairs:
-        """The (sphere, obstacle) pairs whose surface distance d = sd(x_i) − r_i is below m [m], for sphere
-        centres x (N, 3) (checked finite by the caller) of radii r (N,) moving at v (N, 3) [m/s]: the hot path
-        of ``ObstacleDistances``, everything it needs in one pass per kind of obstacle (``_pair_terms``).
+    def _sphere_pairs(self, xv: np.ndarray, radii: np.ndarray, m: float) -> SpherePairs:
+        """The (sphere, obstacle) pairs whose surface distance d = sd(x_i) − r_i is below m [m], for spheres of
+        radii r (N,) with centres and velocities ``xv`` (2, 3, N) [m, m/s] (component-major, checked finite by
+        the caller): the hot path of ``ObstacleDistances``, everything it needs in one pass per kind of
+        obstacle (``_pair_terms``; spheres, boxes and capsules together, ``rounded.terms``).
 
         Pairs are pruned by bounding spheres with each sphere's own radius (‖x_i − c‖ ≥ ρ + m + r_i implies
         d ≥ m), so for sphere obstacles the pruning is already exact. The velocity relative to the obstacle
@@ -366,13 +367,15 @@ class World:
         witness point, as ω × (d n) ⊥ n) and uᵀ(∇n)u the normal's rate along it.
         """
         self._sync()
-        if not len(x) or not self._obstacles:
+        if not xv.shape[2] or not self._obstacles:
             return _NO_PAIRS
+        x = xv[0]  # (3, N)
         lhs = self._sphere_pruning(m)
         rhs = self._sphere_columns(x, radii)
         if len(self._obstacles) > _COARSE_FROM:  # first the obstacles within reach of all the spheres
-            cx = (x.min(axis=0) + x.max(axis=0)) / 2.0
-            rx = float(np.sqrt(_dot(x - cx, x - cx).max())) + float(radii.max())
+            cx = (x.min(axis=1) + x.max(axis=1)) / 2.0
+            dx = x - cx[:, None]
+            rx = float(np.sqrt(_MAX(_SUM(dx * dx, axis=0)))) + float(radii.max())
             dc = self._bc - cx
             reach = np.clip(self._br + m, 0.0, 1e150)
             cand = np.flatnonzero(_dot(dc, dc) <= ((reach + rx) * (1.0 + _PRUNE_SLACK)) ** 2)
@@ -398,38 +401,35 @@ class World:
             if a == b:
                 continue
             sl, pi = (slots, ii) if b - a == len(ii) else (slots[a:b], ii[a:b])
-            xi, u = x.take(pi, axis=0), v.take(pi, axis=0)
-            vo = None
+            xu = xv.take(pi, axis=2)  # (2, 3, M): the pairs' centres, and velocities made relative below
             if self._moving:
                 vo = self._vel.take(sl, axis=0)
                 if self._spinning:
-                    vo += np.cross(self._omega.take(sl, axis=0), xi - self._pos.take(sl, axis=0))
-                u = u - vo
+                    vo += np.cross(self._omega.take(sl, axis=0), xu[0].T - self._pos.take(sl, axis=0))
+                xu[1] -= vo.T
             if kind is None:
-                d, n, curvature = rounded.terms(xi, self._rounded_rows.take(sl, axis=0), u)
+                block = rounded.terms(xu, self._rounded_cols.take(sl, axis=1))
             else:
                 cls, pack = kind[0], kind[3]
                 rows = sl - s0
-                d, n, curvature = cls._pair_terms(
-                    xi, {c: col.take(rows, axis=0) for c, col in pack.items()}, u
-                )
-            d = d - radii.take(pi)
-            if not _MAX(d) < m:  # pairs the bounding spheres let through (boxes, capsules, meshes)
-                keep = (d < m).nonzero()[0]
-                pi, sl, d, curvature = pi.take(keep), sl.take(keep), d.take(keep), curvature.take(keep)
-                n = n.take(keep, axis=0)
-                if vo is not None:
-                    vo = vo.take(keep, axis=0)
-            parts.append((pi, sl, d, n, curvature, None if vo is None else _dot(n, vo)))
+                x, u = xu[0].T, xu[1].T
+                d, n, curvature = cls._pair_terms(x, {c: col.take(rows, axis=0) for c, col in pack.items()}, u)
+                block = np.empty((6, len(pi)))
+                block[0], block[1:4], block[4], block[5] = d, n.T, curvature, _dot(n, u)
+            block[0] -= radii.take(pi)
+            if not _MAX(block[0]) < m:  # pairs the bounding spheres let through (boxes, capsules, meshes)
+                keep = (block[0] < m).nonzero()[0]
+                pi, sl, block = pi.take(keep), sl.take(keep), block.take(keep, axis=1)
+            parts.append((pi, sl, block))
         if not parts:
             return _NO_PAIRS
         if len(parts) == 1:
-            pi, sl, d, n, curvature, nvo = parts[0]
+            pi, sl, block = parts[0]
         else:
-            pi, sl, d, n, curvature = (np.concatenate(p) for p in list(zip(*parts))[:5])
-            nvo = None if parts[0][5] is None else np.concatenate([p[5] for p in parts])
+            pi, sl = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+            block = np.concatenate([p[2] for p in parts], axis=1)
         obstacle = sl if self._in_world_order else self._world_of_slot.take(sl)
-        return SpherePairs(pi, obstacle, d, n, curvature, nvo)
+        return SpherePairs(pi, obstacle, block[0], block[1:4].T, block[4], block[5])
 
     def _sphere_pruning(self, m: float) -> np.ndarray:
         """Rows (K, 7) [−2c, 1 − ε, (1 − ε)‖c‖² − (ρ + m)², −2(ρ + m), −1] whose product with the columns
@@ -448,16 +448,16 @@ class World:
         return lhs
 
     def _sphere_columns(self, x: np.ndarray, radii: np.ndarray) -> np.ndarray:
-        """The columns (7, N) [x, ‖x‖², 1, r, r²] of :meth:`_sphere_pruning`'s product; the constant rows are
-        kept for the next query with the same radii."""
+        """The columns (7, N) [x, ‖x‖², 1, r, r²] of :meth:`_sphere_pruning`'s product, for centres x (3, N);
+        the constant rows are kept for the next query with the same radii."""
         cached = self._columns
         if cached is None or cached[0] is not radii:
             rhs = np.empty((7, len(radii)))
             rhs[4], rhs[5], rhs[6] = 1.0, radii, radii * radii
             self._columns = cached = (radii, rhs)
         rhs = cached[1]
-        rhs[:3] = x.T
-        rhs[3] = _dot(x, x)
+        rhs[:3] = x
+        _SUM(x * x, axis=0, out=rhs[3])
         return rhs
 
     def _velocity(self, w: np.ndarray, slot) -> np.ndarray:
