@@ -94,7 +94,9 @@ class SpherePairs(NamedTuple):
     rate: np.ndarray  # (M,) [m/s] ḋ = nᵀu
 
 
-_NO_PAIRS = SpherePairs(*(np.zeros(0, dtype=np.intp),) * 2, np.zeros(0), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+_NO_PAIRS = SpherePairs(
+    *(np.zeros(0, dtype=np.intp),) * 2, np.zeros(0), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+)
 for _a in _NO_PAIRS:
     _a.flags.writeable = False
 _MAX = np.maximum.reduce
@@ -413,7 +415,9 @@ class World:
                 cls, pack = kind[0], kind[3]
                 rows = sl - s0
                 x, u = xu[0].T, xu[1].T
-                d, n, curvature = cls._pair_terms(x, {c: col.take(rows, axis=0) for c, col in pack.items()}, u)
+                d, n, curvature = cls._pair_terms(
+                    x, {c: col.take(rows, axis=0) for c, col in pack.items()}, u
+                )
                 block = np.empty((6, len(pi)))
                 block[0], block[1:4], block[4], block[5] = d, n.T, curvature, _dot(n, u)
             block[0] -= radii.take(pi)
