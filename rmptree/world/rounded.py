@@ -26,7 +26,6 @@ from .shapes import _MIN
 
 WIDTH = 16  # a packed column: p (3), R (9, row-major), h (3), r (1)
 _ZERO = np.zeros(())  # a 0-d array operand: numpy skips the conversion of a Python scalar (~0.15 µs a call)
-_ONE = np.ones(())
 _SUM = np.add.reduce
 
 
@@ -48,8 +47,7 @@ def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
     o = np.maximum(a, _ZERO)
     out = np.sqrt(_SUM(o * o, axis=0))
     if _MIN(out) > 0.0:  # every point outside its core: the common case, no masks
-        inv = _ONE / out
-        g = o * inv
+        g = o / out
         np.copysign(g, q, out=g)
         nv = _SUM(g * vl, axis=0, out=block[5])  # n·v, in either frame
         past = np.sign(o)  # 1 past face i, else 0
@@ -57,7 +55,7 @@ def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
         past *= vl
         curvature = _SUM(past, axis=0, out=block[4])
         curvature -= nv * nv
-        curvature *= inv
+        curvature /= out
         np.subtract(out, cols[15], out=block[0])
         _SUM(R * g, axis=1, out=block[1:4])
         return block

@@ -389,7 +389,7 @@ class World:
             return _NO_PAIRS
         F = self._rounded_end
         if F == len(self._obstacles):  # spheres, boxes and capsules only: one kernel for all pairs
-            runs = [(None, 0, 0, len(ii))]
+            pi, sl, block = self._pair_block(None, 0, slots, ii, xv, radii, m)
         else:
             bounds = np.searchsorted(slots, self._kind_starts).tolist()
             runs = [(None, 0, 0, int(np.searchsorted(slots, F)))]
@@ -398,42 +398,38 @@ class World:
                 for k, s0, a, b in zip(self._kinds, self._kind_starts, bounds[:-1], bounds[1:])
                 if s0 >= F
             ]
-        parts = []
-        for kind, s0, a, b in runs:
-            if a == b:
-                continue
-            sl, pi = (slots, ii) if b - a == len(ii) else (slots[a:b], ii[a:b])
-            xu = xv.take(pi, axis=2)  # (2, 3, M): the pairs' centres, and velocities made relative below
-            if self._moving:
-                vo = self._vel.take(sl, axis=0)
-                if self._spinning:
-                    vo += np.cross(self._omega.take(sl, axis=0), xu[0].T - self._pos.take(sl, axis=0))
-                xu[1] -= vo.T
-            if kind is None:
-                block = rounded.terms(xu, self._rounded_cols.take(sl, axis=1))
-            else:
-                cls, pack = kind[0], kind[3]
-                rows = sl - s0
-                x, u = xu[0].T, xu[1].T
-                d, n, curvature = cls._pair_terms(
-                    x, {c: col.take(rows, axis=0) for c, col in pack.items()}, u
-                )
-                block = np.empty((6, len(pi)))
-                block[0], block[1:4], block[4], block[5] = d, n.T, curvature, _dot(n, u)
-            block[0] -= radii.take(pi)
-            if not _MAX(block[0]) < m:  # pairs the bounding spheres let through (boxes, capsules, meshes)
-                keep = (block[0] < m).nonzero()[0]
-                pi, sl, block = pi.take(keep), sl.take(keep), block.take(keep, axis=1)
-            parts.append((pi, sl, block))
-        if not parts:
-            return _NO_PAIRS
-        if len(parts) == 1:
-            pi, sl, block = parts[0]
-        else:
+            parts = [
+                self._pair_block(k, s0, slots[a:b], ii[a:b], xv, radii, m) for k, s0, a, b in runs if a < b
+            ]
             pi, sl = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
             block = np.concatenate([p[2] for p in parts], axis=1)
         obstacle = sl if self._in_world_order else self._world_of_slot.take(sl)
         return SpherePairs(pi, obstacle, block[0], block[1:4].T, block[4], block[5])
+
+    def _pair_block(self, kind, s0: int, sl: np.ndarray, pi: np.ndarray, xv: np.ndarray, radii, m: float):
+        """(pairs' spheres, slots, block (6, M)) of the candidate pairs of one kind (None: the rounded boxes)
+        whose surface distance is below m; see :meth:`_sphere_pairs`."""
+        xu = xv.take(pi, axis=2)  # (2, 3, M): the pairs' centres, and velocities made relative below
+        if self._moving:
+            vo = self._vel.take(sl, axis=0)
+            if self._spinning:
+                vo += np.cross(self._omega.take(sl, axis=0), xu[0].T - self._pos.take(sl, axis=0))
+            xu[1] -= vo.T
+        if kind is None:
+            block = rounded.terms(xu, self._rounded_cols.take(sl, axis=1))
+        else:
+            cls, pack = kind[0], kind[3]
+            rows = sl - s0
+            x, u = xu[0].T, xu[1].T
+            d, n, curvature = cls._pair_terms(x, {c: col.take(rows, axis=0) for c, col in pack.items()}, u)
+            block = np.empty((6, len(pi)))
+            block[0], block[1:4], block[4], block[5] = d, n.T, curvature, _dot(n, u)
+        d = block[0]
+        d -= radii.take(pi)
+        if not _MAX(d) < m:  # pairs the bounding spheres let through (boxes, capsules, meshes)
+            keep = (d < m).nonzero()[0]
+            return pi.take(keep), sl.take(keep), block.take(keep, axis=1)
+        return pi, sl, block
 
     def _sphere_pruning(self, m: float) -> np.ndarray:
         """Rows (K, 7) [−2c, 1 − ε, (1 − ε)‖c‖² − (ρ + m)², −2(ρ + m), −1] whose product with the columns
