@@ -15,7 +15,7 @@ costs a World one kernel call instead of one per kind (each ~10-20 µs of numpy 
 
 The kernel works component-major: a pair's vectors are columns, (3, M), so every elementwise operation is
 one contiguous loop over all pairs and a 3-vector sum is a reduction over the first axis. (Row-major
-(M, 3) arrays make numpy run M loops of 3 elements per operation; this layout is ~25 % faster here.)
+(M, 3) arrays make numpy run M loops of 3 elements per operation; this layout is ~20 % faster on ~70 pairs.)
 """
 
 from __future__ import annotations
