@@ -85,28 +85,29 @@ class _Points(_RobotMap):
             if self._mask is not None:
                 J *= self._mask
             return Ph[:3], J, st.Bc[k] @ Ph
-        H = self._offsets_h @ st.T.reshape(-1, 4).T  # (N, 4·nj): every point through every joint pose
-        Ph = H.take(self._take_h)
-        J = Ph @ st.K  # (N, 3·dof): row i is point i's Jacobian (3, dof), row-major
-        J *= self._mask_rows
+        H, Ph, J = self._jacobians(st)
         a = (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_a)
         return H.take(self._take_p).reshape(-1), J.reshape(-1, dof), a.reshape(-1)
+
+    def _jacobians(self, st) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(H (N, 4·nj), Ph (N, 4), J (N, 3·dof)): every point through every joint pose, each point's [P, 1],
+        and the points' Jacobians, row i point i's (3, dof) row-major."""
+        H = self._offsets_h @ st.T.reshape(-1, 4).T
+        Ph = H.take(self._take_h)
+        J = Ph @ st.K
+        J *= self._mask_rows
+        return H, Ph, J
 
     def _columns(self, x, xd) -> tuple[np.ndarray, np.ndarray]:
         """(J (N, 3, dof), Y (3, 3, N)): the points' Jacobians and, component-major (a point a column), their
         positions, velocities J q̇ and J̇q̇ (both from the per-joint ``BcV``): the layout of
         ``World._sphere_pairs``' kernel."""
         st = self.robot.state(x, xd)
-        dof = self.robot.dof
-        H = self._offsets_h @ st.T.reshape(-1, 4).T
-        Ph = H.take(self._take_h)
-        J = Ph @ st.K
-        J *= self._mask_rows
-        J = J.reshape(-1, 3, dof)
+        H, Ph, J = self._jacobians(st)
         Y = np.empty((3, 3, len(self.joints)))
         H.take(self._take_pT, out=Y[0], mode="clip")  # indices valid by construction: no checking copy
         (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_va, out=Y[1:], mode="clip")
-        return J, Y
+        return J.reshape(-1, 3, self.robot.dof), Y
 
 
 class FramePosition(_Points):
