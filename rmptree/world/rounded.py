@@ -46,31 +46,30 @@ def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
     a -= cols[12:15]
     o = np.maximum(a, _ZERO)
     out = np.sqrt(_SUM(o * o, axis=0))
-    if _MIN(out) > 0.0:  # every point outside its core: the common case, no masks
+    outside = _MIN(out) > 0.0  # every point outside its core: the common case, no masks
+    if outside:
         g = o / out
-        np.copysign(g, q, out=g)
-        nv = _SUM(g * vl, axis=0, out=block[5])  # n·v, in either frame
-        past = np.sign(o)  # 1 past face i, else 0
-        past *= vl
-        past *= vl
-        curvature = _SUM(past, axis=0, out=block[4])
-        curvature -= nv * nv
+    else:
+        inside = out <= 0.0
+        g = o / np.where(inside, 1.0, out)
+        ai = a[:, inside]
+        first = (ai[0] >= ai[1]) & (ai[0] >= ai[2])
+        face = np.where(first, 0, np.where(ai[1] >= ai[2], 1, 2))
+        gi = np.zeros(ai.shape)
+        gi[face, np.arange(len(face))] = 1.0
+        g[:, inside] = gi
+    np.copysign(g, q, out=g)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
+    nv = _SUM(g * vl, axis=0, out=block[5])  # n·v, in either frame
+    past = np.sign(o)  # 1 past face i, else 0
+    past *= vl
+    past *= vl
+    curvature = _SUM(past, axis=0, out=block[4])
+    curvature -= nv * nv
+    _SUM(R * g, axis=1, out=block[1:4])
+    if outside:
         curvature /= out
         np.subtract(out, cols[15], out=block[0])
-        _SUM(R * g, axis=1, out=block[1:4])
-        return block
-    inside = out <= 0.0
-    g = o / np.where(inside, 1.0, out)
-    ai = a[:, inside]
-    first = (ai[0] >= ai[1]) & (ai[0] >= ai[2])
-    face = np.where(first, 0, np.where(ai[1] >= ai[2], 1, 2))
-    gi = np.zeros(ai.shape)
-    gi[face, np.arange(len(face))] = 1.0
-    g[:, inside] = gi
-    g = np.copysign(g, q)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
-    nv = _SUM(g * vl, axis=0, out=block[5])
-    past = _SUM(np.sign(o) * vl * vl, axis=0)
-    block[4] = np.where(inside, 0.0, (past - nv * nv) / np.where(inside, 1.0, out))
-    block[0] = out + np.minimum(np.maximum(np.maximum(a[0], a[1]), a[2]), 0.0) - cols[15]
-    _SUM(R * g, axis=1, out=block[1:4])
+    else:
+        block[4] = np.where(inside, 0.0, curvature / np.where(inside, 1.0, out))
+        block[0] = out + np.minimum(np.maximum(np.maximum(a[0], a[1]), a[2]), 0.0) - cols[15]
     return block
