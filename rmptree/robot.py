@@ -332,7 +332,11 @@ class Robot:
             raise UnknownFrameError(
                 f"{self.name} has no frame {name!r}; closest: {', '.join(closest(str(name), self.frames()))}"
             )
-        return self.model.getFrameId(name)
+        ids = [i for i, f in enumerate(self.model.frames) if f.name == name]
+        if len(ids) > 1:  # a link and a (fixed) joint may share a name: the link's frame is the one meant
+            bodies = [i for i in ids if self.model.frames[i].type == _pin().FrameType.BODY]
+            return (bodies or ids)[0]
+        return ids[0]
 
     def reach_radius(self, frame: str | None = None) -> tuple[np.ndarray, float]:
         """(centre (3,), radius m): every position ``frame`` (default ``ee_frame``) can take lies within the

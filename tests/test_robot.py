@@ -51,6 +51,17 @@ def test_an_unknown_frame_lists_the_closest_names():
         tiny(ee_frame="gripper")
 
 
+def test_a_link_and_a_joint_of_one_name_resolve_to_the_link(tmp_path):
+    # Unitree's Z1 names a fixed joint and its child link alike; pinocchio's getFrameId refuses such a name.
+    urdf = TINY_URDF.replace('joint name="tip_joint"', 'joint name="tip"')
+    robot = Robot.from_urdf(write(tmp_path, urdf), q0=[0.2, -0.4, 0.1, 0.5], ee_frame="tip")
+    assert robot.frames().count("tip") == 2
+    assert robot.model.frames[robot.frame_id("tip")].type == pin.FrameType.BODY
+    np.testing.assert_allclose(
+        rt.maps.FramePosition(robot).value(robot.q0), rt.maps.FramePosition(tiny()).value(robot.q0), atol=1e-12
+    )
+
+
 def test_bad_robot_input(tmp_path):
     with pytest.raises(RobotError, match="not found"):
         Robot.from_urdf(tmp_path / "missing.urdf")
