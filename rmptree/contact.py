@@ -12,7 +12,8 @@ Geometry, built once:
   On the Panda every piece is convex: each hull lies within 0.35 mm of its link mesh, and each finger is
   four convex blocks. A piece that is not convex (hull volume above its own by more than
   ``convex_tolerance`` [m] × hull area) is still replaced by its hull, which over-approximates it (a contact
-  is never missed, one may be reported early), with a warning naming the link;
+  is never missed, one may be reported early), with a warning naming the link. A flat piece (a stray
+  triangle, a planar patch: no hull for qhull) is thickened to ``FLAT`` = 0.1 mm first;
 - obstacles: ``Box``, ``Cylinder``, ``Capsule`` become fcl primitives; a ``Mesh``'s pieces become
   ``Convex`` hulls when convex, BVH meshes otherwise. A ``Sphere`` (and a capsule of zero length) is not
   given to fcl, whose sphere-to-polytope signed distance took 20 s with the centre on a hull vertex: it is
@@ -159,11 +160,24 @@ class _Piece:
     mesh: object = None  # the trimesh piece (mesh frame) for "bvh"
 
 
+FLAT = 1e-4  # m: the thickness given to a collision piece that has none (a stray triangle, a flat patch)
+
+
 def _hull(fcl, mesh):
-    """(hull mesh, fcl.Convex) of a trimesh mesh."""
-    hull = mesh.convex_hull
+    """(hull mesh, fcl.Convex, thickened) of a trimesh mesh. A piece thinner than ``FLAT`` along some direction (its
+    points coplanar or collinear, which qhull refuses) is first thickened to ``FLAT`` along it."""
+    import trimesh
+
+    points = np.asarray(mesh.vertices, dtype=float)
+    centred = points - points.mean(axis=0)
+    axes = np.linalg.eigh(centred.T @ centred)[1]  # principal directions, as columns
+    for u in axes.T:
+        if np.ptp(points @ u) < FLAT:
+            points = np.concatenate([points + 0.5 * FLAT * u, points - 0.5 * FLAT * u])
+    thickened = len(points) > len(mesh.vertices)
+    hull = trimesh.convex.convex_hull(points) if thickened else mesh.convex_hull
     faces = np.column_stack([np.full(len(hull.faces), 3), hull.faces]).ravel()
-    return hull, fcl.Convex(np.asarray(hull.vertices, dtype=float), len(hull.faces), faces)
+    return hull, fcl.Convex(np.asarray(hull.vertices, dtype=float), len(hull.faces), faces), thickened
 
 
 def _pieces(trimesh, vertices, faces):
@@ -223,18 +237,22 @@ class ContactChecker:
             frame = robot.frame_id(name)
             pieces = _pieces(trimesh, meshes[name].vertices, meshes[name].triangles)
             loose: list[str] = []
+            flat = 0
             for piece in pieces:
                 try:
-                    hull, convex = _hull(fcl, piece)
-                except Exception as exc:  # qhull on a flat or degenerate piece
+                    hull, convex, thickened = _hull(fcl, piece)
+                except Exception as exc:  # qhull on a degenerate piece
                     raise RobotError(
                         f"{robot.name}: link {name!r}: no convex hull of a collision piece: {exc}"
                     ) from exc
-                excess = _excess(piece, hull)
+                excess = 0.0 if thickened else _excess(piece, hull)
+                flat += thickened
                 if excess > tol:
                     loose.append(f"{excess * 1e3:.2g} mm" if math.isfinite(excess) else "not watertight")
                 self._parts.append(_Part.of(li, frame, hull, fcl.CollisionObject(convex, fcl.Transform())))
             self.geometry[name] = f"{len(pieces)} convex hull{'s' if len(pieces) > 1 else ''}"
+            if flat:
+                self.geometry[name] += f" ({flat} of a flat piece, {FLAT * 1e3:g} mm thick)"
             if loose:
                 self.geometry[name] += f" ({len(loose)} over a non-convex piece)"
                 warnings.warn(
@@ -289,7 +307,7 @@ class ContactChecker:
         out = []
         g = o.geometry
         for piece in _pieces(self._trimesh, g.vertices, g.faces):
-            hull, convex = _hull(fcl, piece)
+            hull, convex, _ = _hull(fcl, piece)
             if _excess(piece, hull) <= 1e-9 * max(1.0, float(np.ptp(hull.vertices))):
                 out.append(_Piece(k, "fcl", fcl.CollisionObject(convex, fcl.Transform())))
                 continue

@@ -194,12 +194,13 @@ class Robot:
         base_pose=None,
     ):
         pin = _pin()
+        model = _angle_coordinates(pin, model)
         for j in range(1, model.njoints):
             joint = model.joints[j]
             if joint.nq != 1 or joint.nv != 1:
                 raise RobotError(
                     f"{name}: joint '{model.names[j]}' is a {joint.shortname()} with nq={joint.nq}, nv={joint.nv}; "
-                    "rmptree supports 1-DOF revolute and prismatic joints (lock it, or use a bounded revolute)"
+                    "rmptree supports 1-DOF revolute (continuous too) and prismatic joints (lock it)"
                 )
         if model.nv == 0:
             raise RobotError(f"{name}: the model has no movable joint (rmptree needs at least one)")
@@ -293,9 +294,10 @@ class Robot:
         )
 
     def _default_q(self, q0) -> np.ndarray:
-        if q0 is None:
-            mid = 0.5 * (self.lower + self.upper)
-            return np.where(np.isfinite(mid), mid, 0.0)
+        if q0 is None:  # mid-range; a joint unbounded on a side: 0 clipped into its limit
+            bounded = np.isfinite(self.lower) & np.isfinite(self.upper)
+            mid = 0.5 * (np.where(bounded, self.lower, 0.0) + np.where(bounded, self.upper, 0.0))
+            return np.where(bounded, mid, np.clip(0.0, self.lower, self.upper))
         q0 = vector(q0, f"{self.name} q0", self.dof)
         outside = np.flatnonzero((q0 < self.lower) | (q0 > self.upper))
         if outside.size:
@@ -436,6 +438,48 @@ class Robot:
     def __repr__(self) -> str:
         spheres = f", {len(self.spheres)} spheres" if self.spheres is not None else ""
         return f"Robot('{self.name}', dof={self.dof}, ee_frame='{self.ee_frame}'{spheres})"
+
+
+def _angle_coordinates(pin, model):
+    """The model itself, or, when it has continuous joints (pinocchio's unbounded revolutes, configured by
+    (cos θ, sin θ), nq = 2), a copy in which each is a revolute about the same axis configured by its angle θ
+    (rad) with infinite position limits: every joint then has nq = nv = 1, so q is a vector of Rⁿ."""
+    unbounded = {"JointModelRUBX": "X", "JointModelRUBY": "Y", "JointModelRUBZ": "Z"}
+    kinds = [model.joints[j].shortname() for j in range(1, model.njoints)]
+    if not any(k in unbounded or k == "JointModelRevoluteUnboundedUnaligned" for k in kinds):
+        return model
+    new = pin.Model()
+    new.name, new.gravity = model.name, model.gravity
+    for j, kind in enumerate(kinds, start=1):
+        joint = model.joints[j]
+        iq, iv, nq, nv = joint.idx_q, joint.idx_v, joint.nq, joint.nv
+        lower = np.array(model.lowerPositionLimit[iq : iq + nq])
+        upper = np.array(model.upperPositionLimit[iq : iq + nq])
+        if kind in unbounded:
+            joint = getattr(pin, f"JointModelR{unbounded[kind]}")()
+        elif kind == "JointModelRevoluteUnboundedUnaligned":
+            data = joint.createData()
+            joint.calc(data, np.array([1.0, 0.0]))
+            joint = pin.JointModelRevoluteUnaligned(np.array(data.S).reshape(-1)[3:])  # S = [0; axis]
+        if joint.nq != nq:
+            lower, upper = np.full(1, -np.inf), np.full(1, np.inf)
+        v = slice(iv, iv + nv)
+        index = new.addJoint(
+            int(model.parents[j]),
+            joint,
+            model.jointPlacements[j],
+            model.names[j],
+            np.array(model.effortLimit[v]),
+            np.array(model.velocityLimit[v]),
+            lower,
+            upper,
+        )
+        new.inertias[index] = model.inertias[j]
+    for frame in list(model.frames)[1:]:  # same joints, same order: parent joint and frame indices hold
+        new.addFrame(pin.Frame(frame), False)  # the inertias are the joints' already
+    for field in ("friction", "damping", "armature", "rotorInertia", "rotorGearRatio"):
+        setattr(new, field, np.array(getattr(model, field)))  # indexed by velocity: unchanged
+    return new
 
 
 def _move_base(pin, model, T: np.ndarray) -> None:

@@ -191,6 +191,29 @@ def test_bad_input_raises_the_librarys_errors(panda):
         rt.ContactChecker(panda, world).check(np.zeros(3))
 
 
+def test_a_flat_collision_piece_is_thickened_not_refused(tmp_path):
+    # A stray triangle (as on the Kinova's and the SO-101's links) has no convex hull for qhull.
+    from rmptree._tiny import TINY_URDF
+    from rmptree.contact import FLAT
+
+    (tmp_path / "flat.obj").write_text("v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n")
+    collision = '<collision><geometry><mesh filename="flat.obj"/></geometry></collision>'
+    urdf = TINY_URDF.replace('<link name="tip"/>', f'<link name="tip">{collision}</link>')
+    (tmp_path / "robot.urdf").write_text(urdf)
+    robot = rt.Robot.from_urdf(tmp_path / "robot.urdf", q0=[0.2, -0.4, 0.1, 0.5], ee_frame="tip")
+    T = robot.frame_pose("tip", robot.q0)
+    inside = T[:3, :3] @ [0.03, 0.03, 0.0] + T[:3, 3]  # on the triangle
+    normal = T[:3, 2]
+    for gap in (0.05, 0.0):
+        centre = inside + (0.02 + 0.5 * FLAT + gap) * normal
+        checker = rt.ContactChecker(robot, rt.World([Sphere(centre, 0.02)]))
+        assert checker.geometry["tip"] == "1 convex hull (1 of a flat piece, 0.1 mm thick)"
+        report = checker.check(robot.q0)
+        assert report.link == "tip" and report.clearance == pytest.approx(gap, abs=1e-6)
+    report = rt.ContactChecker(robot, rt.World([Sphere(inside, 0.02)])).check(robot.q0)
+    assert report.in_contact and report.depth == pytest.approx(0.02 + 0.5 * FLAT, abs=1e-6)
+
+
 # -- in rollouts ---------------------------------------------------------------------------------------------
 
 

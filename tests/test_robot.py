@@ -62,6 +62,38 @@ def test_a_link_and_a_joint_of_one_name_resolve_to_the_link(tmp_path):
     )
 
 
+CONTINUOUS = (
+    TINY_URDF.replace('name="j1" type="revolute"', 'name="j1" type="continuous"')
+    .replace('name="j4" type="revolute"', 'name="j4" type="continuous"')
+    .replace('<axis xyz="1 0 0"/><limit lower="-3.0"', '<axis xyz="0.6 0 0.8"/><limit lower="-3.0"')
+)
+
+
+def test_continuous_joints_are_configured_by_their_angle(tmp_path):
+    # pinocchio configures a continuous joint by (cos θ, sin θ); the robot by θ, unbounded.
+    robot = Robot.from_urdf(write(tmp_path, CONTINUOUS), ee_frame="tip")
+    original = pin.buildModelFromXML(CONTINUOUS)
+    assert original.nq == 6 and robot.dof == robot.model.nq == 4
+    assert np.isinf(robot.lower[[0, 3]]).all() and np.isinf(robot.upper[[0, 3]]).all()
+    np.testing.assert_allclose(robot.lower[1:3], [-2.0, -0.1])
+    np.testing.assert_allclose(robot.velocity_limit, [2.0, 2.0, 0.5, 3.0])
+    assert robot.q0[0] == robot.q0[3] == 0.0
+    data, tip = original.createData(), original.getFrameId("tip")
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(-7.0, 7.0, 4) * [1.0, 0.2, 0.02, 1.0]
+        q_pin = np.concatenate([[np.cos(q[0]), np.sin(q[0])], q[1:3], [np.cos(q[3]), np.sin(q[3])]])
+        pin.framesForwardKinematics(original, data, q_pin)
+        np.testing.assert_allclose(robot.frame_pose("tip", q), data.oMf[tip].homogeneous, atol=1e-12)
+        M = pin.crba(original, data, q_pin)
+        np.testing.assert_allclose(robot.mass_matrix(q), np.triu(M) + np.triu(M, 1).T, atol=1e-12)
+    gaps = rt.maps.JointLimitGaps(robot)
+    assert gaps.output_dim == 4  # the two bounded joints' gaps only
+    tree = rt.presets.reach(robot, rt.maps.FramePosition(robot).value(robot.q0) + [0.05, 0.05, 0.0])
+    traj = rt.rollout(tree, robot.q0, dt=0.01, steps=300)
+    assert np.isfinite(traj.q).all() and tree.errors(traj.q[-1])[0] < 1e-3
+
+
 def test_bad_robot_input(tmp_path):
     with pytest.raises(RobotError, match="not found"):
         Robot.from_urdf(tmp_path / "missing.urdf")
@@ -73,9 +105,6 @@ def test_bad_robot_input(tmp_path):
         tiny(q0=[0.0, 0.0, 0.9, 0.0])
     with pytest.raises(ShapeError):
         tiny(base_pose=np.ones((4, 4)))
-    continuous = TINY_URDF.replace('name="j4" type="revolute"', 'name="j4" type="continuous"')
-    with pytest.raises(RobotError, match="j4"):
-        Robot.from_urdf(write(tmp_path, continuous))
 
 
 def test_base_pose_moves_every_frame():
