@@ -58,7 +58,9 @@ def test_a_link_and_a_joint_of_one_name_resolve_to_the_link(tmp_path):
     assert robot.frames().count("tip") == 2
     assert robot.model.frames[robot.frame_id("tip")].type == pin.FrameType.BODY
     np.testing.assert_allclose(
-        rt.maps.FramePosition(robot).value(robot.q0), rt.maps.FramePosition(tiny()).value(robot.q0), atol=1e-12
+        rt.maps.FramePosition(robot).value(robot.q0),
+        rt.maps.FramePosition(tiny()).value(robot.q0),
+        atol=1e-12,
     )
 
 
