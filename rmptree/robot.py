@@ -213,6 +213,7 @@ class Robot:
             _move_base(pin, model, self.base_pose)
         self.model = model
         self.data = model.createData()
+        self._frame_ids: tuple[int, dict[str, int]] | None = None
         self.dof = int(model.nv)
         self.joint_names = [model.names[j] for j in range(1, model.njoints)]
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
@@ -334,11 +335,15 @@ class Robot:
             raise UnknownFrameError(
                 f"{self.name} has no frame {name!r}; closest: {', '.join(closest(str(name), self.frames()))}"
             )
-        ids = [i for i, f in enumerate(self.model.frames) if f.name == name]
-        if len(ids) > 1:  # a link and a (fixed) joint may share a name: the link's frame is the one meant
-            bodies = [i for i in ids if self.model.frames[i].type == _pin().FrameType.BODY]
-            return (bodies or ids)[0]
-        return ids[0]
+        ids = self._frame_ids
+        if ids is None or ids[0] != self.model.nframes:  # built once (again if frames were added)
+            body, table = _pin().FrameType.BODY, {}
+            for i, f in enumerate(self.model.frames):
+                # A link and a (fixed) joint may share a name: the link's frame is the one meant.
+                if f.name not in table or (f.type == body and self.model.frames[table[f.name]].type != body):
+                    table[f.name] = i
+            ids = self._frame_ids = (self.model.nframes, table)
+        return ids[1][name]
 
     def reach_radius(self, frame: str | None = None) -> tuple[np.ndarray, float]:
         """(centre (3,), radius m): every position ``frame`` (default ``ee_frame``) can take lies within the
