@@ -229,12 +229,13 @@ class _Plan:
             for i in self.order
         ]
         self.pull = [(i, self.parent[i], self.identity[i], self.linear[i]) for i in reversed(self.order)]
-        # Linear maps whose Jacobian rows are ±1 at one column: (columns, signs, parent dimension).
-        self.signed = {
-            i: (m.signed_rows[0], m.signed_rows[1], self.nodes[self.parent[i]].dim)
-            for i, m in enumerate(self.maps)
-            if m is not None and m.is_linear and m.signed_rows is not None
-        }
+        # Linear maps whose Jacobian rows are ±1 at one column: (columns, signs, parent dimension, [I; −I]),
+        # the last True when the rows are exactly [I; −I] (joint-limit gaps, every joint bounded both ways).
+        self.signed = {}
+        for i, m in enumerate(self.maps):
+            if m is not None and m.is_linear and m.signed_rows is not None:
+                n = self.nodes[self.parent[i]].dim
+                self.signed[i] = (*m.signed_rows, n, _stacked_identities(*m.signed_rows, n))
         # Nodes of varying dimension (active pairs): at zero pairs their leaves are skipped.
         self.varying = {i for i, node in enumerate(self.nodes) if node.dim is None}
         self.paths = _unique_paths(tree.root)
@@ -276,6 +277,13 @@ class _Plan:
                 self.groups.append((index[id(node)], group))
                 for b in group.nodes():
                     batched.update(b.index)
+
+
+def _stacked_identities(cols: np.ndarray, signs: np.ndarray, n: int) -> bool:
+    """Whether ±1 rows (column, sign) on a parent of dimension n are those of [I; −I]."""
+    if len(cols) != 2 * n:
+        return False
+    return np.array_equal(cols, np.tile(np.arange(n), 2)) and np.array_equal(signs, np.repeat([1, -1], n))
 
 
 def _dedupe(paths: list[str]) -> list[str]:
@@ -494,9 +502,12 @@ class _Record:
             if identity:
                 pM, pf, fresh = M, f, own[i]
             elif M.ndim == 1 and i in signed:  # a diagonal through ±1 rows: sums per column, still diagonal
-                cols, signs, n = signed[i]
-                pM = np.bincount(cols, weights=M, minlength=n)
-                pf, fresh = np.bincount(cols, weights=signs * f, minlength=n), True
+                cols, signs, n, halves = signed[i]
+                if halves:
+                    pM, pf, fresh = M[:n] + M[n:], f[:n] - f[n:], True
+                else:
+                    pM = np.bincount(cols, weights=M, minlength=n)
+                    pf, fresh = np.bincount(cols, weights=signs * f, minlength=n), True
             elif M.ndim == 1:  # a diagonal metric (many distances): Jᵀ(d·J), never the m × m matrix
                 if curving and not linear:
                     f = f - M * jdx[i]

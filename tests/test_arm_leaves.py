@@ -316,6 +316,18 @@ def test_velocity_cap_has_zero_potential_and_lula_leaves_none():
                 ev1(leaf, np.zeros(dim))
 
 
+def test_velocity_cap_follows_its_parameters_when_they_are_set():
+    cap = leaves.VelocityCap([1.0, 2.0], onset=0.5)
+    x, xd = np.zeros(2), np.array([0.6, 0.6])
+    assert cap.evaluate(x, xd)[0][0] > 0 and cap.evaluate(x, xd)[0][1] == 0  # only joint 1 past its onset
+    cap.onset = 0.7
+    assert not cap.evaluate(x, xd)[0].any()
+    cap.max_velocity = np.array([0.7, 0.7])
+    assert (cap.evaluate(x, xd)[0] > 0).all()
+    with pytest.raises(ValueError):  # set it whole, not in place, so that the leaf's cached onsets follow
+        leaves.VelocityCap([1.0, 2.0]).max_velocity[0] = 3.0
+
+
 def test_joint_limit_avoidance_is_a_gds_its_energy_is_conserved():
     """With no damping, ½ẋᵀG(x, ẋ)ẋ + Φ(x) is constant along ẍ = M⁻¹f (M = G + Ξ, ξ the curvature term)."""
     leaf = leaves.JointLimitAvoidance(length_scale=0.1, gain=5.0)

@@ -111,6 +111,26 @@ def test_pullback_equals_the_flattened_sum(seed, twins):
     np.testing.assert_allclose(sum(t.root_metric for t in terms), res.metric, atol=1e-9 * scale)
 
 
+@pytest.mark.parametrize("bounds", ["both", "some"])
+def test_the_pullback_through_plus_minus_one_rows_equals_the_flattened_sum(bounds):
+    # Joint-limit gaps: [I; −I] when every joint is bounded both ways (summed in halves), fewer rows otherwise.
+    from rmptree._tiny import tiny_robot
+
+    robot = tiny_robot()
+    if bounds == "some":
+        robot.lower[1], robot.upper[3] = -np.inf, np.inf
+    tree = rt.Tree(robot.dof)
+    gaps = tree.root.add(rt.maps.JointLimitGaps(robot, buffer=0.05))
+    gaps.add(rt.leaves.JointLimitAvoidance(length_scale=0.3))
+    tree.root.add(rt.leaves.Damper(w=0.1))
+    assert gaps.map.output_dim == (8 if bounds == "both" else 6)
+    q, qd = robot.q0 + 0.05, np.array([0.4, -0.3, 0.2, -0.5])
+    M, f, _, _ = flattened(tree, q, qd)
+    res = tree.resolve(q, qd)
+    np.testing.assert_allclose(res.metric, M, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(res.force, f, rtol=1e-12, atol=1e-12)
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_fused_and_unfused_evaluation_agree(seed):

@@ -20,6 +20,7 @@ from .base import Leaf
 
 # Up to this many gaps the joint-limit formulas run in Python floats.
 _SMALL = 32
+_ANY = np.logical_or.reduce  # ndarray.any() goes through a Python wrapper: ~0.5 µs more a call
 
 
 def _gain(value, name: str, *, allow_zero: bool = True) -> float:
@@ -226,6 +227,9 @@ class VelocityCap(Leaf):
             raise ParameterError(
                 f"VelocityCap.max_velocity must be a positive number or vector, got {max_velocity!r}"
             )
+        if vmax.ndim == 1:  # changed by assignment only, so that the cached onset speeds follow
+            vmax = vmax.copy()
+            vmax.flags.writeable = False
         self.max_velocity = vmax if vmax.ndim == 1 else float(vmax)
         self.dim = vmax.shape[0] if vmax.ndim == 1 else None
         self.onset = positive(onset, "VelocityCap.onset", allow_zero=True)
@@ -240,13 +244,27 @@ class VelocityCap(Leaf):
         shown = vmax if isinstance(vmax, float) else [round(float(v), 4) for v in vmax]
         return dict(max_velocity=shown, onset=self.onset, weight=self.weight, gain=self.gain)
 
+    def __setattr__(self, name, value):
+        object.__setattr__(self, name, value)
+        if name in ("max_velocity", "onset"):
+            object.__setattr__(self, "_cached", {})  # the onset speeds and the silent terms follow
+
+    def _silent(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(v₀ per joint, and the zero metric and force) for n joints, kept between calls (read-only)."""
+        cached = self._cached.get(n)
+        if cached is None:
+            v0 = np.broadcast_to(self.onset * np.asarray(self.max_velocity, dtype=float), (n,)).copy()
+            cached = self._cached[n] = (v0, np.zeros(n), np.zeros(n))
+            for a in cached:
+                a.flags.writeable = False
+        return cached
+
     def evaluate(self, x, xd):
-        vmax = self.max_velocity
-        v0 = self.onset * vmax
         speed = np.abs(xd)
-        if not (speed > v0).any():  # the common case: every joint below its onset
-            n = x.shape[0]
-            return np.zeros(n), np.zeros(n)
+        v0, m0, f0 = self._silent(x.shape[0])
+        if not _ANY(speed > v0):  # the common case: every joint below its onset
+            return m0, f0
+        vmax = self.max_velocity
         span = vmax - v0
         sigma = np.maximum(speed - v0, 0.0) / span
         s = np.minimum(sigma, _CAP_KNEE)
