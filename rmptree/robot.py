@@ -9,6 +9,7 @@ moves with it.
 from __future__ import annotations
 
 import difflib
+import operator
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,9 @@ from ._validate import vector
 from .errors import RobotError, ShapeError, UnknownFrameError
 from .packages import resolve_uri as resolve_package_uri  # noqa: F401  (the name users were given)
 from .packages import share_dirs  # noqa: F401
+
+
+_HOMOGENEOUS = operator.attrgetter("homogeneous")  # an SE3's 4x4 matrix
 
 
 def _pin():
@@ -392,7 +396,7 @@ class Robot:
         pin = _pin()
         model, data = self.model, self.data
         pin.computeJointJacobiansTimeVariation(model, data, q, qd)
-        T = np.array([M.homogeneous for M in data.oMi.tolist()])
+        T = np.array(list(map(_HOMOGENEOUS, data.oMi.tolist())))  # no comprehension frame: ~0.5 µs
         J = data.J  # pinocchio's own memory (overwritten at its next call): only read here
         # Per joint [s, w ⊗ (v0, w)] with s = [v0, w, a0, α] = Σ over supporting joints of the columns of
         # J and J̇ times q̇, then [B | c] in one product (see _state_constants).

@@ -207,7 +207,7 @@ class _Plan:
         # Maps whose Jacobian is the identity (Identity, Affine(I, b)) pass metrics and forces up unchanged.
         self.identity = [m is not None and m.identity_jacobian for m in self.maps]
         self.linear = [m is not None and m.is_linear for m in self.maps]
-        # Maps of a moving world give their velocity J ẋ + ∂y/∂t themselves (evaluate_with_rate).
+        # Maps that give their velocity ẏ = J ẋ (+ ∂y/∂t in a moving world) themselves: evaluate_with_rate.
         self.moving = [hasattr(m, "evaluate_with_rate") for m in self.maps]
         self.leaves = [(i, leaf) for i, n in enumerate(self.nodes) for leaf in n.leaves]
         # Nodes with no leaf anywhere below carry nothing up: skip them in both passes.
@@ -457,7 +457,7 @@ class _Record:
         xs[0], xds[0] = q, qd
         # Pushforward: x_child = φ(x), ẋ_child = J ẋ.
         for i, p, map_, kind in plan.push:
-            if kind == 2:  # a map of a moving world gives ẋ_child = J ẋ + ∂y/∂t itself
+            if kind == 2:  # the map gives ẋ_child = J ẋ (+ ∂y/∂t) itself
                 xs[i], Js[i], jdx[i], xds[i] = map_.evaluate_with_rate(xs[p], xds[p])
                 continue
             xs[i], J, jdx[i] = map_.evaluate(xs[p], xds[p])

@@ -23,6 +23,11 @@ def test_registered_map_matches_finite_differences(cls):
         x, xd = rng.normal(size=n), rng.normal(size=n)
         result = rt.check_map(map_, x, xd)
         assert result.ok, str(result)
+        if hasattr(map_, "evaluate_with_rate"):  # the tree takes ẏ from it: J ẋ, nothing moving here
+            y, J, a, rate = map_.evaluate_with_rate(x, xd)
+            for got, want in zip((y, J, a), map_.evaluate(x, xd)):
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(rate, J @ xd, rtol=1e-9, atol=1e-12)
 
 
 def _bad_map(wrong_jacobian=False, wrong_jdot=False):

@@ -64,6 +64,7 @@ class _Points(_RobotMap):
         self._take_p = self._take_h[:, :3].copy()
         self._take_a = rows * (6 * nj) + 6 * j + np.arange(3)  # (N, 3) into the (N, 6·nj) BcV product
         self._take_va = np.stack([self._take_a.T + 3, self._take_a.T])  # (2, 3, N): J q̇ and J̇q̇, by column
+        self._take_av = np.stack([self._take_a, self._take_a + 3])  # (2, N, 3): J̇q̇ and J q̇, by row
         self._mask_rows = np.tile(self.mask[:, 0, :], (1, 3))  # (N, 3·dof), each point's mask per row
         self._take_pT = self._take_p.T.copy()  # component-major
         # One point: its joint, [offset, 1], and its mask (None when every joint moves it, as at the tip).
@@ -88,6 +89,23 @@ class _Points(_RobotMap):
         H, Ph, J = self._jacobians(st)
         a = (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_a)
         return H.take(self._take_p).reshape(-1), J.reshape(-1, dof), a.reshape(-1)
+
+    def evaluate_with_rate(self, x, xd):
+        """(y, J, J̇q̇, ẏ): :meth:`evaluate` and the velocity ẏ = J q̇, both from one product with the per-joint
+        [B | c] over [[w]× | v0] (so the tree needs no J q̇ of its own)."""
+        st = self.robot.state(x, xd)
+        dof = self.robot.dof
+        if self.output_dim == 3:
+            k = self._joint
+            Ph = st.T[k] @ self._offset_h
+            J = (Ph @ st.K).reshape(3, dof)
+            if self._mask is not None:
+                J *= self._mask
+            av = st.BcV[k] @ Ph
+            return Ph[:3], J, av[:3], av[3:]
+        H, Ph, J = self._jacobians(st)
+        av = (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_av)  # (2, N, 3): J̇q̇, then J q̇
+        return H.take(self._take_p).reshape(-1), J.reshape(-1, dof), av[0].reshape(-1), av[1].reshape(-1)
 
     def _jacobians(self, st) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(H (N, 4·nj), Ph (N, 4), J (N, 3·dof)): every point through every joint pose, each point's [P, 1],
