@@ -19,7 +19,6 @@ from .errors import RobotError, ShapeError, UnknownFrameError
 from .packages import resolve_uri as resolve_package_uri  # noqa: F401  (the name users were given)
 from .packages import share_dirs  # noqa: F401
 
-
 _HOMOGENEOUS = operator.attrgetter("homogeneous")  # an SE3's 4x4 matrix
 
 
