@@ -81,6 +81,28 @@ def test_sphere_pairs_equal_each_obstacles_own_formulas(seed, moving):
     assert (got.distance < -0.05).any() and len(got.sphere) > 100  # deep overlaps were among them
 
 
+@pytest.mark.parametrize("moving", [False, True])
+def test_sphere_pairs_are_right_while_their_candidates_are_kept_and_when_found_again(moving):
+    # The candidates are kept while no sphere has moved SKIN from where they were found (a Verlet list).
+    from rmptree.world.world import SKIN
+
+    rng = np.random.default_rng(11)
+    world = mixed(rng, moving)
+    x, r, v = rng.uniform(-0.8, 0.8, (60, 3)), rng.uniform(0.0, 0.1, 60), rng.normal(size=(60, 3))
+    kept = found = 0
+    for _ in range(40):
+        before = world._candidates
+        check(world, x, r, v, 0.2)
+        kept += world._candidates is before
+        found += world._candidates is not before
+        x = x + rng.uniform(-1.0, 1.0, x.shape) * 0.3 * SKIN  # a few steps within the skin, then past it
+    assert kept >= 15 and found >= 5
+    world[1].radius = 0.3  # any change: found again
+    before = world._candidates
+    check(world, x, r, v, 0.2)
+    assert world._candidates is not before
+
+
 def test_sphere_pairs_follow_changes_in_place_and_set_positions():
     rng = np.random.default_rng(5)
     world = mixed(rng, moving=False)

@@ -15,7 +15,9 @@ class ObstacleDistances(_PairDistances):
     """Sphere-surface-to-obstacle distances d_k = sd_o(c_i) − r_i (m) for the (sphere i, obstacle o) pairs with
     d_k < ``influence``: R^dof → R^K, where K is the number of such pairs at this evaluation (a node of varying
     dimension: its leaves must act elementwise, like ``CollisionAvoidance``). Cost grows with the pairs that
-    matter, not with spheres × obstacles (the world prunes far pairs by bounding spheres).
+    matter, not with spheres × obstacles (the world prunes far pairs by bounding spheres, and keeps the
+    candidates between evaluations while the spheres stay within ``rmptree.world.world.SKIN``, 3 cm, of
+    where they were found).
 
     With n the obstacle's outward normal at the sphere centre c and v_w the velocity of the obstacle's
     material point at c (v + ω × (c − p)): J_k = nᵀ J_c (1 × dof), ḋ = nᵀ(ċ − v_w) (the obstacle's own motion

@@ -6,7 +6,9 @@ built once and then rewritten only for the obstacles that changed since the last
 
 The robot's hot path, ``_sphere_pairs`` (``ObstacleDistances``), goes further: spheres, boxes and capsules
 are one family (rounded boxes, :mod:`rmptree.world.rounded`) evaluated by one kernel, which also gives the
-curvature term, so a world of those costs one call whatever its mix (~40 µs for ~70 pairs).
+curvature term, so a world of those costs one call whatever its mix (~40 µs for ~70 pairs). Its candidate
+pairs are searched with ``SKIN`` more reach and kept between calls while the world is unchanged and no sphere
+has moved that far (a Verlet list): in a control loop the search is skipped at most steps.
 
 Cost (50 points, spheres and boxes, 2-core machine, medians, ±30 %): with ``max_distance=0.3`` ~20–50 µs
 for 10 obstacles, ~100 µs for 100, ~150 µs for 1000 mostly far ones (~350 µs if all are near); the dense
@@ -30,6 +32,10 @@ from .shapes import _dot
 # covers the rounding of that expansion so that no pair within reach is ever dropped.
 _PRUNE_SLACK = 1e-12
 _COARSE_FROM = 300  # obstacles: from here on, a first O(K) pass against the points' bounding sphere pays off
+# m: the sphere pairs are searched with this much more reach, then kept while no sphere has moved farther: the
+# search is skipped at most steps of a control loop (a sphere moves ~2 mm a step at 1 m/s and 500 Hz).
+SKIN = 0.03
+_SKIN_PER_AXIS = SKIN / 3**0.5  # a move within it on every axis is within SKIN
 
 
 def as_points(points) -> np.ndarray:
@@ -103,6 +109,17 @@ _MAX = np.maximum.reduce
 _SUM = np.add.reduce
 
 
+class _Run(NamedTuple):
+    """Candidate (sphere, obstacle) pairs on obstacles of one kind (``World._sphere_candidates``)."""
+
+    kind: tuple | None  # the packed kind (class, start, end, pack), or None for the rounded boxes
+    slots: np.ndarray  # (M,) the obstacles' slots
+    spheres: np.ndarray  # (M,) the spheres
+    params: object  # the obstacles' packed parameters: the kernel's columns (16, M), or a kind's rows
+    radii: np.ndarray  # (M,) the spheres' radii
+    obstacles: np.ndarray  # (M,) the obstacles' indices in the world
+
+
 def _pairs_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(rows, columns) of the True entries of a C-contiguous 2-D mask, row-major: np.nonzero on the flat
     view and one divmod, ~5x faster than np.nonzero's 2-D form on a mostly False (K, N) mask."""
@@ -121,6 +138,7 @@ class World:
         self._dirty: dict[int, Obstacle] = {}
         self._pruning = None  # ((query, max_distance), rows, ...) of the last sparse query, until a change
         self._columns = None  # (radii, columns) of the last sphere query (``_sphere_columns``)
+        self._candidates = None  # (pruning rows, radii, centres, runs) of it (``_sphere_candidates``)
         self.time: float | None = None  # the t of the last update(t)
         self._timed: list[Obstacle] | None = None  # the obstacles with a trajectory (``update``)
         for obstacle in obstacles:
@@ -364,51 +382,81 @@ class World:
         obstacle (``_pair_terms``; spheres, boxes and capsules together, ``rounded.terms``).
 
         Pairs are pruned by bounding spheres with each sphere's own radius (‖x_i − c‖ ≥ ρ + m + r_i implies
-        d ≥ m), so for sphere obstacles the pruning is already exact. The velocity relative to the obstacle
-        is that of its material point at x_i, u = v_i − v_o − ω × (x_i − p): nᵀu is ḋ (the same as at the
-        witness point, as ω × (d n) ⊥ n) and uᵀ(∇n)u the normal's rate along it.
+        d ≥ m); the candidates are found with ``SKIN`` more reach and kept while the world is unchanged and no
+        sphere has moved farther than that from where they were found (a Verlet list), see
+        :meth:`_sphere_candidates`. The velocity relative to the obstacle is that of its material point at
+        x_i, u = v_i − v_o − ω × (x_i − p): nᵀu is ḋ (the same as at the witness point, as ω × (d n) ⊥ n) and
+        uᵀ(∇n)u the normal's rate along it.
         """
         self._sync()
         if not xv.shape[2] or not self._obstacles:
             return _NO_PAIRS
-        x = xv[0]  # (3, N)
-        lhs = self._sphere_pruning(m)
+        runs = self._sphere_candidates(xv[0], radii, m)
+        if len(runs) == 1:  # one kind (or only rounded boxes): no concatenation
+            pi, obstacle, block = self._pair_block(runs[0], xv, m)
+        elif runs:
+            parts = [self._pair_block(run, xv, m) for run in runs]
+            pi, obstacle = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+            block = np.concatenate([p[2] for p in parts], axis=1)
+        else:
+            return _NO_PAIRS
+        return SpherePairs(pi, obstacle, block[0], block[1:4].T, block[4], block[5])
+
+    def _sphere_candidates(self, x: np.ndarray, radii: np.ndarray, m: float) -> list[_Run]:
+        """The candidate pairs of spheres at x (3, N) with radii r within reach m, as runs by obstacle kind.
+
+        Found with the reach m + ``SKIN``, they hold every pair within m for as long as the world is unchanged
+        (the same pruning rows) and no sphere is farther than ``SKIN`` from where it was when they were found:
+        ‖x_i − c‖ ≤ ρ + m + r_i then gives ‖x_i⁰ − c‖ ≤ ρ + m + SKIN + r_i. So they are kept between calls
+        and found again only then (the test costs three numpy calls, the search and the gathers ten)."""
+        lhs = self._sphere_pruning(m + SKIN)
+        kept = self._candidates
+        if kept is not None and kept[0] is lhs and kept[1] is radii:
+            moved = x - kept[2]
+            if _MAX(np.abs(moved, out=moved), axis=None) <= _SKIN_PER_AXIS:
+                return kept[3]
         rhs = self._sphere_columns(x, radii)
         if len(self._obstacles) > _COARSE_FROM:  # first the obstacles within reach of all the spheres
             cx = (x.min(axis=1) + x.max(axis=1)) / 2.0
             dx = x - cx[:, None]
             rx = float(np.sqrt(_MAX(_SUM(dx * dx, axis=0)))) + float(radii.max())
             dc = self._bc - cx
-            reach = np.clip(self._br + m, 0.0, 1e150)
+            reach = np.clip(self._br + m + SKIN, 0.0, 1e150)
             cand = np.flatnonzero(_dot(dc, dc) <= ((reach + rx) * (1.0 + _PRUNE_SLACK)) ** 2)
             kk, ii = _pairs_of(lhs.take(cand, axis=0) @ rhs <= 0.0)
             slots = cand.take(kk)
         else:
             slots, ii = _pairs_of(lhs @ rhs <= 0.0)  # slots ascending: one run of pairs per kind
-        if not len(ii):
-            return _NO_PAIRS
-        F = self._rounded_end
-        if F == len(self._obstacles):  # spheres, boxes and capsules only: one kernel for all pairs
-            pi, sl, block = self._pair_block(None, 0, slots, ii, xv, radii, m)
-        else:
-            bounds = np.searchsorted(slots, self._kind_starts).tolist()
-            runs = [(None, 0, 0, int(np.searchsorted(slots, F)))]
-            runs += [
-                (k, s0, a, b)
-                for k, s0, a, b in zip(self._kinds, self._kind_starts, bounds[:-1], bounds[1:])
-                if s0 >= F
-            ]
-            parts = [
-                self._pair_block(k, s0, slots[a:b], ii[a:b], xv, radii, m) for k, s0, a, b in runs if a < b
-            ]
-            pi, sl = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-            block = np.concatenate([p[2] for p in parts], axis=1)
-        obstacle = sl if self._in_world_order else self._world_of_slot.take(sl)
-        return SpherePairs(pi, obstacle, block[0], block[1:4].T, block[4], block[5])
+        runs = []
+        if len(ii):
+            F = self._rounded_end
+            if F == len(self._obstacles):  # spheres, boxes and capsules only: one kernel for all pairs
+                spans = [(None, 0, 0, len(ii))]
+            else:
+                bounds = np.searchsorted(slots, self._kind_starts).tolist()
+                spans = [(None, 0, 0, int(np.searchsorted(slots, F)))]
+                spans += [
+                    (k, s0, a, b)
+                    for k, s0, a, b in zip(self._kinds, self._kind_starts, bounds[:-1], bounds[1:])
+                    if s0 >= F
+                ]
+            for kind, s0, a, b in spans:
+                if a == b:
+                    continue
+                sl, pi = slots[a:b], ii[a:b]
+                if kind is None:
+                    params = self._rounded_cols.take(sl, axis=1)
+                else:
+                    params = {c: col.take(sl - s0, axis=0) for c, col in kind[3].items()}
+                obstacle = sl if self._in_world_order else self._world_of_slot.take(sl)
+                runs.append(_Run(kind, sl, pi, params, radii.take(pi), obstacle))
+        self._candidates = (lhs, radii, x.copy(), runs)
+        return runs
 
-    def _pair_block(self, kind, s0: int, sl: np.ndarray, pi: np.ndarray, xv: np.ndarray, radii, m: float):
-        """(pairs' spheres, slots, block (6, M)) of the candidate pairs of one kind (None: the rounded boxes)
-        whose surface distance is below m; see :meth:`_sphere_pairs`."""
+    def _pair_block(self, run: _Run, xv: np.ndarray, m: float):
+        """(pairs' spheres, obstacles, block (6, M)) of one run of candidate pairs whose surface distance is
+        below m; see :meth:`_sphere_pairs`."""
+        kind, sl, pi = run.kind, run.slots, run.spheres
         xu = xv.take(pi, axis=2)  # (2, 3, M): the pairs' centres, and velocities made relative below
         if self._moving:
             vo = self._vel.take(sl, axis=0)
@@ -416,20 +464,18 @@ class World:
                 vo += np.cross(self._omega.take(sl, axis=0), xu[0].T - self._pos.take(sl, axis=0))
             xu[1] -= vo.T
         if kind is None:
-            block = rounded.terms(xu, self._rounded_cols.take(sl, axis=1))
+            block = rounded.terms(xu, run.params)
         else:
-            cls, pack = kind[0], kind[3]
-            rows = sl - s0
             x, u = xu[0].T, xu[1].T
-            d, n, curvature = cls._pair_terms(x, {c: col.take(rows, axis=0) for c, col in pack.items()}, u)
+            d, n, curvature = kind[0]._pair_terms(x, run.params, u)
             block = np.empty((6, len(pi)))
             block[0], block[1:4], block[4], block[5] = d, n.T, curvature, _dot(n, u)
         d = block[0]
-        d -= radii.take(pi)
-        if not _MAX(d) < m:  # pairs the bounding spheres let through (boxes, capsules, meshes)
+        d -= run.radii
+        if not _MAX(d) < m:  # pairs the bounding spheres let through (boxes, capsules, meshes, the skin)
             keep = (d < m).nonzero()[0]
-            return pi.take(keep), sl.take(keep), block.take(keep, axis=1)
-        return pi, sl, block
+            return pi.take(keep), run.obstacles.take(keep), block.take(keep, axis=1)
+        return pi, run.obstacles, block
 
     def _sphere_pruning(self, m: float) -> np.ndarray:
         """Rows (K, 7) [−2c, 1 − ε, (1 − ε)‖c‖² − (ρ + m)², −2(ρ + m), −1] whose product with the columns
