@@ -117,7 +117,7 @@ class _Run(NamedTuple):
     spheres: np.ndarray  # (M,) the spheres
     params: object  # the obstacles' packed parameters: the kernel's columns (16, M), or a kind's rows
     radii: np.ndarray  # (M,) the spheres' radii
-    obstacles: np.ndarray  # (M,) the obstacles' indices in the world
+    pairs: np.ndarray  # (2, M) the spheres, and the obstacles' indices in the world: one take keeps both
 
 
 def _pairs_of(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -449,12 +449,16 @@ class World:
                 else:
                     params = {c: col.take(sl - s0, axis=0) for c, col in kind[3].items()}
                 obstacle = sl if self._in_world_order else self._world_of_slot.take(sl)
-                runs.append(_Run(kind, sl, pi, params, radii.take(pi), obstacle))
+                pairs = np.stack([pi, obstacle])
+                run = _Run(kind, sl, pairs[0], params, radii.take(pi), pairs)
+                for a in (run.slots, run.pairs, run.radii, *(params.values() if kind else [params])):
+                    a.flags.writeable = False  # kept between calls, and handed out as they are
+                runs.append(run)
         self._candidates = (lhs, radii, x.copy(), runs)
         return runs
 
     def _pair_block(self, run: _Run, xv: np.ndarray, m: float):
-        """(pairs' spheres, obstacles, block (6, M)) of one run of candidate pairs whose surface distance is
+        """(pairs' spheres, obstacles, block (6, M)) of the pairs of one run of candidates whose surface distance is
         below m; see :meth:`_sphere_pairs`."""
         kind, sl, pi = run.kind, run.slots, run.spheres
         xu = xv.take(pi, axis=2)  # (2, 3, M): the pairs' centres, and velocities made relative below
@@ -472,10 +476,11 @@ class World:
             block[0], block[1:4], block[4], block[5] = d, n.T, curvature, _dot(n, u)
         d = block[0]
         d -= run.radii
-        if not _MAX(d) < m:  # pairs the bounding spheres let through (boxes, capsules, meshes, the skin)
-            keep = (d < m).nonzero()[0]
-            return pi.take(keep), run.obstacles.take(keep), block.take(keep, axis=1)
-        return pi, run.obstacles, block
+        keep = (d < m).nonzero()[0]  # not the pairs in the skin, nor those the bounding spheres let through
+        if len(keep) < len(d):
+            pairs, block = run.pairs.take(keep, axis=1), block.take(keep, axis=1)
+            return pairs[0], pairs[1], block
+        return pi, run.pairs[1], block
 
     def _sphere_pruning(self, m: float) -> np.ndarray:
         """Rows (K, 7) [−2c, 1 − ε, (1 − ε)‖c‖² − (ρ + m)², −2(ρ + m), −1] whose product with the columns
