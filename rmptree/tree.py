@@ -17,7 +17,7 @@ import numpy as np
 from . import linalg
 from ._batch import BatchNode, signature
 from .errors import NonFiniteError, NoPotentialError, RmpTreeError, ShapeError
-from .leaves.base import Leaf
+from .leaves.base import Leaf, Silent
 from .maps.base import Map
 from .results import LeafTerm, NaturalGradient, Resolved
 
@@ -475,8 +475,11 @@ class _Record:
                 if i in varying and xs[i].shape[0] == 0:  # no active pairs: nothing to add
                     out[pos] = (_EMPTY, _EMPTY)
                     continue
-                M, f = leaf.evaluate(xs[i], xds[i]) if order == 2 else leaf.evaluate_first_order(xs[i])
-                out[pos] = (M, f)
+                terms = leaf.evaluate(xs[i], xds[i]) if order == 2 else leaf.evaluate_first_order(xs[i])
+                out[pos] = terms
+                if type(terms) is Silent:  # zeros: nothing to add
+                    continue
+                M, f = terms
                 if Ms[i] is None:
                     Ms[i], fs[i] = M, f
                 else:
@@ -533,6 +536,8 @@ class _Record:
             else:
                 _accumulate(Ms, fs, own, p, pM, pf, fresh)
         M0 = Ms[0]
+        if M0 is None and plan.leaves:  # every leaf silent (or on a node of no pairs) at this state
+            M0, fs[0] = np.zeros(tree.dim), np.zeros(tree.dim)
         self.root_metric = np.diag(M0) if M0 is not None and M0.ndim == 1 else M0
         self.root_force = fs[0]
 

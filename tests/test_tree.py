@@ -337,6 +337,33 @@ def test_first_order_needs_a_potential_on_every_leaf():
         tree.natural_gradient([1.0, 0.0])
 
 
+def test_a_silent_leaf_adds_nothing_and_is_still_seen():
+    # A leaf that adds nothing at this state returns leaves.silent(m); the tree skips adding its zeros.
+    class Quiet(rt.leaves.Leaf):
+        def evaluate(self, x, xd):
+            return rt.leaves.silent(x.shape[0]) if abs(xd[0]) < 1.0 else (np.ones(x.shape[0]), -xd)
+
+    def tree(with_quiet):
+        t = rt.Tree(2)
+        t.root.add(rt.maps.Affine(np.eye(2), [-1.0, 0.5])).add(rt.leaves.GoalAttractor())
+        if with_quiet:
+            t.root.add(rt.maps.Identity()).add(Quiet(), name="quiet")
+        return t
+
+    q = np.array([0.3, -0.2])
+    for qd, quiet in (([0.5, 0.1], True), ([1.5, 0.1], False)):
+        with_, without = tree(True).resolve(q, qd), tree(False).resolve(q, qd)
+        assert np.array_equal(with_.metric, without.metric) == quiet
+        term = [t for t in with_.leaf_terms() if t.path.endswith("quiet")][0]
+        assert (not term.metric.any() and not term.root_force.any()) == quiet
+    alone = rt.Tree(2)
+    alone.root.add(rt.leaves.VelocityCap(1.0))  # silent at rest: nothing acts, nothing moves
+    res = alone.resolve(q, [0.0, 0.0])
+    assert res.singular and not res.qdd.any() and not res.metric.any()
+    m, f = rt.leaves.VelocityCap(1.0).evaluate(q, np.zeros(2))  # unpacks like any (M, f)
+    assert m.shape == f.shape == (2,) and not m.flags.writeable
+
+
 def test_an_empty_tree_says_so():
     with pytest.raises(rt.RmpTreeError, match="no leaves"):
         rt.Tree(2).resolve([0.0, 0.0], [0.0, 0.0])

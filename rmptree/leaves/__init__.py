@@ -8,12 +8,14 @@ Two arm families: the RMPflow leaves (``GoalAttractor`` and ``arm``'s ``PostureT
 from . import lula
 from .arm import AxisTarget, JointLimitAvoidance, PostureTarget, VelocityCap
 from .avoidance import ObstacleAvoidance
-from .base import Leaf
+from .base import Leaf, Silent, silent
 from .generic import Function, Quadratic
 from .rmpflow import CollisionAvoidance, Damper, GoalAttractor
 
 __all__ = [
     "Leaf",
+    "Silent",
+    "silent",
     "GoalAttractor",
     "CollisionAvoidance",
     "Damper",

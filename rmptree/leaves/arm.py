@@ -16,7 +16,7 @@ import numpy as np
 
 from .._validate import floats, positive, vector
 from ..errors import ParameterError, ShapeError
-from .base import Leaf
+from .base import Leaf, silent
 
 # Up to this many gaps the joint-limit formulas run in Python floats.
 _SMALL = 32
@@ -247,23 +247,22 @@ class VelocityCap(Leaf):
     def __setattr__(self, name, value):
         object.__setattr__(self, name, value)
         if name in ("max_velocity", "onset"):
-            object.__setattr__(self, "_cached", {})  # the onset speeds and the silent terms follow
+            object.__setattr__(self, "_cached", {})  # the onset speeds follow
 
-    def _silent(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(v₀ per joint, and the zero metric and force) for n joints, kept between calls (read-only)."""
-        cached = self._cached.get(n)
-        if cached is None:
+    def _onsets(self, n: int) -> np.ndarray:
+        """v₀ (n,) per joint, kept between calls (read-only)."""
+        v0 = self._cached.get(n)
+        if v0 is None:
             v0 = np.broadcast_to(self.onset * np.asarray(self.max_velocity, dtype=float), (n,)).copy()
-            cached = self._cached[n] = (v0, np.zeros(n), np.zeros(n))
-            for a in cached:
-                a.flags.writeable = False
-        return cached
+            v0.flags.writeable = False
+            self._cached[n] = v0
+        return v0
 
     def evaluate(self, x, xd):
         speed = np.abs(xd)
-        v0, m0, f0 = self._silent(x.shape[0])
+        v0 = self._onsets(x.shape[0])
         if not _ANY(speed > v0):  # the common case: every joint below its onset
-            return m0, f0
+            return silent(x.shape[0])
         vmax = self.max_velocity
         span = vmax - v0
         sigma = np.maximum(speed - v0, 0.0) / span

@@ -9,6 +9,26 @@ import numpy as np
 from ..errors import NoPotentialError, ShapeError
 
 
+class Silent(tuple):
+    """(metric, force), both zero: what a leaf returns when it adds nothing at this state (a velocity cap
+    below its onset). It unpacks like any (M, f); the tree, seeing it, skips adding zeros. See :func:`silent`."""
+
+    __slots__ = ()
+
+
+_SILENT: dict[int, Silent] = {}
+
+
+def silent(n: int) -> Silent:
+    """The :class:`Silent` (diagonal metric zeros(n), force zeros(n)), kept per n; its arrays are read-only."""
+    terms = _SILENT.get(n)
+    if terms is None:
+        zeros = np.zeros(n)
+        zeros.flags.writeable = False
+        terms = _SILENT[n] = Silent((zeros, zeros))
+    return terms
+
+
 class Leaf:
     """A leaf on a node of task space Rᵐ: a metric B(x, ẋ) (m × m, symmetric PSD) and a policy.
 
@@ -33,7 +53,7 @@ class Leaf:
 
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(M, f): the metric (m × m, or its diagonal (m,) when it is diagonal: the tree then pulls it back
-        without forming the matrix) and the force (m,) at (x, ẋ)."""
+        without forming the matrix) and the force (m,) at (x, ẋ); ``silent(m)`` when both are zero."""
         raise NotImplementedError
 
     def evaluate_first_order(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -25,7 +25,9 @@ import numpy as np
 
 from .._validate import floats, positive, vector
 from ..errors import ParameterError, ShapeError
-from .base import Leaf
+from .base import Leaf, silent
+
+_ANY = np.logical_or.reduce  # ndarray.any() and np.any go through Python wrappers
 
 # The Franka's joint_limit_buffers (rad), for JointLimitGaps(robot, buffer=FRANKA_JOINT_LIMIT_BUFFERS).
 FRANKA_JOINT_LIMIT_BUFFERS = (0.01, 0.03, 0.01, 0.01, 0.01, 0.01, 0.01)
@@ -362,9 +364,8 @@ class VelocityCap(_Acceleration):
     def evaluate(self, x, xd):
         speed = np.abs(xd)
         excess = speed - (self.max_velocity - self.region)
-        n = x.shape[0]
-        if not np.any(excess > 0.0):
-            return np.zeros((n, n)), np.zeros(n)
+        if not _ANY(excess > 0.0):
+            return silent(x.shape[0])
         excess = np.maximum(excess, 0.0)
         rho = np.minimum(excess, 0.999 * self.region) / self.region
         m = self.weight * rho * rho / (1.0 - rho * rho)
