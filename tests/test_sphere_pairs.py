@@ -52,7 +52,8 @@ def reference(world, x, r, v, m):
 
 
 def check(world, x, r, v, m):
-    got = world._sphere_pairs(np.stack([x.T, v.T]), r, m)
+    a = np.cos(7.0 * x) - v  # the centres' accelerations: any smooth field
+    got = world._sphere_pairs(np.stack([x.T, v.T, a.T]), r, m)
     want = reference(world, x, r, v, m)
     order = np.lexsort((got.obstacle, got.sphere))
     assert len(order) == len(want)
@@ -65,6 +66,9 @@ def check(world, x, r, v, m):
     np.testing.assert_allclose(got.normal[order], n, atol=1e-12)
     np.testing.assert_allclose(got.curvature[order], c, rtol=1e-6, atol=1e-6)  # meshes: a difference
     np.testing.assert_allclose(got.rate[order], rate, atol=1e-12)  # ḋ = nᵀ(v − v_o)
+    # d̈ at the centres' accelerations (the obstacles' own left out): nᵀa + uᵀ(∇n)u
+    acceleration = np.einsum("kj,kj->k", n, a[i]) + c
+    np.testing.assert_allclose(got.acceleration[order], acceleration, rtol=1e-6, atol=1e-6)
     return got
 
 
@@ -144,7 +148,8 @@ def test_rounded_boxes_are_spheres_boxes_and_capsules():
     x, v = 0.4 * rng.normal(size=(2000, 3)), rng.normal(size=(2000, 3))
     for shape in shapes:
         packed = np.tile(rounded.row(shape._p, shape._R, *shape._rounded())[:, None], (1, len(x)))
-        block = rounded.terms(np.stack([x.T, v.T]), packed)
+        a = rng.normal(size=(2000, 3))
+        block = rounded.terms(np.stack([x.T, v.T, a.T]), packed)
         d, n, c, rate = block[0], block[1:4].T, block[4], block[5]
         d_ref, n_ref = shape.signed_distance(x)
         c_ref = type(shape)._curvature(x, shape._row(), v)
@@ -152,4 +157,5 @@ def test_rounded_boxes_are_spheres_boxes_and_capsules():
         np.testing.assert_allclose(n, n_ref, atol=1e-12, err_msg=type(shape).__name__)
         np.testing.assert_allclose(c, c_ref, rtol=1e-9, atol=1e-9, err_msg=type(shape).__name__)
         np.testing.assert_allclose(rate, np.einsum("ij,ij->i", n_ref, v), atol=1e-12)
+        np.testing.assert_allclose(block[6], np.einsum("ij,ij->i", n_ref, a) + c_ref, rtol=1e-9, atol=1e-9)
         assert (d < 0).any() and (d > 0).any()

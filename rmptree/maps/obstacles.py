@@ -8,8 +8,6 @@ from .._validate import positive
 from ..errors import ShapeError
 from .kinematics import LinkSpheres, _PairDistances
 
-_SUM = np.add.reduce
-
 
 class ObstacleDistances(_PairDistances):
     """Sphere-surface-to-obstacle distances d_k = sd_o(c_i) − r_i (m) for the (sphere i, obstacle o) pairs with
@@ -48,15 +46,13 @@ class ObstacleDistances(_PairDistances):
         """(d, J, J̇q̇, ḋ): the map's value, Jacobian, curvature term and velocity ḋ = nᵀ(ċ − v_w), which
         includes the obstacles' motion (the tree takes it in place of J q̇)."""
         J3, Y = self.spheres._columns(x, xd)  # Y: centres, velocities, J̇q̇, a sphere a column
-        near = self.world._sphere_pairs(Y[:2], self.radii, self.influence)
-        i, nT = near.sphere, near.normal.T  # normals (3, K)
+        near = self.world._sphere_pairs(Y, self.radii, self.influence)
+        i, block = near.sphere, near.block  # [d, n (3), curvature, ḋ, d̈ at q̈ = 0 (that is J̇q̇)]
         self.pairs = (i, near.obstacle)
         if not len(i):
-            return near.distance, np.zeros((0, self.robot.dof)), near.curvature, near.rate
-        J = np.einsum("ck,kcj->kj", nT, J3.take(i, axis=0))  # nᵀ J_c, (K, dof)
-        jdx = _SUM(nT * Y[2].take(i, axis=1), axis=0)
-        jdx += near.curvature
-        return near.distance, J, jdx, near.rate
+            return block[0], np.zeros((0, self.robot.dof)), block[6], block[5]
+        J = np.einsum("ck,kcj->kj", block[1:4], J3.take(i, axis=0))  # nᵀ J_c, (K, dof)
+        return block[0], J, block[6], block[5]
 
     def __repr__(self) -> str:
         return (

@@ -35,13 +35,14 @@ def row(p: np.ndarray, R: np.ndarray, half: np.ndarray, radius: float) -> np.nda
 
 
 def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """The block (6, M) [d [m], n (3), vᵀ(∇n)v, ḋ = n·v [m/s]] of points moving relative to rounded boxes, pair
-    by pair: ``xv`` (2, 3, M) the points' positions and velocities [m, m/s] (overwritten), ``cols`` (16, M)
-    the boxes' packed parameters (:func:`row`), both component-major."""
-    block = np.empty((6, xv.shape[2]))
+    """The block (7, M) [d [m], n (3), vᵀ(∇n)v, ḋ = n·v [m/s], d̈ = n·a + vᵀ(∇n)v [m/s²]] of points moving
+    relative to rounded boxes, pair by pair: ``xv`` (3, 3, M) the points' positions, velocities and
+    accelerations [m, m/s, m/s²] (overwritten), ``cols`` (16, M) the boxes' packed parameters (:func:`row`),
+    both component-major. (The boxes' own acceleration is left out of d̈.)"""
+    block = np.empty((7, xv.shape[2]))
     xv[0] -= cols[0:3]
     R = cols[3:12].reshape(3, 3, -1)  # R[c, r, m]: the pair's rotation, row c, column r
-    q, vl = _SUM(xv[:, :, None] * R, axis=1)  # Rᵀ(x − p) and Rᵀv in one product
+    q, vl = _SUM(xv[:2, :, None] * R, axis=1)  # Rᵀ(x − p) and Rᵀv in one product
     a = np.abs(q)
     a -= cols[12:15]
     o = np.maximum(a, _ZERO)
@@ -72,4 +73,8 @@ def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
     else:
         block[4] = np.where(inside, 0.0, curvature / np.where(inside, 1.0, out))
         block[0] = out + np.minimum(np.maximum(np.maximum(a[0], a[1]), a[2]), 0.0) - cols[15]
+    acc = xv[2]
+    acc *= block[1:4]
+    _SUM(acc, axis=0, out=block[6])
+    block[6] += block[4]
     return block

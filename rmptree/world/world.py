@@ -90,19 +90,40 @@ class Proximity(NamedTuple):
 
 class SpherePairs(NamedTuple):
     """The (sphere, obstacle) pairs within reach (``World._sphere_pairs``), grouped by obstacle kind. The
-    float fields are rows of one (6, M) block, so that dropping pairs is one take."""
+    float quantities are the rows of one block, so that dropping pairs is one take; the properties are views
+    of it."""
 
     sphere: np.ndarray  # (M,) int, row of the spheres
     obstacle: np.ndarray  # (M,) int, index of the obstacle in the world
-    distance: np.ndarray  # (M,) [m] sphere surface to obstacle, sd(x) − r, negative when overlapping
-    normal: np.ndarray  # (M, 3) unit ∇ₓsd at the centre (the transposed view of rows of the block)
-    curvature: np.ndarray  # (M,) uᵀ(∇n)u for the centre's velocity u relative to the obstacle
-    rate: np.ndarray  # (M,) [m/s] ḋ = nᵀu
+    block: np.ndarray  # (7, M) [d, n (3), uᵀ(∇n)u, ḋ, d̈]
+
+    @property
+    def distance(self) -> np.ndarray:
+        """(M,) [m] sphere surface to obstacle, sd(x) − r, negative when overlapping."""
+        return self.block[0]
+
+    @property
+    def normal(self) -> np.ndarray:
+        """(M, 3) unit ∇ₓsd at the centre (a transposed view)."""
+        return self.block[1:4].T
+
+    @property
+    def curvature(self) -> np.ndarray:
+        """(M,) uᵀ(∇n)u for the centre's velocity u relative to the obstacle."""
+        return self.block[4]
+
+    @property
+    def rate(self) -> np.ndarray:
+        """(M,) [m/s] ḋ = nᵀu."""
+        return self.block[5]
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        """(M,) [m/s²] d̈ = nᵀa + uᵀ(∇n)u for the centre's acceleration a (the obstacle's own left out)."""
+        return self.block[6]
 
 
-_NO_PAIRS = SpherePairs(
-    *(np.zeros(0, dtype=np.intp),) * 2, np.zeros(0), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
-)
+_NO_PAIRS = SpherePairs(np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros((7, 0)))
 for _a in _NO_PAIRS:
     _a.flags.writeable = False
 _MAX = np.maximum.reduce
@@ -377,9 +398,10 @@ class World:
 
     def _sphere_pairs(self, xv: np.ndarray, radii: np.ndarray, m: float) -> SpherePairs:
         """The (sphere, obstacle) pairs whose surface distance d = sd(x_i) − r_i is below m [m], for spheres of
-        radii r (N,) with centres and velocities ``xv`` (2, 3, N) [m, m/s] (component-major, checked finite by
-        the caller): the hot path of ``ObstacleDistances``, everything it needs in one pass per kind of
-        obstacle (``_pair_terms``; spheres, boxes and capsules together, ``rounded.terms``).
+        radii r (N,) with centres, velocities and accelerations ``xv`` (3, 3, N) [m, m/s, m/s²]
+        (component-major, checked finite by the caller): the hot path of ``ObstacleDistances``, everything it
+        needs in one pass per kind of obstacle (``_pair_terms``; spheres, boxes and capsules together,
+        ``rounded.terms``).
 
         Pairs are pruned by bounding spheres with each sphere's own radius (‖x_i − c‖ ≥ ρ + m + r_i implies
         d ≥ m); the candidates are found with ``SKIN`` more reach and kept while the world is unchanged and no
@@ -400,7 +422,7 @@ class World:
             block = np.concatenate([p[2] for p in parts], axis=1)
         else:
             return _NO_PAIRS
-        return SpherePairs(pi, obstacle, block[0], block[1:4].T, block[4], block[5])
+        return SpherePairs(pi, obstacle, block)
 
     def _sphere_candidates(self, x: np.ndarray, radii: np.ndarray, m: float) -> list[_Run]:
         """The candidate pairs of spheres at x (3, N) with radii r within reach m, as runs by obstacle kind.
@@ -458,10 +480,12 @@ class World:
         return runs
 
     def _pair_block(self, run: _Run, xv: np.ndarray, m: float):
-        """(pairs' spheres, obstacles, block (6, M)) of the pairs of one run of candidates whose surface distance is
-        below m; see :meth:`_sphere_pairs`."""
+        """(pairs' spheres, obstacles, block (7, M)) of the pairs of one run of candidates whose surface
+        distance is below m; see :meth:`_sphere_pairs`."""
         kind, sl, pi = run.kind, run.slots, run.spheres
-        xu = xv.take(pi, axis=2)  # (2, 3, M): the pairs' centres, and velocities made relative below
+        xu = xv.take(
+            pi, axis=2
+        )  # (3, 3, M): the pairs' centres, velocities (made relative below), accelerations
         if self._moving:
             vo = self._vel.take(sl, axis=0)
             if self._spinning:
@@ -472,8 +496,9 @@ class World:
         else:
             x, u = xu[0].T, xu[1].T
             d, n, curvature = kind[0]._pair_terms(x, run.params, u)
-            block = np.empty((6, len(pi)))
+            block = np.empty((7, len(pi)))
             block[0], block[1:4], block[4], block[5] = d, n.T, curvature, _dot(n, u)
+            block[6] = _dot(n, xu[2].T) + curvature
         d = block[0]
         d -= run.radii
         keep = (d < m).nonzero()[0]  # not the pairs in the skin, nor those the bounding spheres let through
