@@ -339,7 +339,9 @@ def reach(
         raise ParameterError(f"reach: world must be an rmptree World, got {type(world).__name__}")
     if (world is not None or self_collision) and robot.spheres is None:
         raise ParameterError(
-            f"reach(world=..., self_collision=...): {robot.name} has no collision spheres (robot.set_spheres)"
+            f"reach(world=..., self_collision=...): {robot.name} has no collision spheres: fit them to its "
+            "collision meshes (`rmptree spheres URDF`, or rmptree.spheres.fit_urdf) and give them to "
+            "robot.set_spheres"
         )
     if axis not in ("x", "y", "z"):
         raise ParameterError(f"reach: axis must be 'x', 'y' or 'z', got {axis!r}")

@@ -100,6 +100,8 @@ def test_sphere_pairs_are_right_while_their_candidates_are_kept_and_when_found_a
         kept += world._candidates is before
         found += world._candidates is not before
         x = x + rng.uniform(-1.0, 1.0, x.shape) * 0.3 * SKIN  # a few steps within the skin, then past it
+        if _ % 10 == 9:
+            world.signed_distance(x, max_distance=0.1)  # a query of points between: the next one finds again
     assert kept >= 15 and found >= 5
     world[1].radius = 0.3  # any change: found again
     before = world._candidates

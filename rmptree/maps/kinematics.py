@@ -160,7 +160,8 @@ class LinkSpheres(_Points):
         spheres = spheres if spheres is not None else robot.spheres
         if spheres is None or len(spheres) == 0:
             raise ShapeError(
-                f"LinkSpheres: {robot.name} has no collision spheres (give spheres= or a catalogue robot)"
+                f"LinkSpheres: {robot.name} has no collision spheres (give spheres=, robot.set_spheres, or a "
+                "catalogue robot; `rmptree spheres URDF` fits a set)"
             )
         spheres.check_links(robot.link_names())
         joints, offsets = [], []
