@@ -144,7 +144,7 @@ def bench_robot() -> list[tuple[str, float, float, float]]:
     states = [(leaf, rec.xs[i], rec.xds[i]) for i, leaf in tree._compiled().leaves]
     leaf_time = median_us(lambda: [leaf.evaluate(x, xd) for leaf, x, xd in states])
     M, f = rec.root_metric, rec.root_force
-    solve = median_us(lambda: _solve_metric(M, f, tree.rcond, tree.damping))
+    solve = median_us(lambda: _solve_metric(M, f, tree.rcond, tree.damping, rec.floor))
     label = f"Panda reach tree + {len(spheres.radii)} spheres"
     return [
         (f"{label}: resolve", total, float("nan"), 100.0),

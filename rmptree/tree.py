@@ -28,17 +28,25 @@ except ImportError:  # pragma: no cover - scipy is a dependency; keep working wi
     _dposv = None
 
 
-def _solve_metric(M: np.ndarray, f: np.ndarray, rcond: float, damping: float) -> tuple[np.ndarray, bool, str]:
+def _solve_metric(
+    M: np.ndarray, f: np.ndarray, rcond: float, damping: float, floor: float = 0.0
+) -> tuple[np.ndarray, bool, str]:
     """x = M⁻¹f by Cholesky when M is safely positive definite, else the damped or pseudoinverse solve.
 
-    "Safely" means LAPACK's reciprocal condition estimate (dpocon, from the Cholesky factor) exceeds
-    ``rcond``: a singular PSD metric often factors with round-off pivots, and solving with it would blow the
-    result up. ‖M‖₁ ≤ n·max(diag M) for a PSD M, a cheap bound for the estimate.
-    Returns (x, singular, method).
+    "Safely" means that the reciprocal condition number rcond₁ = 1/(‖M‖₁‖M⁻¹‖₁) exceeds ``rcond``: a
+    singular PSD metric often factors with round-off pivots, and solving with it would blow the result up.
+    ‖M‖₁ ≤ a = n·max(diag M) for a PSD M. With ``floor`` λ ≤ λ_min(M) (a diagonal on the root under PSD
+    pullbacks), ‖M⁻¹‖₁ ≤ √n/λ gives rcond₁ ≥ λ/(√n·a), which settles it without LAPACK's estimate (dpocon,
+    from the Cholesky factor, ~4 µs in a control loop). Returns (x, singular, method).
     """
     if _dposv is not None:
         c, x, info = _dposv(M, f)
-        ok = info == 0 and _dpocon(c, M.shape[0] * max(M.diagonal().tolist()))[0] > rcond
+        if info == 0:
+            n = M.shape[0]
+            anorm = n * max(M.diagonal().tolist())
+            ok = floor > rcond * math.sqrt(n) * anorm or _dpocon(c, anorm)[0] > rcond
+        else:
+            ok = False
     else:
         try:
             ok = np.linalg.cholesky(M).diagonal().min() ** 2 > rcond * M.diagonal().max()
@@ -396,7 +404,7 @@ class Tree:
         M, f = rec.root_metric, rec.root_force
         if M is None:
             raise RmpTreeError("the tree has no leaves: add at least one leaf before resolving")
-        qdd, singular, method = _solve_metric(M, f, self.rcond, self.damping)
+        qdd, singular, method = _solve_metric(M, f, self.rcond, self.damping, rec.floor)
         if not math.isfinite(_sum(qdd)) and not np.isfinite(qdd).all():
             rec.diagnose()
         clamped = False
@@ -419,7 +427,7 @@ class Tree:
         A, g = rec.root_metric, rec.root_force
         if A is None:
             raise RmpTreeError("the tree has no leaves: add at least one leaf before solving")
-        x, singular, method = _solve_metric(A, g, self.rcond, self.damping)
+        x, singular, method = _solve_metric(A, g, self.rcond, self.damping, rec.floor)
         direction = -x
         if not math.isfinite(_sum(direction)) and not np.isfinite(direction).all():
             rec.diagnose()
@@ -448,6 +456,7 @@ class _Record:
         "order",
         "_scattered",
         "store",
+        "floor",
     )
 
     def __init__(self, tree: Tree, plan: _Plan, q: np.ndarray, qd: np.ndarray, order: int):
@@ -484,6 +493,10 @@ class _Record:
                     Ms[i], fs[i] = M, f
                 else:
                     _accumulate(Ms, fs, own, i, M, f, False)
+            # λ_min(M) ≥ min(diag) of the root's own leaves when they are diagonal: every other term is a PSD
+            # pullback (the solve's certificate of conditioning).
+            M0 = Ms[0]
+            self.floor = min(M0.tolist()) if M0 is not None and M0.ndim == 1 else 0.0
             store = self.store = [None] * plan.batch_slots
             for p, group in plan.groups:
                 M, f = group.run_top(xs[p], xds[p], order, store)

@@ -265,6 +265,33 @@ def test_singular_root_metric_falls_back_and_says_so():
     assert ng.singular and np.isfinite(ng.direction).all()
 
 
+def test_the_conditioning_certificate_of_a_diagonal_root_floor_is_sound():
+    # λ ≤ λ_min(M) gives rcond₁(M) ≥ λ/(√n·n·max diag M): the solve then skips LAPACK's estimate.
+    from rmptree.tree import _solve_metric
+
+    rng = np.random.default_rng(4)
+    certified = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 9))
+        J = rng.normal(size=(int(rng.integers(1, n + 1)), n)) * rng.lognormal(0.0, 2.0, size=n)
+        d = 10.0 ** rng.uniform(-12, 1, size=n)
+        M = J.T @ J + np.diag(d)
+        bound = d.min() / (np.sqrt(n) * n * M.diagonal().max())
+        assert bound <= 1.0 / (np.linalg.norm(M, 1) * np.linalg.norm(np.linalg.inv(M), 1)) * (1 + 1e-9)
+        certified += bound > 1e-10
+        f = rng.normal(size=n)
+        x, singular, method = _solve_metric(M, f, 1e-10, 0.0, floor=d.min())
+        x0, singular0, method0 = _solve_metric(M, f, 1e-10, 0.0)  # LAPACK's estimate only
+        if bound > 1e-10:
+            assert method == method0 == "cholesky" and np.array_equal(x, x0)
+    assert 20 < certified < 280  # both ways taken
+    # The Panda reach tree's root (posture and damper, diagonal) certifies its metric: 0.1 + 0.05.
+    robot = rt.robots.load("panda")
+    tree = rt.presets.reach(robot, [0.5, 0.3, 0.4])
+    res = tree.resolve(robot.q0, np.zeros(robot.dof))
+    assert res.method == "cholesky" and res._record.floor == pytest.approx(0.15)
+
+
 def test_natural_gradient_is_the_metric_weighted_step():
     tree = rt.Tree(2)
     K = np.diag([1.0, 4.0])
