@@ -292,7 +292,7 @@ def test_link_spheres_match_per_sphere_pinocchio_frames():
         np.testing.assert_allclose(a[rows], acc, atol=1e-10)
         vel = pin.getFrameVelocity(model, data, fid, LWA).linear
         np.testing.assert_allclose(Y[:, :, k], [y[rows], vel, acc], atol=1e-10)
-        np.testing.assert_array_equal(J3[k], J[rows])
+        np.testing.assert_array_equal(J3[:, k], J[rows])
 
 
 def test_catalogue():

@@ -66,6 +66,7 @@ class _Points(_RobotMap):
         self._take_va = np.stack([self._take_a.T + 3, self._take_a.T])  # (2, 3, N): J q̇ and J̇q̇, by column
         self._take_av = np.stack([self._take_a, self._take_a + 3])  # (2, N, 3): J̇q̇ and J q̇, by row
         self._mask_rows = np.tile(self.mask[:, 0, :], (1, 3))  # (N, 3·dof), each point's mask per row
+        self._mask_points = np.ascontiguousarray(self.mask[:, 0, :])  # (N, dof)
         self._take_pT = self._take_p.T.copy()  # component-major
         # One point: its joint, [offset, 1], and its mask (None when every joint moves it, as at the tip).
         self._joint = int(self.joints[0])
@@ -107,25 +108,32 @@ class _Points(_RobotMap):
         av = (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_av)  # (2, N, 3): J̇q̇, then J q̇
         return H.take(self._take_p).reshape(-1), J.reshape(-1, dof), av[0].reshape(-1), av[1].reshape(-1)
 
-    def _jacobians(self, st) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(H (N, 4·nj), Ph (N, 4), J (N, 3·dof)): every point through every joint pose, each point's [P, 1],
-        and the points' Jacobians, row i point i's (3, dof) row-major."""
+    def _poses(self, st) -> tuple[np.ndarray, np.ndarray]:
+        """(H (N, 4·nj), Ph (N, 4)): every point through every joint pose, and each point's [P, 1]."""
         H = self._offsets_h @ st.T.reshape(-1, 4).T
-        Ph = H.take(self._take_h)
+        return H, H.take(self._take_h)
+
+    def _jacobians(self, st) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(H, Ph, J (N, 3·dof)): :meth:`_poses` and the points' Jacobians, row i point i's (3, dof)
+        row-major."""
+        H, Ph = self._poses(st)
         J = Ph @ st.K
         J *= self._mask_rows
         return H, Ph, J
 
     def _columns(self, x, xd) -> tuple[np.ndarray, np.ndarray]:
-        """(J (N, 3, dof), Y (3, 3, N)): the points' Jacobians and, component-major (a point a column), their
-        positions, velocities J q̇ and J̇q̇ (both from the per-joint ``BcV``): the layout of
-        ``World._sphere_pairs``' kernel."""
+        """(J (3, N, dof), Y (3, 3, N)), component-major: J[c] the c-th rows of the points' Jacobians, and,
+        a point a column, their positions, velocities J q̇ and J̇q̇ (both from the per-joint ``BcV``): the
+        layout of ``World._sphere_pairs``' kernel and of ``ObstacleDistances``' nᵀJ."""
         st = self.robot.state(x, xd)
-        H, Ph, J = self._jacobians(st)
+        H, Ph = self._poses(st)
+        dof = self.robot.dof
+        J = np.matmul(Ph, st.K.reshape(4, 3, dof).transpose(1, 0, 2))  # (N, 4) @ (3, 4, dof)
+        J *= self._mask_points
         Y = np.empty((3, 3, len(self.joints)))
         H.take(self._take_pT, out=Y[0], mode="clip")  # indices valid by construction: no checking copy
         (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_va, out=Y[1:], mode="clip")
-        return J.reshape(-1, 3, self.robot.dof), Y
+        return J, Y
 
 
 class FramePosition(_Points):

@@ -8,6 +8,8 @@ from .._validate import positive
 from ..errors import ShapeError
 from .kinematics import LinkSpheres, _PairDistances
 
+_SUM = np.add.reduce
+
 
 class ObstacleDistances(_PairDistances):
     """Sphere-surface-to-obstacle distances d_k = sd_o(c_i) − r_i (m) for the (sphere i, obstacle o) pairs with
@@ -45,14 +47,15 @@ class ObstacleDistances(_PairDistances):
     def evaluate_with_rate(self, x, xd):
         """(d, J, J̇q̇, ḋ): the map's value, Jacobian, curvature term and velocity ḋ = nᵀ(ċ − v_w), which
         includes the obstacles' motion (the tree takes it in place of J q̇)."""
-        J3, Y = self.spheres._columns(x, xd)  # Y: centres, velocities, J̇q̇, a sphere a column
+        Jc, Y = self.spheres._columns(x, xd)  # (3, N, dof) and centres, velocities, J̇q̇: a sphere a column
         near = self.world._sphere_pairs(Y, self.radii, self.influence)
         i, block = near.sphere, near.block  # [d, n (3), curvature, ḋ, d̈ at q̈ = 0 (that is J̇q̇)]
         self.pairs = (i, near.obstacle)
         if not len(i):
             return block[0], np.zeros((0, self.robot.dof)), block[6], block[5]
-        J = np.einsum("ck,kcj->kj", block[1:4], J3.take(i, axis=0))  # nᵀ J_c, (K, dof)
-        return block[0], J, block[6], block[5]
+        J = Jc.take(i, axis=1)  # (3, K, dof), then nᵀJ_c summed over the components
+        J *= block[1:4, :, None]
+        return block[0], _SUM(J, axis=0), block[6], block[5]
 
     def __repr__(self) -> str:
         return (
