@@ -42,9 +42,10 @@ def _solve_metric(
     if _dposv is not None:
         c, x, info = _dposv(M, f)
         if info == 0:
-            n = M.shape[0]
-            anorm = n * max(M.diagonal().tolist())
-            ok = floor > rcond * math.sqrt(n) * anorm or _dpocon(c, anorm)[0] > rcond
+            anorm = M.shape[0] * max(M.diagonal().tolist())
+            ok = (floor > 0.0 and floor > rcond * math.sqrt(M.shape[0]) * anorm) or _dpocon(c, anorm)[
+                0
+            ] > rcond
         else:
             ok = False
     else:
