@@ -43,9 +43,8 @@ def _solve_metric(
         c, x, info = _dposv(M, f)
         if info == 0:
             anorm = M.shape[0] * max(M.diagonal().tolist())
-            ok = (floor > 0.0 and floor > rcond * math.sqrt(M.shape[0]) * anorm) or _dpocon(c, anorm)[
-                0
-            ] > rcond
+            certified = floor > 0.0 and floor > rcond * math.sqrt(M.shape[0]) * anorm
+            ok = certified or _dpocon(c, anorm)[0] > rcond
         else:
             ok = False
     else:

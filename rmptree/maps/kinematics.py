@@ -78,27 +78,16 @@ class _Points(_RobotMap):
         return (self._offsets_h @ state.T.reshape(-1, 4).T).take(self._take_p)
 
     def evaluate(self, x, xd):
+        return self.evaluate_with_rate(x, xd)[:3]
+
+    def evaluate_with_rate(self, x, xd):
+        """(y, J, J̇q̇, ẏ): the value, Jacobian, J̇q̇ and the velocity ẏ = J q̇, the last two from one product with
+        the per-joint [B | c] over [[w]× | v0] (so the tree needs no J q̇ of its own)."""
         st = self.robot.state(x, xd)
         dof = self.robot.dof
         if self.output_dim == 3:  # one point (a frame position): the same formulas on vectors
             k = self._joint
             Ph = st.T[k] @ self._offset_h  # [P, 1]
-            J = (Ph @ st.K).reshape(3, dof)
-            if self._mask is not None:
-                J *= self._mask
-            return Ph[:3], J, st.Bc[k] @ Ph
-        H, Ph, J = self._jacobians(st)
-        a = (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_a)
-        return H.take(self._take_p).reshape(-1), J.reshape(-1, dof), a.reshape(-1)
-
-    def evaluate_with_rate(self, x, xd):
-        """(y, J, J̇q̇, ẏ): :meth:`evaluate` and the velocity ẏ = J q̇, both from one product with the per-joint
-        [B | c] over [[w]× | v0] (so the tree needs no J q̇ of its own)."""
-        st = self.robot.state(x, xd)
-        dof = self.robot.dof
-        if self.output_dim == 3:
-            k = self._joint
-            Ph = st.T[k] @ self._offset_h
             J = (Ph @ st.K).reshape(3, dof)
             if self._mask is not None:
                 J *= self._mask

@@ -473,8 +473,8 @@ class World:
                 obstacle = sl if self._in_world_order else self._world_of_slot.take(sl)
                 pairs = np.stack([pi, obstacle])
                 run = _Run(kind, sl, pairs[0], params, radii.take(pi), pairs)
-                for a in (run.slots, run.pairs, run.radii, *(params.values() if kind else [params])):
-                    a.flags.writeable = False  # kept between calls, and handed out as they are
+                for kept_array in (run.slots, run.pairs, run.radii, *(params.values() if kind else [params])):
+                    kept_array.flags.writeable = False  # kept between calls, and handed out as they are
                 runs.append(run)
         self._candidates = (lhs, radii, x.copy(), runs)
         return runs
@@ -483,9 +483,8 @@ class World:
         """(pairs' spheres, obstacles, block (7, M)) of the pairs of one run of candidates whose surface
         distance is below m; see :meth:`_sphere_pairs`."""
         kind, sl, pi = run.kind, run.slots, run.spheres
-        xu = xv.take(
-            pi, axis=2
-        )  # (3, 3, M): the pairs' centres, velocities (made relative below), accelerations
+        # (3, 3, M): the pairs' centres, velocities (made relative below) and accelerations
+        xu = xv.take(pi, axis=2)
         if self._moving:
             vo = self._vel.take(sl, axis=0)
             if self._spinning:
