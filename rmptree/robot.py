@@ -395,7 +395,7 @@ class Robot:
         pin = _pin()
         model, data = self.model, self.data
         pin.computeJointJacobiansTimeVariation(model, data, q, qd)
-        T = np.array(list(map(_HOMOGENEOUS, data.oMi.tolist())))  # no comprehension frame: ~0.5 µs
+        T = np.array(list(map(_HOMOGENEOUS, data.oMi.tolist())))  # no comprehension frame (~0.1 µs)
         J = data.J  # pinocchio's own memory (overwritten at its next call): only read here
         # Per joint [s, w ⊗ (v0, w)] with s = [v0, w, a0, α] = Σ over supporting joints of the columns of
         # J and J̇ times q̇, then [B | c] in one product (see _state_constants).

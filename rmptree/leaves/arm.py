@@ -20,7 +20,7 @@ from .base import Leaf, silent
 
 # Up to this many gaps the joint-limit formulas run in Python floats.
 _SMALL = 32
-_ANY = np.logical_or.reduce  # ndarray.any() goes through a Python wrapper: ~0.5 µs more a call
+_ANY = np.logical_or.reduce  # ndarray.any() goes through a Python wrapper first
 
 
 def _gain(value, name: str, *, allow_zero: bool = True) -> float:

@@ -430,7 +430,7 @@ class World:
         Found with the reach m + ``SKIN``, they hold every pair within m for as long as the world is unchanged
         (the same pruning rows) and no sphere is farther than ``SKIN`` from where it was when they were found:
         ‖x_i − c‖ ≤ ρ + m + r_i then gives ‖x_i⁰ − c‖ ≤ ρ + m + SKIN + r_i. So they are kept between calls
-        and found again only then (the test costs three numpy calls, the search and the gathers ten)."""
+        and found again only then (the test costs three numpy calls, the search and the gathers about a dozen)."""
         lhs = self._sphere_pruning(m + SKIN)
         kept = self._candidates
         if kept is not None and kept[0] is lhs and kept[1] is radii:
