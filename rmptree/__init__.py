@@ -7,6 +7,7 @@ acceleration (``Tree.resolve``).
 """
 
 from . import errors, interop, leaves, linalg, maps, presets, robots, surfaces, world
+from ._version import __version__ as __version__
 from .check import MapCheck, check_map
 from .contact import Contact, ContactChecker, ContactReport
 from .errors import RmpTreeError
@@ -17,8 +18,6 @@ from .rollout import Descent, Limits, Trajectory, descend, rollout
 from .targets import TargetResult, TargetSequence
 from .tree import Node, Tree, TreeError
 from .world import World
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Tree",

@@ -33,10 +33,11 @@ def tiny_robot(base_pose=None):
     """The tiny arm as a Robot, with a few spheres on its links."""
     import numpy as np
 
-    from .robot import Robot, _pin
+    from ._pinocchio import pinocchio
+    from .robot import Robot
     from .spheres import SphereSet
 
-    model = _pin().buildModelFromXML(TINY_URDF)
+    model = pinocchio().buildModelFromXML(TINY_URDF)
     spheres = SphereSet(
         links=("l1", "l2", "l2", "l3", "l4", "tip"),
         centers=np.array(

@@ -32,6 +32,16 @@ def vector(value, name: str, dim: int | None = None) -> np.ndarray:
     return arr
 
 
+def root_state(value, name: str, dim: int) -> np.ndarray:
+    """A tree's root state (q or q̇) as a float array of shape (dim,), else ShapeError naming ``name``; a float64
+    array passes through uncopied (the caller copies what it will change). Finiteness is checked later, by
+    the tree, at the cost of one sum."""
+    arr = value if type(value) is np.ndarray and value.dtype == np.float64 else np.asarray(value, float)
+    if arr.shape != (dim,):
+        raise ShapeError(f"{name}: expected shape ({dim},) for this tree's root, got {arr.shape}")
+    return arr
+
+
 def matrix(value, name: str, shape: tuple[int | None, int | None] = (None, None)) -> np.ndarray:
     """``value`` as a finite 2-D float array; ``None`` entries of ``shape`` are free."""
     try:

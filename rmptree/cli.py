@@ -3,78 +3,18 @@
 recording in the Rerun viewer.
 
 Demos are the numbered scripts of the checkout's ``examples/`` folder (the parent of the package folder), each
-named from its file: ``01_point_obstacles.py`` is ``point-obstacles``. A demo is a module with
-``main(steps=None, out=None) -> Path`` that records a run and returns the ``.rrd`` path.
+named from its file: ``01_point_obstacles.py`` is ``point-obstacles`` (:mod:`rmptree.demos`). ``rmptree bench``
+hands its arguments to :func:`rmptree.bench.main` (``rmptree bench reach`` to :mod:`rmptree.benchmark`).
 """
 
 from __future__ import annotations
 
 import argparse
-import ast
-import importlib
-import importlib.util
-import re
 import shlex
 import sys
 from pathlib import Path
 
-_DEMO_FILE = re.compile(r"^(\d+)_(\w+)\.py$")
-DEFAULT_DEMO = "panda-obstacles"  # what ``rmptree demo`` (and ``make demo``) runs without a name
-
-
-def examples_dir() -> Path:
-    """The checkout's ``examples/`` folder (it exists only when rmptree runs from a source tree)."""
-    return Path(__file__).resolve().parent.parent / "examples"
-
-
-def demos() -> dict[str, Path]:
-    """Demo name → script, in file order: ``NN_some_name.py`` is ``some-name``."""
-    folder = examples_dir()
-    found = {}
-    for path in sorted(folder.glob("[0-9]*_*.py")) if folder.is_dir() else []:
-        m = _DEMO_FILE.match(path.name)
-        if m:
-            found[m.group(2).replace("_", "-")] = path
-    return found
-
-
-def _title(path: Path) -> str:
-    # The docstring's first line, read without running the script (which may import heavy libraries).
-    try:
-        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
-    except (OSError, SyntaxError):
-        return ""
-    first = doc.strip().splitlines()[0] if doc.strip() else ""
-    return re.sub(r"^\d+\s*[·.:-]\s*", "", first)  # the number is already in the list's order
-
-
-def _find(name: str | None, found: dict[str, Path]) -> Path | None:
-    """A demo by name, by file stem (``01_point_obstacles``) or by number (``1``); None for DEFAULT_DEMO
-    (or the first, when there is no such demo)."""
-    if not found:
-        return None
-    if name is None:
-        return found.get(DEFAULT_DEMO, next(iter(found.values())))
-    key = name.strip().lower().replace("_", "-").removesuffix(".py")
-    if key in found:
-        return found[key]
-    for path in found.values():
-        number = _DEMO_FILE.match(path.name).group(1)
-        if key in (path.stem.lower().replace("_", "-"), number) or (
-            key.isdigit() and int(key) == int(number)
-        ):
-            return path
-    return None
-
-
-def load_demo(path: Path):
-    """Import a demo script as a module (without running its ``__main__`` block)."""
-    spec = importlib.util.spec_from_file_location(f"rmptree_demo_{path.stem}", path)
-    module = importlib.util.module_from_spec(spec)
-    # Registered before running, as an import would be: dataclasses and pickling look modules up by name.
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+from .demos import DEFAULT_DEMO, demo_title, demos, examples_dir, find_demo, load_demo
 
 
 def _positive_int(text: str) -> int:
@@ -194,9 +134,9 @@ def _demo(args) -> int:
             return 1
         width = max(map(len, found))
         for name, path in found.items():
-            print(f"{name:<{width}}  {_title(path)}")
+            print(f"{name:<{width}}  {demo_title(path)}")
         return 0
-    path = _find(args.name, found)
+    path = find_demo(args.name, found)
     if path is None:
         where = f"known demos: {', '.join(found)}" if found else f"no demos found in {examples_dir()}"
         print(f"rmptree demo: unknown demo {args.name!r}; {where}", file=sys.stderr)
@@ -214,12 +154,9 @@ def _bench(argv: list[str]) -> int:
         from .benchmark.command import main as reach
 
         return reach(argv[1:])
-    if importlib.util.find_spec("rmptree.bench") is None:
-        print("rmptree bench: this installation has no rmptree/bench.py", file=sys.stderr)
-        return 2
-    bench = importlib.import_module("rmptree.bench")
-    code = bench.main(argv)
-    return int(code or 0)
+    from .bench import main as bench
+
+    return int(bench(argv) or 0)
 
 
 def _spheres(args) -> int:

@@ -15,11 +15,12 @@ Geometry, built once:
   is never missed, one may be reported early), with a warning naming the link. A flat piece (a stray
   triangle, a planar patch: no hull for qhull) is thickened to ``FLAT`` = 0.1 mm first;
 - obstacles: ``Box``, ``Cylinder``, ``Capsule`` become fcl primitives; a ``Mesh``'s pieces become
-  ``Convex`` hulls when convex, BVH meshes otherwise. A ``Sphere`` (and a capsule of zero length) is not
-  given to fcl, whose sphere-to-polytope signed distance took 20 s with the centre on a hull vertex: it is
-  computed here exactly (the nearest face plane inside; outside, the nearest face foot or edge point). A
-  ``Plane`` is not given to fcl either (its Halfspace crashes): min over the hull vertices v of (v − p)·n̂,
-  exact.
+  ``Convex`` hulls when convex, BVH meshes otherwise, and so do the pieces of any other kind's
+  ``collision_mesh()`` (:class:`~rmptree.world.Obstacle`; a kind without one is refused). A ``Sphere``
+  (and a capsule of zero length) is not given to fcl, whose sphere-to-polytope signed distance took 20 s
+  with the centre on a hull vertex: it is computed here exactly (the nearest face plane inside; outside,
+  the nearest face foot or edge point). A ``Plane`` is not given to fcl either (its Halfspace crashes): min
+  over the hull vertices v of (v − p)·n̂, exact.
 
 Each check reads every obstacle's pose again, and rebuilds an obstacle's geometry when its shape changed (a
 radius, a size) or the world's set of obstacles did (added, removed). Broad phase: each piece's bounding
@@ -204,15 +205,15 @@ class ContactChecker:
         import fcl  # imported here: the checker is optional, and trimesh costs 0.9 s to import
         import trimesh
 
+        from ._pinocchio import pinocchio
         from .record.meshes import link_meshes
-        from .robot import _pin
 
         if not isinstance(world, World):
             raise ParameterError(f"ContactChecker needs an rmptree World, got {type(world).__name__}")
         self.robot, self.world = robot, world
         self.margin = positive(margin, "ContactChecker margin", allow_zero=True)
         tol = positive(convex_tolerance, "ContactChecker convex_tolerance", allow_zero=True)
-        self._fcl, self._trimesh, self._pin = fcl, trimesh, _pin()
+        self._fcl, self._trimesh, self._pin = fcl, trimesh, pinocchio()
         self._request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
         self._collide_request = fcl.CollisionRequest(num_max_contacts=100, enable_contact=True)
         meshes = link_meshes(robot, collision=True)
@@ -287,9 +288,10 @@ class ContactChecker:
             return ("plane",)
         if isinstance(o, Mesh):
             return ("mesh", id(o.geometry))
-        raise NotSupportedError(
-            f"ContactChecker: obstacle {o.name!r} is a {type(o).__name__}, which the contact check does not know"
-        )
+        # Another kind: its collision mesh, built again when its shape changes (a snapshot's shape is the
+        # same object until then; the key holds it, so its id is not reused while the key is kept).
+        shape = o.snapshot().shape
+        return ("collision_mesh", id(shape), shape)
 
     def _build(self, k: int, o, key) -> list[_Piece]:
         fcl = self._fcl
@@ -305,7 +307,12 @@ class ContactChecker:
         if kind == "cylinder":
             return [_Piece(k, "fcl", fcl.CollisionObject(fcl.Cylinder(key[1], key[2]), fcl.Transform()))]
         out = []
-        g = o.geometry
+        g = o.geometry if kind == "mesh" else o.collision_mesh()
+        if g is None:
+            raise NotSupportedError(
+                f"ContactChecker: obstacle {o.name!r} is a {type(o).__name__}, which the contact check does not "
+                "know and which has no collision_mesh()"
+            )
         for piece in _pieces(self._trimesh, g.vertices, g.faces):
             hull, convex, _ = _hull(fcl, piece)
             if _excess(piece, hull) <= 1e-9 * max(1.0, float(np.ptp(hull.vertices))):

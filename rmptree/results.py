@@ -45,7 +45,8 @@ class Resolved:
 
     ``metric`` M = Σ JᵢᵀMᵢJᵢ, ``force`` f = Σ Jᵢᵀ(fᵢ − MᵢJ̇ᵢq̇), ``qdd`` = M⁺f (``singular`` says whether M
     needed the pseudoinverse or damped fallback; ``method`` which one ran; ``clamped`` whether the tree's
-    ``max_acceleration`` scaled q̈ down).
+    ``max_acceleration`` scaled q̈ down). ``evaluation``: the :class:`~rmptree.evaluation.Evaluation` it
+    came from (every node's state, every leaf's output).
     """
 
     q: np.ndarray
@@ -55,17 +56,17 @@ class Resolved:
     qdd: np.ndarray
     singular: bool
     method: str
-    _record: object = field(repr=False, compare=False, default=None)
+    evaluation: object = field(repr=False, compare=False, default=None)
     clamped: bool = False
 
     def leaf_terms(self, root: bool = True) -> list[LeafTerm]:
         """Each leaf's metric and force in its own space and, with ``root``, pulled back to the root alone
         (a pass per leaf; ``root=False`` skips it and leaves ``root_metric``/``root_force`` None)."""
-        return self._record.leaf_terms(root) if self._record is not None else []
+        return self.evaluation.leaf_terms(root) if self.evaluation is not None else []
 
     def states(self, paths=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Every node's (x, ẋ) by path (or only those of ``paths``): the pushforward of this evaluation."""
-        return self._record.states(paths) if self._record is not None else {}
+        return self.evaluation.states(paths) if self.evaluation is not None else {}
 
 
 @dataclass(slots=True)
@@ -74,6 +75,7 @@ class NaturalGradient:
 
     ``metric`` A = Σ JᵢᵀBᵢJᵢ (+ C), ``gradient`` g = Σ Jᵢᵀ∇ψᵢ and ``direction`` = −A⁺g, the steepest-descent
     direction under A. ``singular`` is True when A needed the pseudoinverse or damped fallback.
+    ``evaluation``: the :class:`~rmptree.evaluation.Evaluation` it came from.
     """
 
     q: np.ndarray
@@ -82,17 +84,17 @@ class NaturalGradient:
     direction: np.ndarray
     singular: bool
     method: str
-    _record: object = field(repr=False, compare=False, default=None)
+    evaluation: object = field(repr=False, compare=False, default=None)
 
     @property
     def potential(self) -> float:
         """ψ(q) = Σ ψᵢ(xᵢ) over the leaves (computed on demand)."""
-        return self._record.potential() if self._record is not None else 0.0
+        return self.evaluation.potential() if self.evaluation is not None else 0.0
 
     def leaf_terms(self, root: bool = True) -> list[LeafTerm]:
         """Each leaf's metric and gradient (in the ``force`` field), own space and (``root``) pulled back."""
-        return self._record.leaf_terms(root) if self._record is not None else []
+        return self.evaluation.leaf_terms(root) if self.evaluation is not None else []
 
     def states(self, paths=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Every node's (x, ẋ = 0) by path (or only those of ``paths``)."""
-        return self._record.states(paths) if self._record is not None else {}
+        return self.evaluation.states(paths) if self.evaluation is not None else {}

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._pinocchio import pinocchio
 from ._validate import vector
 from .errors import RobotError, ShapeError, UnknownFrameError
 from .packages import resolve_uri as resolve_package_uri  # noqa: F401  (the name users were given)
@@ -22,13 +23,7 @@ from .packages import share_dirs  # noqa: F401
 _HOMOGENEOUS = operator.attrgetter("homogeneous")  # an SE3's 4x4 matrix
 
 
-def _pin():
-    import pinocchio  # imported here: loading pinocchio costs 0.2 s, and the core does not need it
-
-    return pinocchio
-
-
-def _as_pose(base_pose) -> np.ndarray:
+def as_pose(base_pose) -> np.ndarray:
     """A 4x4 homogeneous transform from None, a 4x4 matrix, a pinocchio SE3, or a translation (3,)."""
     if base_pose is None:
         return np.eye(4)
@@ -196,7 +191,7 @@ class Robot:
         srdf_path=None,
         base_pose=None,
     ):
-        pin = _pin()
+        pin = pinocchio()
         model = _angle_coordinates(pin, model)
         for j in range(1, model.njoints):
             joint = model.joints[j]
@@ -211,7 +206,7 @@ class Robot:
         self.urdf_path = None if urdf_path is None else Path(urdf_path)
         self.srdf_path = None if srdf_path is None else Path(srdf_path)
         self.package_dirs = [Path(p) for p in package_dirs]
-        self.base_pose = _as_pose(base_pose)
+        self.base_pose = as_pose(base_pose)
         if base_pose is not None:
             _move_base(pin, model, self.base_pose)
         self.model = model
@@ -234,8 +229,6 @@ class Robot:
         self.spheres = None
         if spheres is not None:
             self.set_spheres(spheres)
-        self._key: bytes | None = None
-        self._state: KinematicState | None = None
 
     # --- construction -----------------------------------------------------------------------------------
     @classmethod
@@ -261,7 +254,7 @@ class Robot:
         """
         from ._urdf import check_urdf_file
 
-        pin = _pin()
+        pin = pinocchio()
         path = Path(path)
         if not path.is_file():
             raise RobotError(f"URDF file not found: {path}")
@@ -329,7 +322,7 @@ class Robot:
         return [f.name for f in self.model.frames]
 
     def link_names(self) -> list[str]:
-        pin = _pin()
+        pin = pinocchio()
         return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
 
     def frame_id(self, name: str) -> int:
@@ -340,7 +333,7 @@ class Robot:
             )
         ids = self._frame_ids
         if ids is None or ids[0] != self.model.nframes:  # built once (again if frames were added)
-            body, table = _pin().FrameType.BODY, {}
+            body, table = pinocchio().FrameType.BODY, {}
             for i, f in enumerate(self.model.frames):
                 # A link and a (fixed) joint may share a name: the link's frame is the one meant.
                 if f.name not in table or (f.type == body and self.model.frames[table[f.name]].type != body):
@@ -353,7 +346,7 @@ class Robot:
         radius of the centre, the world position of the first moving joint on its chain. The radius is the
         sum of the chain's link lengths (joint origin to joint origin, then to the frame) at q0, plus the
         travel of prismatic joints: an upper bound, so a target outside it cannot be reached."""
-        pin = _pin()
+        pin = pinocchio()
         model, data = self.model, self.data
         frame_index = self.frame_id(frame or self.ee_frame)
         pin.forwardKinematics(model, data, self.q0)
@@ -373,7 +366,6 @@ class Robot:
                 span = model.upperPositionLimit[i] - model.lowerPositionLimit[i]
                 radius += float(span) if np.isfinite(span) else np.inf
         centre = points[0] if chain else points[-1]
-        self._key = None  # the shared state cache no longer matches pinocchio's data
         return centre, radius
 
     def frame_on_joint(self, name: str) -> tuple[int, np.ndarray, np.ndarray]:
@@ -386,13 +378,11 @@ class Robot:
         )
 
     # --- kinematics -------------------------------------------------------------------------------------
-    def state(self, q: np.ndarray, qd: np.ndarray) -> KinematicState:
-        """The kinematic state at (q, q̇), computed once and shared by every map of this robot (one pinocchio
-        call: ``computeJointJacobiansTimeVariation``, which also does forward kinematics)."""
-        key = q.tobytes() + qd.tobytes()
-        if key == self._key:
-            return self._state
-        pin = _pin()
+    def kinematics(self, q: np.ndarray, qd: np.ndarray) -> KinematicState:
+        """The kinematic state at (q, q̇) (rad, rad/s; float arrays of shape (dof,)), made afresh by one
+        pinocchio call (``computeJointJacobiansTimeVariation``, which also does forward kinematics). A tree
+        makes it once per evaluation and hands it to every map of this robot (``RobotMap.evaluate_from``)."""
+        pin = pinocchio()
         model, data = self.model, self.data
         pin.computeJointJacobiansTimeVariation(model, data, q, qd)
         T = np.array(list(map(_HOMOGENEOUS, data.oMi.tolist())))  # no comprehension frame (~0.1 µs)
@@ -406,26 +396,23 @@ class Robot:
         np.multiply(X[:, 3:6, None], X[:, None, 0:6], out=X[:, 12:].reshape(-1, 3, 6))
         BcV = (X @ _BC).reshape(-1, 6, 4)
         K = (_KT @ J).reshape(4, -1)
-        sums = X[:, :12]
-        self._state = KinematicState(T, sums, BcV, K)
-        self._key = key
-        return self._state
+        return KinematicState(T, X[:, :12], BcV, K)
+
+    state = kinematics  # the name of earlier releases
 
     def frame_pose(self, frame: str, q) -> np.ndarray:
         """The world pose (4x4) of a frame at q."""
-        pin = _pin()
+        pin = pinocchio()
         q = vector(q, "q", self.dof)
         pin.framesForwardKinematics(self.model, self.data, q)
-        self._key = None  # the shared state no longer matches self.data
         return np.array(self.data.oMf[self.frame_id(frame)].homogeneous)
 
     def mass_matrix(self, q) -> np.ndarray:
         """The joint-space mass matrix M(q) (CRBA), kg·m² for revolute joints: the kinetic-energy metric
         ½q̇ᵀM(q)q̇ of the seed's Section 6.2, symmetric positive definite."""
-        pin = _pin()
+        pin = pinocchio()
         q = vector(q, "q", self.dof)
         M = pin.crba(self.model, self.data, q)
-        self._key = None
         return np.triu(M) + np.triu(M, 1).T  # pinocchio fills the upper triangle only
 
     def check_within_limits(self, q, name: str = "q", tol: float = 1e-9) -> None:

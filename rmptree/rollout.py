@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import positive
+from ._validate import positive, root_state
 from .contact import Contact, ContactChecker
 from .errors import NoPotentialError, ParameterError, RmpTreeError
 
@@ -162,8 +162,8 @@ def rollout(
         raise ParameterError(
             f"rollout needs steps >= 0 and substeps >= 1, got steps={steps}, substeps={substeps}"
         )
-    q = tree._state(q0, "q0").copy()
-    qd = np.zeros_like(q) if qd0 is None else tree._state(qd0, "qd0").copy()
+    q = root_state(q0, "q0", tree.dim).copy()
+    qd = np.zeros_like(q) if qd0 is None else root_state(qd0, "qd0", tree.dim).copy()
     box = _limits(tree, limits, q.size)
     checker = _checker(tree, contact)
     if stop_on_contact and checker is None:
@@ -404,7 +404,7 @@ def descend(
         except NoPotentialError:
             return math.nan
 
-    q = tree._state(q0, "q0").copy()
+    q = root_state(q0, "q0", tree.dim).copy()
     path, pots, norms, dirs = [], [], [], []
     converged = False
     k = 0

@@ -335,7 +335,7 @@ def test_joint_limit_avoidance_is_a_gds_its_energy_is_conserved():
     tree.root.add(leaf)
 
     def energy(x, v):
-        w, _, _ = leaf._weights(np.array([x]))
+        w, _ = leaf._weights(np.array([x]))
         u = leaf.epsilon + min(0.0, v) ** 2
         return 0.5 * float(w[0]) * u * v * v + leaf.potential(np.array([x]))
 

@@ -7,9 +7,9 @@ import trimesh
 
 import rmptree as rt
 from rmptree._tiny import tiny_robot
-from rmptree.errors import ParameterError, RobotError, UnknownFrameError
+from rmptree.errors import NotSupportedError, ParameterError, RobotError, UnknownFrameError
 from rmptree.record.meshes import link_meshes
-from rmptree.world import Box, Capsule, Cylinder, Mesh, Plane, Sphere
+from rmptree.world import Box, Capsule, Cylinder, Mesh, Obstacle, Plane, Sphere
 
 DT = 0.01
 
@@ -151,6 +151,61 @@ def test_a_convex_mesh_obstacle_is_a_solid_polytope(panda, hand):
     world["cube"].pose = pose
     report = checker.check(panda.q0)
     assert report.in_contact and report.link == "panda_hand" and report.depth > 0.015
+
+
+class Cube(Obstacle):
+    """A kind of the user's: a cube of side s, its distance a box's, its ``collision_mesh`` a box mesh."""
+
+    kind = "cube"
+
+    def __init__(self, center, side: float, rotation=None, **kwargs):
+        super().__init__(center, rotation, **kwargs)
+        self._side = float(side)
+
+    @property
+    def side(self) -> float:
+        return self._side
+
+    @side.setter
+    def side(self, value) -> None:
+        self._side = float(value)
+        self.notify_changed(shape=True)
+
+    @property
+    def bounding_radius(self) -> float:
+        return self._side * 3**0.5 / 2.0
+
+    def parameters(self):
+        return {"position": self.position, "rotation": self.rotation, "half": np.full(3, self._side / 2.0)}
+
+    @classmethod
+    def distance(cls, x, params):
+        return Box.distance(x, params)
+
+    def describe(self):
+        return [f"side={self._side:g}"]
+
+    def collision_mesh(self):
+        return trimesh.creation.box([self._side] * 3)
+
+
+def test_a_kind_of_the_users_is_checked_through_its_collision_mesh(panda, hand):
+    _, hull, centroid, n = hand
+    cube = Cube(centroid + 0.065 * n, 0.03, rotation=frame_with_z(n), name="cube")  # 50 mm off the face
+    checker = rt.ContactChecker(panda, rt.World([cube]))
+    assert checker.check(panda.q0).distance("panda_hand", "cube") == pytest.approx(0.05, abs=1e-4)
+    cube.side = 0.05  # reshaped: its mesh is built again
+    assert checker.check(panda.q0).distance("panda_hand", "cube") == pytest.approx(0.04, abs=1e-4)
+    cube.position = hull.centroid
+    report = checker.check(panda.q0)
+    assert report.in_contact and report.link == "panda_hand" and report.obstacle == "cube"
+
+    class Bare(Cube):  # no mesh: the check cannot see it, and says so
+        def collision_mesh(self):
+            return None
+
+    with pytest.raises(NotSupportedError, match="Bare.*collision_mesh"):
+        rt.ContactChecker(panda, rt.World([Bare([1.0, 0.0, 0.0], 0.1, name="bare")])).check(panda.q0)
 
 
 def test_a_non_convex_mesh_is_not_its_hull(panda):

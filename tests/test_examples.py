@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from rmptree import cli
+from rmptree.demos import find_demo
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("[0-9][0-9]_*.py"))
 RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
@@ -106,8 +107,8 @@ def test_cli_unknown_demo_fails_with_the_list(capsys):
 
 def test_cli_finds_a_demo_by_number_and_stem():
     found = cli.demos()
-    assert cli._find("1", found) == cli._find("01_point_obstacles", found) == found["point-obstacles"]
-    assert cli._find(None, found) == found[cli.DEFAULT_DEMO]  # the obstacle-avoidance showcase
+    assert find_demo("1", found) == find_demo("01_point_obstacles", found) == found["point-obstacles"]
+    assert find_demo(None, found) == found[cli.DEFAULT_DEMO]  # the obstacle-avoidance showcase
 
 
 def test_console_script_runs_a_short_demo(tmp_path):

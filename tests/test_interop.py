@@ -186,6 +186,12 @@ collision_spheres:
     assert mapping.spheres.links == ("panda_hand",) and mapping.default_q is None
 
 
+def test_written_description_names_the_package_version(panda):
+    # rmptree/_version.py is the version's one home; the package's __init__ shows the same
+    first = interop.robot_description_from(panda).splitlines()[0]
+    assert first.endswith(f"written by rmptree {rt.__version__}.")
+
+
 def test_reordered_cspace_gives_the_permutation(panda, description_text):
     desc = interop.load_robot_description(_reordered(description_text, panda), panda)
     assert desc.cspace == tuple(reversed(panda.joint_names)) and desc.reordered

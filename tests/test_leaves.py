@@ -88,8 +88,10 @@ def test_collision_avoidance_only_acts_when_approaching():
 
 
 def test_damper():
-    M, f = rt.leaves.Damper(w=2.0, eta=3.0).evaluate(np.zeros(3), np.array([1.0, -1.0, 0.5]))
-    np.testing.assert_allclose(M, 2.0 * np.eye(3))
+    damper = rt.leaves.Damper(w=2.0, eta=3.0)
+    M, f = damper.evaluate(np.zeros(3), np.array([1.0, -1.0, 0.5]))
+    np.testing.assert_allclose(M, [2.0, 2.0, 2.0])  # w·I, handed over as its diagonal
+    np.testing.assert_allclose(damper.metric(np.zeros(3)), 2.0 * np.eye(3))
     np.testing.assert_allclose(f, [-6.0, 6.0, -3.0])
 
 

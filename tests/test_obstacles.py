@@ -100,7 +100,7 @@ def test_each_shapes_curvature_term_is_the_derivative_of_its_normal():
     ]
     x, v = 0.4 * rng.normal(size=(3000, 3)), rng.normal(size=(3000, 3))
     for shape in shapes:
-        exact = type(shape)._pair_terms(x, shape._row(), v)[2]
+        exact = type(shape).pair_terms(x, shape.parameters(), v)[2]
         h = 1e-6
         n_plus, n_minus = shape.signed_distance(x + h * v)[1], shape.signed_distance(x - h * v)[1]
         fd = np.einsum("ij,ij->i", (n_plus - n_minus) / (2 * h), v)

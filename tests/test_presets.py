@@ -1,7 +1,9 @@
 """``presets.reach``: the standard arm tree reaches seeded random targets on the Panda (both leaf families)
 within 1 cm in ≤ 6 s of simulated time, inside its joint limits at every step with no help from the rollout's
 clamping, at joint speeds within the URDF's limits; orientation targets to < 0.1 rad; a moved target is
-followed; and the tree's handles, printing and refusals."""
+followed; and the tree's handles, printing and refusals. Parts × family: every part is built by its family's
+builder with the family's leaf type and data, a user's Family subclass is used by instance or by registered
+name, and params are checked where they enter."""
 
 import numpy as np
 import pytest
@@ -18,6 +20,11 @@ FAMILIES = ["rmpflow", "lula"]
 @pytest.fixture(scope="module")
 def panda():
     return rt.robots.load("panda", spheres=False)
+
+
+@pytest.fixture(scope="module")
+def panda_spheres():
+    return rt.robots.load("panda")
 
 
 def random_targets(robot, n, seed, spread=None, table=True):
@@ -220,3 +227,132 @@ def test_an_unreachable_target_is_reported(panda):
         assert not presets.reach(panda, far).reachable
     tree.set_target([0.5, 0.0, 0.4])
     assert tree.reachable
+
+
+# --- parts × family -----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", FAMILIES)
+def test_every_part_is_built_by_its_familys_builder_with_its_leaf_type(panda_spheres, name):
+    robot = panda_spheres  # with spheres: the obstacles and self-collision parts too
+    family = presets.FAMILIES[name]
+    T = robot.frame_pose(robot.ee_frame, robot.q0)
+    tree = presets.reach(
+        robot, T, family=name, world=rt.World([rt.world.Sphere([0.5, 0.0, 0.3], 0.05)]), self_collision=True
+    )
+    assert tree.family == name and tree.max_step == family.max_step == presets.MAX_STEP[name]
+    assert tree.max_acceleration == family.max_acceleration
+    built = {"axis_z": "orientation", "axis_x": "orientation"}
+    for leaf_name, leaf in tree.leaves_by_name.items():
+        assert isinstance(leaf, family.leaf_types[built.get(leaf_name, leaf_name)]), leaf_name
+    assert [p for p in presets.PARTS if p != "orientation"] == [
+        n for n in tree.leaves_by_name if not n.startswith("axis_")
+    ]
+    assert tree.leaves_by_name["obstacles"] in tree.nodes_by_name["obstacles"].leaves
+    assert set(tree.leaves()) == {
+        "root/ee/target/target",
+        "root/axis_z/axis_z",
+        "root/axis_x/axis_x",
+        "root/posture",
+        "root/joint_limits/joint_limits",
+        "root/velocity_cap",
+        "root/damping",
+        "root/obstacles/obstacles",
+        "root/self_collision/self_collision",
+    }
+
+
+def test_the_influence_sets_the_node_and_its_leaf(panda_spheres):
+    robot = panda_spheres
+    world = rt.World([rt.world.Sphere([0.5, 0.0, 0.3], 0.05)])
+    rmpflow = presets.reach(robot, world=world, influence=0.2)
+    assert rmpflow.nodes_by_name["obstacles"].map.influence == 0.2
+    assert rmpflow.leaves_by_name["obstacles"].cutoff == 0.2
+    lula = presets.reach(robot, world=world, family="lula")
+    assert lula.nodes_by_name["obstacles"].map.influence == presets.OBSTACLE_INFLUENCE["lula"]
+    assert lula.leaves_by_name["obstacles"].modulation_radius == presets.OBSTACLE_INFLUENCE["lula"]
+    tuned = presets.reach(robot, world=world, family="lula", params={"obstacles": {"modulation_radius": 0.2}})
+    assert tuned.leaves_by_name["obstacles"].modulation_radius == 0.2
+
+
+def test_lula_lowers_its_velocity_cap_to_the_urdf_limits_unless_told(panda):
+    cap = presets.reach(panda, family="lula").leaves_by_name["velocity_cap"]
+    np.testing.assert_allclose(cap.max_velocity, np.minimum(4.0, panda.velocity_limit))
+    np.testing.assert_allclose(cap.region, 1.5 / 4.0 * cap.max_velocity)
+    told = presets.reach(panda, family="lula", params={"velocity_cap": {"max_velocity": 3.0}})
+    assert told.leaves_by_name["velocity_cap"].max_velocity == 3.0
+
+
+def test_joint_limit_buffers_per_family(panda):
+    def lower(tree):
+        return tree.nodes_by_name["joint_limits"].map.lower
+
+    np.testing.assert_allclose(lower(presets.reach(panda)), panda.lower)
+    franka = np.asarray(rt.leaves.lula.FRANKA_JOINT_LIMIT_BUFFERS)
+    np.testing.assert_allclose(lower(presets.reach(panda, family="lula")), panda.lower + franka)
+    np.testing.assert_allclose(
+        lower(presets.reach(panda, family="lula", joint_limit_buffer=0.0)), panda.lower
+    )
+    planar = rt.robots.load("planar3", spheres=False)
+    np.testing.assert_allclose(lower(presets.reach(planar, family="lula")), planar.lower + 0.01)
+
+
+class _StiffDamping(presets.RMPflowFamily):
+    """The RMPflow family with one part changed: a user's family is a subclass with a builder overridden."""
+
+    name = "stiff-damping"
+
+    def damping(self, request):
+        return (presets.Branch("damping", rt.leaves.Damper(w=1.0, eta=5.0)),)
+
+    def posture(self, request):  # the posture leaf on a node of its own
+        node = rt.maps.Affine(np.eye(request.robot.dof), -request.posture)
+        return (presets.Branch("posture", rt.leaves.Quadratic(stiffness=1.0), (("posture", node),)),)
+
+
+def test_a_users_family_by_instance_or_registered_name(panda, monkeypatch):
+    tree = presets.reach(panda, [0.5, 0.0, 0.4], family=_StiffDamping())
+    assert tree.family == "stiff-damping" and tree.max_step == presets.MAX_STEP["rmpflow"]
+    assert tree.leaves_by_name["damping"].w == 1.0
+    assert "posture" in tree.nodes_by_name and isinstance(tree.leaves_by_name["posture"], rt.leaves.Quadratic)
+    plain = presets.reach(panda, [0.5, 0.0, 0.4])
+    assert str(tree.leaves_by_name["target"]) == str(
+        plain.leaves_by_name["target"]
+    )  # the other parts as before
+    assert np.isfinite(tree.resolve(panda.q0, np.zeros(7)).qdd).all()
+    monkeypatch.setitem(presets.FAMILIES, "stiff-damping", _StiffDamping())
+    assert str(presets.reach(panda, [0.5, 0.0, 0.4], family="stiff-damping")) == str(tree)
+
+
+def test_a_family_must_write_every_builder():
+    class Partial(presets.Family):
+        name = "partial"
+
+        def target(self, request):
+            return ()
+
+    with pytest.raises(TypeError, match="abstract"):
+        Partial()
+
+
+def test_params_are_checked_where_they_enter(panda, panda_spheres):
+    with pytest.raises(ParameterError, match=r"params\['target'\].*GoalAttractor.*'gain'"):
+        presets.reach(panda, params={"target": {"gian": 5.0}})
+    with pytest.raises(ParameterError, match=r"lula family's TargetAttractor"):
+        presets.reach(panda, family="lula", params={"target": {"gain": 5.0}})
+    with pytest.raises(ParameterError, match="cutoff"):  # set from the influence, not by params
+        presets.reach(panda_spheres, world=rt.World(), params={"obstacles": {"cutoff": 0.2}})
+    with pytest.raises(ParameterError, match="must be a dict"):
+        presets.reach(panda, params=[("target", {})])
+    with pytest.raises(ParameterError, match=r"params\['posture'\] must be a dict"):
+        presets.reach(panda, params={"posture": 0.3})
+    with pytest.raises(ShapeError, match="joint_limit_buffer"):
+        presets.reach(panda, joint_limit_buffer=[0.01, 0.02])
+    # A part switched off ignores its params, as it always did.
+    assert "posture" not in presets.reach(panda, posture=False, params={"posture": {"x": 1}}).leaves_by_name
+
+
+def test_a_branch_may_not_reuse_a_name(panda):
+    tree = presets.reach(panda)
+    with pytest.raises(ParameterError, match="second leaf named 'damping'"):
+        tree.add_branch(presets.Branch("damping", rt.leaves.Damper()))
+    with pytest.raises(ParameterError, match="second node named 'ee'"):
+        tree.add_branch(presets.Branch("elbow", rt.leaves.Damper(), (("ee", rt.maps.FramePosition(panda)),)))

@@ -12,7 +12,8 @@ import pytest
 
 import rmptree as rt
 from rmptree import record
-from rmptree.record import Recorder, RecorderError
+from rmptree.record import Recorder, RecorderError, geometry
+from rmptree.record import columns as buffers
 
 RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
 
@@ -104,7 +105,7 @@ def test_a_run_that_raises_keeps_what_was_logged(tmp_path):
 
 def test_scalars_beyond_one_batch_are_all_sent(tmp_path):
     path = tmp_path / "many.rrd"
-    n = 2 * record._SCALAR_BATCH + 5
+    n = 2 * buffers.SCALAR_BATCH + 5
     with Recorder(path) as rec:
         for k in range(n):
             rec.set_time(k, 0.001 * k)
@@ -173,7 +174,7 @@ def test_quaternion_of_random_rotations():
     for _ in range(50):
         R, _ = np.linalg.qr(rng.normal(size=(3, 3)))
         R *= np.sign(np.linalg.det(R))
-        x, y, z, w = record._quaternion_xyzw(R)
+        x, y, z, w = geometry.quaternion_xyzw(R)
         back = np.array(
             [
                 [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -259,7 +260,7 @@ def record_arm(path: Path, robot, steps: int = 20, every: int = 3) -> tuple[rt.T
 
 
 def test_robot_recording_has_links_meshes_spheres_and_leaves(tmp_path, monkeypatch):
-    monkeypatch.setattr(record, "_BLOCK_BATCH", 3)  # rows are sent in several batches, mid-run and at close
+    monkeypatch.setattr(buffers, "BLOCK_BATCH", 3)  # rows are sent in several batches, mid-run and at close
     robot = rt.robots.load("planar3")
     path = tmp_path / "arm.rrd"
     tree, traj, rec = record_arm(path, robot)
@@ -294,7 +295,7 @@ def test_link_transforms_and_spheres_are_the_robots_poses(tmp_path, monkeypatch)
     base = np.array([[c, -s, 0.0, 0.3], [s, c, 0.0, -0.2], [0.0, 0.0, 1.0, 0.5], [0.0, 0.0, 0.0, 1.0]])
     robot = rt.robots.load("planar3", base_pose=base)
     path = tmp_path / "poses.rrd"
-    monkeypatch.setattr(record, "_BLOCK_BATCH", 2)
+    monkeypatch.setattr(buffers, "BLOCK_BATCH", 2)
     tree, traj, _ = record_arm(path, robot, steps=9, every=3)
     for link in ("base_link", "link2", "ee"):
         got = columns(path, f"/world/robot/{link}", "Transform3D:translation", "Transform3D:quaternion")
@@ -383,9 +384,9 @@ def test_batched_quaternions_match_the_scalar_ones():
         a = np.asarray(axis) / np.linalg.norm(axis)
         Rs.append(2 * np.outer(a, a) - np.eye(3))
     Rs.append(np.eye(3))
-    batched = record._quaternions_xyzw(np.array(Rs))
+    batched = geometry.quaternions_xyzw(np.array(Rs))
     for R, q in zip(Rs, batched):
-        ref = record._quaternion_xyzw(R)
+        ref = geometry.quaternion_xyzw(R)
         assert np.allclose(q, ref, atol=1e-12) or np.allclose(q, -ref, atol=1e-12)
 
 

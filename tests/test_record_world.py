@@ -248,6 +248,26 @@ def test_every_kind_of_obstacle_has_a_shape(tmp_path):
     assert 0 < alpha < 255  # translucent
 
 
+def test_a_kind_of_the_users_is_drawn_as_its_collision_mesh(tmp_path):
+    import trimesh
+
+    class Slab(Box):  # a kind the recorder does not know, with a mesh for the contact check
+        kind = "slab"
+
+        def collision_mesh(self):
+            return trimesh.creation.box(self.size)
+
+    world = rt.World([Slab([0.5, 0.0, 0.1], [0.2, 0.1, 0.05], name="slab")])
+    path = tmp_path / "slab.rrd"
+    with Recorder(path) as rec:
+        rec.log_world(world)
+    vertices = rows(path, "/world/slab", "Mesh3D:vertex_positions")[0]
+    assert np.allclose(np.ptp(np.array(vertices), axis=0), [0.2, 0.1, 0.05])
+    with pytest.raises(RecorderError, match="slab"), Recorder(tmp_path / "no.rrd") as rec:
+        Slab.collision_mesh = lambda self: None
+        rec.log_world(world)
+
+
 def test_added_removed_moved_and_resized_obstacles(tmp_path):
     world = rt.World(
         [Box([0.5, 0.0, 0.1], [0.2, 0.2, 0.2], name="box"), Sphere([0, 0.5, 0.3], 0.1, name="ball")]

@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 
 import rmptree as rt
+from rmptree._pinocchio import pinocchio
 from rmptree._tiny import TINY_URDF
 from rmptree.errors import LimitError, RobotError, ShapeError, UnknownFrameError
-from rmptree.robot import Robot, _pin
+from rmptree.robot import Robot
 
-pin = _pin()
+pin = pinocchio()
 
 
 def tiny(base_pose=None, **kwargs):
@@ -279,7 +280,9 @@ def test_link_spheres_match_per_sphere_pinocchio_frames():
     q = np.clip(robot.q0 + 0.3 * rng.normal(size=7), robot.lower, robot.upper)
     qd = rng.normal(size=7)
     y, J, a = spheres.evaluate(q, qd)
-    J3, Y = spheres._columns(q, qd)  # the obstacle map's layout: velocities from the per-joint terms
+    J3, Y = spheres.columns(
+        robot.kinematics(q, qd)
+    )  # the obstacle map's layout: velocities from the per-joint terms
     pin.forwardKinematics(model, data, q, qd, np.zeros(7))
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)

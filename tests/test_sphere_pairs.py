@@ -1,4 +1,4 @@
-"""The hot path of ObstacleDistances, ``World._sphere_pairs``: the same pairs, distances, normals, curvature
+"""The hot path of ObstacleDistances, ``SpherePairQuery.query``: the same pairs, distances, normals, curvature
 terms and obstacle velocities as each obstacle's own formulas, for every kind, moving and spinning, after
 in-place changes, and with the coarse pass of large worlds."""
 
@@ -6,7 +6,20 @@ import numpy as np
 import pytest
 import trimesh
 
-from rmptree.world import Box, Capsule, Cylinder, Mesh, Plane, Sphere, World, rounded
+from rmptree.errors import ShapeError
+from rmptree.world import (
+    SKIN,
+    Box,
+    Capsule,
+    Cylinder,
+    Mesh,
+    Plane,
+    Sphere,
+    SpherePairQuery,
+    World,
+    WorldError,
+    rounded,
+)
 
 
 def turn(rng):
@@ -45,15 +58,17 @@ def reference(world, x, r, v, m):
         for i in np.flatnonzero(d < m):
             vo = o.surface_velocity(x[i])[0]
             u = (v[i] - vo)[None]
-            _, _, c = type(o)._pair_terms(x[i][None], o._row(), u)
+            _, _, c = type(o).pair_terms(x[i][None], o.parameters(), u)
             rows.append((i, k, d[i], n[i], float(np.squeeze(c)), float(n[i] @ u[0])))
     rows.sort(key=lambda row: (row[0], row[1]))
     return rows
 
 
-def check(world, x, r, v, m):
+def check(world, x, r, v, m, query=None):
+    """The query's pairs (a new query unless one is given) against the brute-force reference."""
     a = np.cos(7.0 * x) - v  # the centres' accelerations: any smooth field
-    got = world._sphere_pairs(np.stack([x.T, v.T, a.T]), r, m)
+    query = SpherePairQuery(world, r, m) if query is None else query
+    got = query.query(np.stack([x.T, v.T, a.T]))
     want = reference(world, x, r, v, m)
     order = np.lexsort((got.obstacle, got.sphere))
     assert len(order) == len(want)
@@ -63,7 +78,7 @@ def check(world, x, r, v, m):
     np.testing.assert_array_equal(got.sphere[order], i)
     np.testing.assert_array_equal(got.obstacle[order], k)
     np.testing.assert_allclose(got.distance[order], d, atol=1e-12)
-    np.testing.assert_allclose(got.normal[order], n, atol=1e-12)
+    np.testing.assert_allclose(got.normal[:, order].T, n, atol=1e-12)
     np.testing.assert_allclose(got.curvature[order], c, rtol=1e-6, atol=1e-6)  # meshes: a difference
     np.testing.assert_allclose(got.rate[order], rate, atol=1e-12)  # ḋ = nᵀ(v − v_o)
     # d̈ at the centres' accelerations (the obstacles' own left out): nᵀa + uᵀ(∇n)u
@@ -88,25 +103,47 @@ def test_sphere_pairs_equal_each_obstacles_own_formulas(seed, moving):
 @pytest.mark.parametrize("moving", [False, True])
 def test_sphere_pairs_are_right_while_their_candidates_are_kept_and_when_found_again(moving):
     # The candidates are kept while no sphere has moved SKIN from where they were found (a Verlet list).
-    from rmptree.world.world import SKIN
-
     rng = np.random.default_rng(11)
     world = mixed(rng, moving)
     x, r, v = rng.uniform(-0.8, 0.8, (60, 3)), rng.uniform(0.0, 0.1, 60), rng.normal(size=(60, 3))
+    query = SpherePairQuery(world, r, 0.2)
     kept = found = 0
-    for _ in range(40):
-        before = world._candidates
-        check(world, x, r, v, 0.2)
-        kept += world._candidates is before
-        found += world._candidates is not before
+    for step in range(40):
+        before = query.searches
+        check(world, x, r, v, 0.2, query)
+        kept += query.searches == before
+        found += query.searches > before
         x = x + rng.uniform(-1.0, 1.0, x.shape) * 0.3 * SKIN  # a few steps within the skin, then past it
-        if _ % 10 == 9:
-            world.signed_distance(x, max_distance=0.1)  # a query of points between: the next one finds again
+        if step % 10 == 9:
+            world.signed_distance(x, max_distance=0.1)  # a query of points between changes nothing
     assert kept >= 15 and found >= 5
-    world[1].radius = 0.3  # any change: found again
-    before = world._candidates
-    check(world, x, r, v, 0.2)
-    assert world._candidates is not before
+    for change in (
+        lambda: setattr(world[1], "radius", 0.3),
+        lambda: setattr(world[0], "position", world[0].position + 0.01),
+        lambda: world.set_positions([o.position for o in world]),
+        lambda: world.add(Sphere([0.0, 0.0, 0.0], 0.05)),
+        lambda: world.remove(world[-1]),
+    ):  # any change of the world: found again
+        before = query.searches
+        change()
+        check(world, x, r, v, 0.2, query)
+        assert query.searches == before + 1
+        check(world, x, r, v, 0.2, query)
+        assert query.searches == before + 1  # and kept again
+
+
+def test_sphere_pair_query_refuses_bad_input():
+    world = World([Sphere([0.0, 0.0, 0.0], 0.1)])
+    with pytest.raises(WorldError, match="influence"):
+        SpherePairQuery(world, [0.1, 0.2], -1.0)
+    with pytest.raises(WorldError, match="radii"):
+        SpherePairQuery(world, [0.1, np.nan], 0.3)
+    with pytest.raises(ShapeError, match="radii"):
+        SpherePairQuery(world, [[0.1]], 0.3)
+    query = SpherePairQuery(world, [0.1, 0.2], 0.3)
+    with pytest.raises(ShapeError, match=r"\(3, 3, 2\)"):
+        query.query(np.zeros((3, 3, 3)))
+    assert "2 spheres" in repr(query)
 
 
 def test_sphere_pairs_follow_changes_in_place_and_set_positions():
@@ -149,12 +186,15 @@ def test_rounded_boxes_are_spheres_boxes_and_capsules():
     ]
     x, v = 0.4 * rng.normal(size=(2000, 3)), rng.normal(size=(2000, 3))
     for shape in shapes:
-        packed = np.tile(rounded.row(shape._p, shape._R, *shape._rounded())[:, None], (1, len(x)))
+        state = shape.snapshot()
+        packed = np.tile(
+            rounded.row(state.position, state.rotation, *shape.rounded_box())[:, None], (1, len(x))
+        )
         a = rng.normal(size=(2000, 3))
         block = rounded.terms(np.stack([x.T, v.T, a.T]), packed)
         d, n, c, rate = block[0], block[1:4].T, block[4], block[5]
         d_ref, n_ref = shape.signed_distance(x)
-        c_ref = type(shape)._curvature(x, shape._row(), v)
+        c_ref = type(shape).curvature(x, shape.parameters(), v)
         np.testing.assert_allclose(d, d_ref, atol=1e-13, err_msg=type(shape).__name__)
         np.testing.assert_allclose(n, n_ref, atol=1e-12, err_msg=type(shape).__name__)
         np.testing.assert_allclose(c, c_ref, rtol=1e-9, atol=1e-9, err_msg=type(shape).__name__)

@@ -150,11 +150,10 @@ def test_fusion_groups_a_formation():
     from rmptree.bench import formation
 
     tree, q, qd = formation()
-    plan = tree._compiled()
+    plan = tree.plan()
     assert sorted(g.k for _, g in plan.groups) == [10, 45]
     plain, _, _ = formation()
     plain.fuse = False
-    plain._changed()
     np.testing.assert_allclose(tree.resolve(q, qd).qdd, plain.resolve(q, qd).qdd, rtol=1e-9)
 
 
@@ -267,7 +266,7 @@ def test_singular_root_metric_falls_back_and_says_so():
 
 def test_the_conditioning_certificate_of_a_diagonal_root_floor_is_sound():
     # λ ≤ λ_min(M) gives rcond₁(M) ≥ λ/(√n·n·max diag M): the solve then skips LAPACK's estimate.
-    from rmptree.tree import _solve_metric
+    from rmptree.solve import solve_metric
 
     rng = np.random.default_rng(4)
     certified = 0
@@ -280,8 +279,8 @@ def test_the_conditioning_certificate_of_a_diagonal_root_floor_is_sound():
         assert bound <= 1.0 / (np.linalg.norm(M, 1) * np.linalg.norm(np.linalg.inv(M), 1)) * (1 + 1e-9)
         certified += bound > 1e-10
         f = rng.normal(size=n)
-        x, singular, method = _solve_metric(M, f, 1e-10, 0.0, floor=d.min())
-        x0, singular0, method0 = _solve_metric(M, f, 1e-10, 0.0)  # LAPACK's estimate only
+        x, singular, method = solve_metric(M, f, 1e-10, 0.0, floor=d.min())
+        x0, singular0, method0 = solve_metric(M, f, 1e-10, 0.0)  # LAPACK's estimate only
         if bound > 1e-10:
             assert method == method0 == "cholesky" and np.array_equal(x, x0)
     assert 20 < certified < 280  # both ways taken
@@ -289,7 +288,7 @@ def test_the_conditioning_certificate_of_a_diagonal_root_floor_is_sound():
     robot = rt.robots.load("panda")
     tree = rt.presets.reach(robot, [0.5, 0.3, 0.4])
     res = tree.resolve(robot.q0, np.zeros(robot.dof))
-    assert res.method == "cholesky" and res._record.floor == pytest.approx(0.15)
+    assert res.method == "cholesky" and res.evaluation.floor == pytest.approx(0.15)
 
 
 def test_natural_gradient_is_the_metric_weighted_step():
@@ -431,7 +430,6 @@ def test_moving_a_goal_or_obstacle_between_steps_is_seen_by_fused_groups():
     tree, q, qd = formation()
     plain, _, _ = formation()
     plain.fuse = False
-    plain._changed()
     tree.resolve(q, qd)  # builds the fused plan and its stacked parameters
     for t in (tree, plain):
         t.root.children[0].children[0].map.b = [1.0, -2.0]  # robot0's goal

@@ -564,6 +564,94 @@ def test_one_obstacle_in_two_worlds():
     assert w2.signed_distance([[1.0, 0, 0]]).distance[0, 1] == pytest.approx(0.1)
 
 
+def test_set_positions_tells_the_other_worlds_of_a_shared_obstacle():
+    ball = Sphere([0, 0, 0], 0.1)
+    w1, w2 = World([ball]), World([Box([3, 0, 0], [1, 1, 1]), ball])
+    x = [[1.0, 0, 0]]
+    w1.signed_distance(x), w2.signed_distance(x)
+    before = w1.version, w2.version
+    w1.set_positions([[0.5, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    assert w1.version > before[0] and w2.version > before[1]
+    assert ball.listeners == (w1, w2)
+    assert w2.signed_distance(x).distance[0, 1] == pytest.approx(0.4)
+    np.testing.assert_array_equal(w2.signed_distance(x).velocity[0, 1], [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(ball.velocity, [0.0, 1.0, 0.0])
+
+
+def test_version_moves_on_every_change_and_only_then():
+    ball, box = (
+        Sphere([0, 0, 0], 0.1),
+        Box([1, 0, 0], [0.2, 0.2, 0.2], trajectory=lambda t: ([1, t, 0], [0, 1, 0])),
+    )
+    world = World([ball])
+    changes = [
+        lambda: world.add(box),
+        lambda: setattr(ball, "radius", 0.2),
+        lambda: setattr(ball, "velocity", [1.0, 0.0, 0.0]),
+        lambda: setattr(box, "rotation", Rotation.from_euler("z", 0.3).as_matrix()),
+        lambda: world.update(0.5),
+        lambda: world.set_positions([[0, 0, 0], [1, 0, 0]]),
+        lambda: world.remove(ball),
+    ]
+    for change in changes:
+        version = world.version
+        change()
+        assert world.version > version
+    version = world.version
+    world.signed_distance([[0.0, 0.0, 0.0]]), world.signed_distance([[0.0, 0.0, 0.0]], 0.5), len(world)
+    ball.radius = 0.3  # no longer in this world
+    assert world.version == version
+
+
+def test_a_snapshot_is_read_only_and_the_same_until_a_change():
+    box = Box(
+        [0.1, 0.2, 0.3], [0.2, 0.4, 0.6], rotation=Rotation.from_euler("x", 0.2).as_matrix(), name="crate"
+    )
+    snap = box.snapshot()
+    assert snap.kind == "box" and snap.name == "crate"
+    np.testing.assert_array_equal(snap.position, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(snap.pose, box.pose)
+    np.testing.assert_array_equal(snap.shape["size"], [0.2, 0.4, 0.6])
+    for value in (snap.position, snap.rotation, snap.velocity, snap.angular_velocity, snap.shape["size"]):
+        with pytest.raises(ValueError):
+            value[0] = 1.0
+    with pytest.raises(TypeError):
+        snap.shape["size"] = None
+    assert box.snapshot() is snap
+    box.velocity = [1.0, 0.0, 0.0]  # a new snapshot, the same shape; the old one as it was
+    assert box.snapshot() is not snap and box.snapshot().shape is snap.shape
+    assert not snap.velocity.any() and snap.position is box.snapshot().position
+    box.size = [0.3, 0.3, 0.3]  # a new shape
+    assert box.snapshot().shape is not snap.shape
+    np.testing.assert_array_equal(snap.shape["size"], [0.2, 0.4, 0.6])
+    box.position = [0.0, 0.0, 0.0]
+    np.testing.assert_array_equal(snap.position, [0.1, 0.2, 0.3])
+    shapes = {
+        "sphere": (Sphere([0, 0, 0], 0.1), {"radius": 0.1}),
+        "capsule": (Capsule([0, 0, 0], [0, 0, 0.4], 0.1), {"length": 0.4, "radius": 0.1}),
+        "cylinder": (Cylinder([0, 0, 0], 0.1, 0.3), {"radius": 0.1, "height": 0.3}),
+        "plane": (Plane([0, 0, 0], [0, 0, 1]), {}),
+    }
+    for kind, (obstacle, shape) in shapes.items():
+        assert obstacle.snapshot().kind == kind and dict(obstacle.snapshot().shape) == pytest.approx(shape)
+
+
+def test_an_obstacle_kind_must_write_the_abstract_members():
+    from rmptree.world import Obstacle
+
+    class Half(Obstacle):  # no distance(), no describe()
+        kind = "half"
+        bounding_radius = 1.0
+
+        def parameters(self):
+            return {"position": self.position}
+
+    with pytest.raises(TypeError, match="distance"):
+        Half([0.0, 0.0, 0.0])
+    with pytest.raises(TypeError):
+        Obstacle([0.0, 0.0, 0.0])
+
+
 def test_trajectory_of_positions():
     ball = Sphere([0, 0, 0], 0.1, trajectory=lambda t: ([t, 0, 0], [1, 0, 0]))
     world = World([ball, Box([5, 0, 0], [1, 1, 1])])

@@ -38,14 +38,14 @@ EE_SPEED = 0.67  # m/s: the first-order methods' end-effector speed limit (rmpfl
 GOAL_RATE = 10.0  # 1/s: k of the two baselines, ψ = ½k‖p − p_goal‖² (the error shrinks as e^{−kt} with pinv)
 
 
-class _Frame:
+class FrameKinematics:
     """A robot frame's position and position Jacobian, on pinocchio data of its own (so the robot's shared
     kinematic state is left alone)."""
 
     def __init__(self, robot, frame: str | None = None):
-        from ..robot import _pin
+        from .._pinocchio import pinocchio
 
-        self.robot, self._pin = robot, _pin()
+        self.robot, self._pin = robot, pinocchio()
         self.frame = robot.frame_id(frame or robot.ee_frame)
         self._data = robot.model.createData()
 
@@ -75,7 +75,7 @@ class VelocityPolicy:
 
     def __init__(self, robot, target, ee_speed: float = EE_SPEED):
         self.robot = robot
-        self.ee = _Frame(robot)
+        self.ee = FrameKinematics(robot)
         self.vmax = np.where(
             np.isfinite(robot.velocity_limit) & (robot.velocity_limit > 0), robot.velocity_limit, 2.0
         )

@@ -160,7 +160,7 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
     """Run ``method`` on ``sc``; an error inside the method becomes a record with ``error`` set (and the rows
     computed so far are lost). ``on_step(k, t, q, qd, result)`` sees every step (result None for first order);
     ``recorder`` a :class:`~rmptree.record.Recorder` to draw the run into."""
-    from .methods import _Frame
+    from .methods import FrameKinematics
 
     start, cpu = time.perf_counter(), time.process_time()
     bot = robot(sc.robot)
@@ -170,7 +170,7 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
     try:
         policy = method.factory(bot, np.array(target), world)
         checker = _checker(bot, world)
-        task = _Task(sc, policy, _Frame(bot))
+        task = _Task(sc, policy, FrameKinematics(bot))
         step = on_step
         if recorder is not None:
             step = _recording(recorder, world, policy, bot, task, checker, on_step)

@@ -18,17 +18,17 @@ from ..spheres import SphereSet
 from ._yaml import (
     Ignored,
     IsaacConfigWarning,
-    _float,
-    _floats,
-    _kind,
-    _list,
-    _mapping,
-    _name,
-    _number,
-    _numbers,
-    _read,
-    _warn_unknown,
-    _yaml_name,
+    as_list,
+    as_mapping,
+    as_name,
+    as_number,
+    as_numbers,
+    describe,
+    read_document,
+    warn_unknown,
+    yaml_float,
+    yaml_floats,
+    yaml_name,
 )
 
 # Robot description keys read but not used.
@@ -160,21 +160,21 @@ def _spheres(value, label: str) -> tuple[list[str], list, list]:
         entries = [(name, spheres, f"collision_spheres.{name}") for name, spheres in value.items()]
     else:
         entries = []
-        for i, item in enumerate(_list(value, "collision_spheres", label)):
+        for i, item in enumerate(as_list(value, "collision_spheres", label)):
             if not isinstance(item, dict) or len(item) != 1:
                 raise ConfigError(
-                    f"{label}: 'collision_spheres[{i}]' must be one 'link: [spheres]' entry, got {_kind(item)}"
+                    f"{label}: 'collision_spheres[{i}]' must be one 'link: [spheres]' entry, got {describe(item)}"
                 )
             name, spheres = next(iter(item.items()))
             entries.append((name, spheres, f"collision_spheres[{i}].{name}"))
     links, centers, radii = [], [], []
     for name, spheres, key in entries:
-        _name(name, f"{key} (a link name)", label)
+        as_name(name, f"{key} (a link name)", label)
         if spheres is None:
             continue
-        for k, sphere in enumerate(_list(spheres, key, label)):
+        for k, sphere in enumerate(as_list(spheres, key, label)):
             skey = f"{key}[{k}]"
-            sphere = _mapping(sphere, skey, label)
+            sphere = as_mapping(sphere, skey, label)
             for need in ("center", "radius"):
                 if need not in sphere:
                     raise ConfigError(f"{label}: '{skey}' has no '{need}'")
@@ -183,10 +183,10 @@ def _spheres(value, label: str) -> tuple[list[str], list, list]:
                 raise ConfigError(
                     f"{label}: '{skey}' has unknown key(s) {unknown}; a sphere has center, radius"
                 )
-            c = _numbers(sphere["center"], f"{skey}.center", label)
+            c = as_numbers(sphere["center"], f"{skey}.center", label)
             if c.shape != (3,):
                 raise ConfigError(f"{label}: '{skey}.center' must be [x, y, z], got {len(c)} values")
-            r = _number(sphere["radius"], f"{skey}.radius", label)
+            r = as_number(sphere["radius"], f"{skey}.radius", label)
             if r <= 0:
                 raise ConfigError(f"{label}: '{skey}.radius' must be > 0 (m), got {r}")
             links.append(name)
@@ -197,17 +197,17 @@ def _spheres(value, label: str) -> tuple[list[str], list, list]:
 
 def _fixed_rules(value, label: str, ignored: list[Ignored]) -> dict[str, float]:
     fixed = {}
-    for i, rule in enumerate(_list(value, "cspace_to_urdf_rules", label)):
+    for i, rule in enumerate(as_list(value, "cspace_to_urdf_rules", label)):
         key = f"cspace_to_urdf_rules[{i}]"
-        rule = _mapping(rule, key, label)
-        name = _name(rule.get("name"), f"{key}.name", label)
+        rule = as_mapping(rule, key, label)
+        name = as_name(rule.get("name"), f"{key}.name", label)
         kind = rule.get("rule", "fixed")
         if kind != "fixed":
             ignored.append(Ignored(f"{key} ({name})", f"unknown rule {kind!r}: only 'fixed' is read"))
             continue
         if "value" not in rule:
             raise ConfigError(f"{label}: '{key}' ({name}) is a fixed rule without a 'value'")
-        fixed[name] = _number(rule["value"], f"{key}.value", label)
+        fixed[name] = as_number(rule["value"], f"{key}.value", label)
     return fixed
 
 
@@ -229,21 +229,21 @@ def load_robot_description(path_or_text, robot: Robot | None = None) -> RobotDes
     ``acceleration_limits`` and ``jerk_limits`` are read when present (per-joint lists must have one value per
     c-space joint). With ``robot``, the description is checked against it (:meth:`RobotDescription.for_robot`).
     A malformed file raises :class:`~rmptree.errors.ConfigError` naming the file and the key."""
-    doc, label = _read(path_or_text, "robot description")
+    doc, label = read_document(path_or_text, "robot description")
     ignored: list[Ignored] = []
     if "cspace" not in doc:
         raise ConfigError(f"{label}: missing key 'cspace' (the list of c-space joint names, in order)")
-    names = _list(doc["cspace"], "cspace", label)
+    names = as_list(doc["cspace"], "cspace", label)
     if not names:
         raise ConfigError(f"{label}: 'cspace' is empty")
-    cspace = tuple(_name(n, f"cspace[{i}]", label) for i, n in enumerate(names))
+    cspace = tuple(as_name(n, f"cspace[{i}]", label) for i, n in enumerate(names))
     dupes = sorted({n for n in cspace if cspace.count(n) > 1})
     if dupes:
         raise ConfigError(f"{label}: 'cspace' lists {', '.join(dupes)} more than once")
     n = len(cspace)
 
     def per_joint(key):
-        return _numbers(doc[key], key, label, n) if doc.get(key) is not None else None
+        return as_numbers(doc[key], key, label, n) if doc.get(key) is not None else None
 
     default_q = per_joint("default_q")
     acc, jerk = per_joint("acceleration_limits"), per_joint("jerk_limits")
@@ -251,7 +251,7 @@ def load_robot_description(path_or_text, robot: Robot | None = None) -> RobotDes
         if arr is not None and np.any(arr <= 0):
             raise ConfigError(f"{label}: '{key}' must all be > 0, got {arr.tolist()}")
     root = doc.get("root_link")
-    root = _name(root, "root_link", label) if root is not None else None
+    root = as_name(root, "root_link", label) if root is not None else None
     fixed = (
         _fixed_rules(doc["cspace_to_urdf_rules"], label, ignored) if doc.get("cspace_to_urdf_rules") else {}
     )
@@ -277,7 +277,7 @@ def load_robot_description(path_or_text, robot: Robot | None = None) -> RobotDes
             continue
         reason = UNUSED_DESCRIPTION_KEYS.get(str(key), "unknown key: skipped")
         ignored.append(Ignored(str(key), reason))
-    _warn_unknown(ignored, label)
+    warn_unknown(ignored, label)
     desc = RobotDescription(cspace, default_q, spheres, fixed, root, acc, jerk, tuple(ignored), label)
     return desc.for_robot(robot) if robot is not None else desc
 
@@ -318,7 +318,7 @@ def robot_description_from(
     written when given. Returns the text; with ``path``, also writes it there."""
     if not isinstance(robot, Robot):
         raise ParameterError(f"robot_description_from needs an rmptree Robot, got {type(robot).__name__}")
-    from .. import __version__
+    from .._version import __version__
 
     spheres = robot.spheres if spheres is None else spheres
     lines = [
@@ -326,23 +326,23 @@ def robot_description_from(
         "# Sphere centres are in each link's URDF frame (m); radii in m; joint values in rad (m if prismatic).",
         "api_version: 1.0",
         "cspace:",
-        *(f"  - {_yaml_name(j)}" for j in robot.joint_names),
+        *(f"  - {yaml_name(j)}" for j in robot.joint_names),
     ]
     pin_frames = robot.model.frames
     roots = [f.name for f in pin_frames if str(f.type).endswith("BODY") and int(f.parentJoint) == 0]
     if roots:
-        lines.append(f"root_link: {_yaml_name(roots[0])}")
-    lines.append(f"default_q: {_floats(robot.q0)}")
+        lines.append(f"root_link: {yaml_name(roots[0])}")
+    lines.append(f"default_q: {yaml_floats(robot.q0)}")
     for key, values in (("acceleration_limits", acceleration_limits), ("jerk_limits", jerk_limits)):
         if values is not None:
             from .._validate import vector
 
-            lines.append(f"{key}: {_floats(vector(values, key, robot.dof))}")
+            lines.append(f"{key}: {yaml_floats(vector(values, key, robot.dof))}")
     locked = _locked_joints(robot)
     if locked:
         lines.append("cspace_to_urdf_rules:")
         lines += [
-            f"  - {{name: {_yaml_name(j)}, rule: fixed, value: {_float(v)}}}" for j, v in locked.items()
+            f"  - {{name: {yaml_name(j)}, rule: fixed, value: {yaml_float(v)}}}" for j, v in locked.items()
         ]
     else:
         lines.append("cspace_to_urdf_rules: []")
@@ -351,10 +351,10 @@ def robot_description_from(
         lines.append("collision_spheres:")
         for link in spheres.link_names():
             centers, radii = spheres.for_link(link)
-            lines.append(f"  - {_yaml_name(link)}:")
+            lines.append(f"  - {yaml_name(link)}:")
             for c, r in zip(centers, radii):
-                lines.append(f"    - center: {_floats(c)}")
-                lines.append(f"      radius: {_float(r)}")
+                lines.append(f"    - center: {yaml_floats(c)}")
+                lines.append(f"      radius: {yaml_float(r)}")
     text = "\n".join(lines) + "\n"
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -377,11 +377,11 @@ def robot_from_isaac(
     clipped into its limits, with an :class:`IsaacConfigWarning`), ``q0`` is ``default_q`` and the
     description's spheres are attached. ``ee_frame`` defaults to the model's last frame, as in
     ``Robot.from_urdf``."""
-    from ..robot import _pin
+    from .._pinocchio import pinocchio
     from ..robots import share_dirs
 
     desc = description if isinstance(description, RobotDescription) else load_robot_description(description)
-    pin = _pin()
+    pin = pinocchio()
     path = Path(urdf_path)
     if not path.is_file():
         raise RobotError(f"URDF file not found: {path}")

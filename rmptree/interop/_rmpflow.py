@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError, ParameterError, ShapeError
-from ._yaml import Ignored, _list, _mapping, _number, _numbers, _read, _warn_unknown
+from ._yaml import Ignored, as_list, as_mapping, as_number, as_numbers, read_document, warn_unknown
 
 # --- the mapping: RMPflow YAML key -> rmptree argument --------------------------------------------------
 
@@ -182,15 +182,15 @@ def _check_leaf(section: str, cls_name: str, kwargs: dict, keys: dict[str, str],
 
 
 def _body_list(value, key: str, label: str) -> tuple[dict, ...]:
-    items = _list(value, key, label) if value is not None else []
+    items = as_list(value, key, label) if value is not None else []
     out = []
     for i, item in enumerate(items):
-        item = _mapping(item, f"{key}[{i}]", label)
+        item = as_mapping(item, f"{key}[{i}]", label)
         if "radius" in item:
-            _number(item["radius"], f"{key}[{i}].radius", label)
+            as_number(item["radius"], f"{key}[{i}].radius", label)
         for point in ("pt1", "pt2"):
             if point in item:
-                c = _numbers(item[point], f"{key}[{i}].{point}", label)
+                c = as_numbers(item[point], f"{key}[{i}].{point}", label)
                 if c.shape != (3,):
                     raise ConfigError(f"{label}: '{key}[{i}].{point}' must be [x, y, z]")
         out.append(copy.deepcopy(item))
@@ -204,7 +204,7 @@ def load_rmpflow_config(path_or_text) -> RmpflowConfig:
     Each value is checked where it is read (a number, finite, in the leaf's range), so a bad value raises
     :class:`~rmptree.errors.ConfigError` naming the file and its key. Unused and unknown keys are listed on
     ``ignored`` (unknown ones with an :class:`IsaacConfigWarning`)."""
-    doc, label = _read(path_or_text, "RMPflow config")
+    doc, label = read_document(path_or_text, "RMPflow config")
     ignored: list[Ignored] = []
     defaulted: list[str] = []
     params: dict[str, dict] = {}
@@ -212,19 +212,19 @@ def load_rmpflow_config(path_or_text) -> RmpflowConfig:
     if doc.get("joint_limit_buffers") is not None:
         value = doc["joint_limit_buffers"]
         if isinstance(value, list):
-            buffers = _numbers(value, "joint_limit_buffers", label)
+            buffers = as_numbers(value, "joint_limit_buffers", label)
         else:
-            buffers = np.array([_number(value, "joint_limit_buffers", label)])
+            buffers = np.array([as_number(value, "joint_limit_buffers", label)])
         if np.any(buffers < 0):
             raise ConfigError(f"{label}: 'joint_limit_buffers' must be >= 0 (rad), got {buffers.tolist()}")
-    rmp = _mapping(doc.get("rmp_params", {}) or {}, "rmp_params", label)
+    rmp = as_mapping(doc.get("rmp_params", {}) or {}, "rmp_params", label)
     for section, body in rmp.items():
         key = f"rmp_params.{section}"
         if section not in RMP_SECTIONS:
             ignored.append(Ignored(key, UNUSED_KEYS.get(key, "unknown section: skipped")))
             continue
         part, cls_name, keys = RMP_SECTIONS[section]
-        body = _mapping(body if body is not None else {}, key, label)
+        body = as_mapping(body if body is not None else {}, key, label)
         kwargs = {}
         for name, value in body.items():
             sub = f"{key}.{name}"
@@ -232,9 +232,9 @@ def load_rmpflow_config(path_or_text) -> RmpflowConfig:
                 ignored.append(Ignored(sub, UNUSED_KEYS.get(sub, "unknown key: skipped")))
                 continue
             if isinstance(value, list) and section == "joint_velocity_cap_rmp":  # per joint
-                kwargs[keys[name]] = _numbers(value, sub, label)
+                kwargs[keys[name]] = as_numbers(value, sub, label)
             else:
-                kwargs[keys[name]] = _number(value, sub, label)
+                kwargs[keys[name]] = as_number(value, sub, label)
         _check_leaf(section, cls_name, kwargs, keys, label)
         params[part] = kwargs
         defaulted += [f"{key}.{name}" for name in keys if name not in body]
@@ -246,11 +246,11 @@ def load_rmpflow_config(path_or_text) -> RmpflowConfig:
     ]
     max_acc = None
     if doc.get("canonical_resolve") is not None:
-        resolve = _mapping(doc["canonical_resolve"], "canonical_resolve", label)
+        resolve = as_mapping(doc["canonical_resolve"], "canonical_resolve", label)
         for name, value in resolve.items():
             sub = f"canonical_resolve.{name}"
             if name == "max_acceleration_norm":
-                max_acc = _number(value, sub, label)
+                max_acc = as_number(value, sub, label)
                 if max_acc <= 0:
                     raise ConfigError(f"{label}: '{sub}' must be > 0 (rad/s²), got {max_acc}")
             else:
@@ -262,7 +262,7 @@ def load_rmpflow_config(path_or_text) -> RmpflowConfig:
         if key in ("joint_limit_buffers", "rmp_params", "canonical_resolve"):
             continue
         ignored.append(Ignored(str(key), UNUSED_KEYS.get(str(key), "unknown key: skipped")))
-    _warn_unknown(ignored, label)
+    warn_unknown(ignored, label)
     return RmpflowConfig(
         params, buffers, max_acc, tuple(ignored), tuple(defaulted), cylinders, controllers, label
     )

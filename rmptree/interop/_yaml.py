@@ -30,7 +30,7 @@ class Ignored(NamedTuple):
 # --- reading YAML ---------------------------------------------------------------------------------------
 
 
-def _read(source, what: str) -> tuple[dict, str]:
+def read_document(source, what: str) -> tuple[dict, str]:
     """(the file's top-level mapping, a label naming the file for messages) from a path, YAML text or a dict."""
     if isinstance(source, dict):
         return source, f"<{what}>"
@@ -70,12 +70,12 @@ def _read(source, what: str) -> tuple[dict, str]:
     if not isinstance(doc, dict):
         hint = " (nor is it a file that exists)" if path is None and isinstance(doc, str) else ""
         raise ConfigError(
-            f"{label}: expected a mapping of keys at the top of the {what}, got {_kind(doc)}{hint}"
+            f"{label}: expected a mapping of keys at the top of the {what}, got {describe(doc)}{hint}"
         )
     return doc, label
 
 
-def _kind(value) -> str:
+def describe(value) -> str:
     if isinstance(value, dict):
         return "a mapping"
     if isinstance(value, list):
@@ -85,19 +85,19 @@ def _kind(value) -> str:
     return f"{type(value).__name__} {value!r}"
 
 
-def _mapping(value, key: str, label: str) -> dict:
+def as_mapping(value, key: str, label: str) -> dict:
     if not isinstance(value, dict):
-        raise ConfigError(f"{label}: '{key}' must be a mapping of keys, got {_kind(value)}")
+        raise ConfigError(f"{label}: '{key}' must be a mapping of keys, got {describe(value)}")
     return value
 
 
-def _list(value, key: str, label: str) -> list:
+def as_list(value, key: str, label: str) -> list:
     if not isinstance(value, list):
-        raise ConfigError(f"{label}: '{key}' must be a list, got {_kind(value)}")
+        raise ConfigError(f"{label}: '{key}' must be a list, got {describe(value)}")
     return value
 
 
-def _number(value, key: str, label: str) -> float:
+def as_number(value, key: str, label: str) -> float:
     """A finite number; a string that spells one is read as it (Isaac's parser reads ``1e-3`` as a number)."""
     v = None
     if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -108,15 +108,15 @@ def _number(value, key: str, label: str) -> float:
         except ValueError:
             v = None
     if v is None:
-        raise ConfigError(f"{label}: '{key}' must be a number, got {_kind(value)}")
+        raise ConfigError(f"{label}: '{key}' must be a number, got {describe(value)}")
     if not math.isfinite(v):
         raise ConfigError(f"{label}: '{key}' must be finite, got {value!r}")
     return v
 
 
-def _numbers(value, key: str, label: str, length: int | None = None) -> np.ndarray:
-    items = _list(value, key, label)
-    out = np.array([_number(v, f"{key}[{i}]", label) for i, v in enumerate(items)], dtype=float)
+def as_numbers(value, key: str, label: str, length: int | None = None) -> np.ndarray:
+    items = as_list(value, key, label)
+    out = np.array([as_number(v, f"{key}[{i}]", label) for i, v in enumerate(items)], dtype=float)
     if length is not None and out.shape[0] != length:
         raise ConfigError(
             f"{label}: '{key}' must have {length} values (one per c-space joint), got {len(items)}"
@@ -124,13 +124,13 @@ def _numbers(value, key: str, label: str, length: int | None = None) -> np.ndarr
     return out
 
 
-def _name(value, key: str, label: str) -> str:
+def as_name(value, key: str, label: str) -> str:
     if not isinstance(value, str) or not value.strip():
-        raise ConfigError(f"{label}: '{key}' must be a name (a non-empty string), got {_kind(value)}")
+        raise ConfigError(f"{label}: '{key}' must be a name (a non-empty string), got {describe(value)}")
     return value
 
 
-def _warn_unknown(ignored: list[Ignored], label: str) -> None:
+def warn_unknown(ignored: list[Ignored], label: str) -> None:
     unknown = [i.key for i in ignored if i.reason.startswith("unknown")]
     if unknown:
         warnings.warn(
@@ -143,7 +143,7 @@ def _warn_unknown(ignored: list[Ignored], label: str) -> None:
 # --- writing YAML ---------------------------------------------------------------------------------------
 
 
-def _float(v: float) -> str:
+def yaml_float(v: float) -> str:
     """A float as YAML that PyYAML and Isaac's parser both read back exactly (``1e-05`` → ``1.0e-05``)."""
     s = repr(float(v) + 0.0)
     if "e" in s and "." not in s.split("e")[0]:
@@ -152,15 +152,15 @@ def _float(v: float) -> str:
     return s
 
 
-def _floats(values) -> str:
-    return "[" + ", ".join(_float(v) for v in values) + "]"
+def yaml_floats(values) -> str:
+    return "[" + ", ".join(yaml_float(v) for v in values) + "]"
 
 
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
 _YAML_WORDS = {"true", "false", "yes", "no", "on", "off", "null", "y", "n"}
 
 
-def _yaml_name(name: str) -> str:
+def yaml_name(name: str) -> str:
     """A name as a YAML scalar: plain when that reads back as the same string, else double-quoted."""
     name = str(name)
     if _PLAIN.fullmatch(name) and name.lower() not in _YAML_WORDS:

@@ -18,8 +18,6 @@ from .._validate import floats, positive, vector
 from ..errors import ParameterError, ShapeError
 from .base import Leaf, silent
 
-# Up to this many gaps the joint-limit formulas run in Python floats.
-_SMALL = 32
 _ANY = np.logical_or.reduce  # ndarray.any() goes through a Python wrapper first
 
 
@@ -61,7 +59,7 @@ class PostureTarget(Leaf):
     def target(self, value) -> None:
         self._target = vector(value, "PostureTarget.target", self.dim)
 
-    def _params(self):
+    def params(self):
         return dict(weight=self.weight, gain=self.gain, damping=self.damping, threshold=self.threshold)
 
     def _scale(self, delta: np.ndarray) -> float:
@@ -129,7 +127,7 @@ class JointLimitAvoidance(Leaf):
         self.soften = positive(soften, "JointLimitAvoidance.soften")
         self.name = name
 
-    def _params(self):
+    def params(self):
         ell = self.length_scale
         return dict(
             length_scale=ell if isinstance(ell, float) else [round(float(v), 4) for v in ell],
@@ -140,65 +138,76 @@ class JointLimitAvoidance(Leaf):
             soften=self.soften,
         )
 
-    def _weights(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(w, ∂w/∂x, s + δ) elementwise; below x = 0, w continues along its tangent at 0."""
-        ell = self.length_scale
-        sd = np.maximum(x, 0.0) * (1.0 / ell) + self.soften
-        sd2 = sd * sd
-        w = self.weight / (sd2 * sd2)
-        dw = (-4.0 / ell) * w / sd
-        if x.min() < 0.0:  # dw is the slope at 0 there
-            w = np.where(x < 0.0, w + dw * x, w)
-        return w, dw, sd
+    def __setattr__(self, name, value):
+        object.__setattr__(self, name, value)
+        if not name.startswith("_"):  # a parameter changed: the constants follow
+            object.__setattr__(self, "_consts", None)
+
+    def _constants(self) -> tuple:
+        """0, 1/ℓ, δ, μ, −4/ℓ, 2/ℓ, ε, 2·¼κℓ²ε (twice the Φ scale): 0-d arrays (or one per gap), kept between
+        calls (numpy converts a Python scalar operand on every call, ~0.15 µs)."""
+        if self._consts is None:
+            inv = 1.0 / np.asarray(self.length_scale, dtype=float)
+            values = (
+                0.0,
+                inv,
+                self.soften,
+                self.weight,
+                -4.0 * inv,
+                2.0 * inv,
+                self.epsilon,
+                2.0 * self._phi_scale(),
+            )
+            object.__setattr__(self, "_consts", tuple(np.array(v) for v in values))
+        return self._consts
+
+    def _weights(self, x: np.ndarray, slope_scale: int = 4) -> tuple[np.ndarray, np.ndarray]:
+        """(w, c·∂w/∂x) elementwise, c = 1 (``slope_scale`` 4) or −½ (2): with s + δ = x⁺/ℓ + δ,
+        w = μ/(s + δ)⁴ and ∂w/∂x = −4w/(ℓ(s + δ)); below x = 0, w continues along its tangent at 0. Few numpy
+        calls, in place: on an arm's ~14 gaps their count, not the arithmetic, is the cost."""
+        c = self._constants()
+        sd = np.maximum(x, c[0])
+        sd *= c[1]
+        sd += c[2]  # s + δ
+        w = sd * sd
+        w *= w
+        np.divide(c[3], w, out=w)  # μ/(s + δ)⁴
+        dw = w / sd
+        dw *= c[4] if slope_scale == 4 else c[5]
+        if x.size and np.minimum.reduce(x) < 0.0:  # the slope at 0 continues w there
+            w = np.where(x < 0.0, w + dw * (x * (1.0 if slope_scale == 4 else -2.0)), w)
+        return w, dw
 
     def _phi_scale(self):
         """¼κℓ²ε: Φ = this·w (a float or one per gap)."""
         return (0.25 * self.gain * self.epsilon) * self.length_scale * self.length_scale
 
     def evaluate(self, x, xd):
-        if x.shape[0] <= _SMALL and not self.damping:
-            return self._evaluate_floats(x, xd)
-        w, dw, _ = self._weights(x)
-        eps = self.epsilon
-        approach = np.minimum(xd, 0.0)
-        a2 = approach * approach
-        u = eps + a2
-        m = w * (u + a2)  # = w·(ε + 2·min(0, ẋ)²)
-        # f = −∇Φ − ξ − Bẋ with ∇Φ = ¼κℓ²ε·w', ξ = ½ẋ²u·w', Bẋ = η·w·u·ẋ.
-        f = -(self._phi_scale() + 0.5 * xd * xd * u) * dw
+        w, half_slope = self._weights(x, 2)  # w and −½∂w/∂x
+        c = self._consts
+        a2 = np.minimum(xd, c[0])
+        a2 *= a2  # min(0, ẋ)²
+        u = a2 + c[6]
+        m = u + a2
+        m *= w  # w·(ε + 2·min(0, ẋ)²)
+        # f = −∇Φ − ξ − Bẋ = −(¼κℓ²ε + ½ẋ²u)·∂w/∂x − η·w·u·ẋ, with ∇Φ = ¼κℓ²ε·∂w/∂x and ξ = ½ẋ²u·∂w/∂x.
+        f = xd * xd
+        f *= u
+        f += c[7]
+        f *= half_slope
         if self.damping:
-            f = f - self.damping * w * u * xd
+            f -= self.damping * w * u * xd
         return m, f  # the diagonal
 
-    def _evaluate_floats(self, x, xd):
-        """The same formulas in Python floats: 2x faster than numpy on the ~14 gaps of an arm."""
-        mu, d, eps = self.weight, self.soften, self.epsilon
-        n = x.shape[0]
-        ells = [self.length_scale] * n if isinstance(self.length_scale, float) else self.length_scale.tolist()
-        c = 0.25 * self.gain * eps
-        m, f = [], []
-        for xi, vi, ell in zip(x.tolist(), xd.tolist(), ells):
-            sd = (xi if xi > 0.0 else 0.0) / ell + d
-            s2 = sd * sd
-            w = mu / (s2 * s2)
-            dw = -4.0 * w / (ell * sd)
-            if xi < 0.0:
-                w += dw * xi
-            a2 = vi * vi if vi < 0.0 else 0.0
-            u = eps + a2
-            m.append(w * (u + a2))
-            f.append(-(c * ell * ell + 0.5 * vi * vi * u) * dw)
-        return np.asarray(m), np.array(f)
-
     def evaluate_first_order(self, x):
-        w, dw, _ = self._weights(np.asarray(x, dtype=float))
+        w, dw = self._weights(np.asarray(x, dtype=float))
         return np.asarray(self.epsilon * w), self._phi_scale() * dw
 
     def gradient(self, x):
         return self.evaluate_first_order(x)[1]
 
     def potential(self, x) -> float:
-        w, _, _ = self._weights(np.asarray(x, dtype=float))
+        w, _ = self._weights(np.asarray(x, dtype=float))
         return float(np.sum(self._phi_scale() * w))
 
 
@@ -239,7 +248,7 @@ class VelocityCap(Leaf):
         self.gain = _gain(gain, "VelocityCap.gain")
         self.name = name
 
-    def _params(self):
+    def params(self):
         vmax = self.max_velocity
         shown = vmax if isinstance(vmax, float) else [round(float(v), 4) for v in vmax]
         return dict(max_velocity=shown, onset=self.onset, weight=self.weight, gain=self.gain)
@@ -319,7 +328,7 @@ class AxisTarget(Leaf):
             raise ShapeError("AxisTarget.target must not be the zero vector")
         self._target = t / norm
 
-    def _params(self):
+    def params(self):
         target = [round(float(v), 4) for v in self._target]
         return dict(target=target, weight=self.weight, gain=self.gain, damping=self.damping)
 

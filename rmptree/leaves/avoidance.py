@@ -59,7 +59,7 @@ class ObstacleAvoidance(Leaf):
         self.soften = positive(soften, "ObstacleAvoidance.soften")
         self.name = name
 
-    def _params(self):
+    def params(self):
         return dict(
             length_scale=self.length_scale,
             cutoff=self.cutoff,
@@ -143,7 +143,7 @@ class ObstacleAvoidance(Leaf):
         return float(np.sum(self._phi_scale() * w))
 
     def batch_key(self):
-        return ("ObstacleAvoidance", *self._params().values())
+        return ("ObstacleAvoidance", *self.params().values())
 
     @classmethod
     def batched(cls, leaves):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import abc
 from typing import ClassVar
 
 import numpy as np
@@ -29,46 +30,39 @@ def silent(n: int) -> Silent:
     return terms
 
 
-class Leaf:
+class Leaf(abc.ABC):
     """A leaf on a node of task space Rᵐ: a metric B(x, ẋ) (m × m, symmetric PSD) and a policy.
 
-    - Second order (RMPflow): ``evaluate(x, xd) -> (M, f)``, the metric and the force f(x, ẋ); the node's
-      desired acceleration is M⁺f. Geometric (GDS) leaves write f = −∇Φ − Bẋ − ξ with the curvature term ξ.
-    - First order (seed Section 5): ``evaluate_first_order(x) -> (B, ∇ψ)``, the metric at rest and the
-      gradient
-      of the potential ψ. Leaves without a potential set ``has_potential = False``.
+    What a leaf must write (one method):
 
-    ``dim`` is the task-space dimension the leaf needs (None: any). ``metric``, ``force``, ``potential`` and
-    ``gradient`` are the same quantities one at a time, for users and tests.
+    - ``evaluate(x, xd) -> (M, f)``, the second-order (RMPflow) terms at (x, ẋ): the metric M, an m × m
+      matrix or, when it is diagonal, its diagonal (m,) (the tree then pulls it back without forming the
+      matrix), and the force f (m,); the node's desired acceleration is M⁺f. Geometric (GDS) leaves write
+      f = −∇Φ − Bẋ − ξ with the curvature term ξ. A leaf that adds nothing at this state returns
+      ``silent(m)``.
+
+    For the first-order solver (seed Section 5), a leaf with a potential ψ also writes ``potential(x)`` and
+    ``gradient(x)`` (∇ψ); ``evaluate_first_order(x) -> (B, ∇ψ)`` (the metric at rest and the gradient) is
+    built from them, and a leaf may override it to share work. A leaf without a potential sets
+    ``has_potential = False``.
+
+    Optional: ``dim`` (the task-space dimension the leaf needs; None: any), ``params()`` (its parameters by
+    name, for ``repr``), ``batch_key()`` and ``batched(leaves)`` (isomorphic siblings evaluated as one batch,
+    ``rmptree.fusion``). ``metric(x, xd)`` and ``force(x, xd)`` give the terms one at a time.
     """
 
     dim: int | None = None
     name: str | None = None
     has_potential: ClassVar[bool] = True
 
-    def check_dim(self, m: int) -> None:
-        """Raise ShapeError when the leaf cannot sit on a node of dimension m."""
-        if self.dim is not None and m != self.dim:
-            raise ShapeError(f"{self!r} needs a {self.dim}-D node, but it was added to a {m}-D node")
-
+    @abc.abstractmethod
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M, f): the metric (m × m, or its diagonal (m,) when it is diagonal: the tree then pulls it back
-        without forming the matrix) and the force (m,) at (x, ẋ); ``silent(m)`` when both are zero."""
-        raise NotImplementedError
+        """(M, f): the metric (m × m, or its diagonal (m,)) and the force (m,) at (x, ẋ); ``silent(m)``
+        when both are zero."""
 
     def evaluate_first_order(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(B, ∇ψ): the metric at zero velocity and the potential's gradient at x."""
         return self.evaluate(x, np.zeros_like(x))[0], self.gradient(x)
-
-    def metric(self, x, xd=None) -> np.ndarray:
-        """The metric B(x, ẋ) as an m × m matrix."""
-        x = np.asarray(x, dtype=float)
-        M = self.evaluate(x, np.zeros_like(x) if xd is None else np.asarray(xd, dtype=float))[0]
-        return np.diag(M) if M.ndim == 1 else M
-
-    def force(self, x, xd=None) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        return self.evaluate(x, np.zeros_like(x) if xd is None else np.asarray(xd, dtype=float))[1]
 
     def potential(self, x) -> float:
         """ψ(x), the potential whose gradient the first-order solver descends."""
@@ -78,6 +72,22 @@ class Leaf:
         """∇ψ(x)."""
         raise NoPotentialError(f"{self!r} has no potential gradient")
 
+    def check_dim(self, m: int) -> None:
+        """Raise ShapeError when the leaf cannot sit on a node of dimension m."""
+        if self.dim is not None and m != self.dim:
+            raise ShapeError(f"{self!r} needs a {self.dim}-D node, but it was added to a {m}-D node")
+
+    def metric(self, x, xd=None) -> np.ndarray:
+        """The metric B(x, ẋ) as an m × m matrix."""
+        x = np.asarray(x, dtype=float)
+        M = self.evaluate(x, np.zeros_like(x) if xd is None else np.asarray(xd, dtype=float))[0]
+        return np.diag(M) if M.ndim == 1 else M
+
+    def force(self, x, xd=None) -> np.ndarray:
+        """The force f(x, ẋ) (m,)."""
+        x = np.asarray(x, dtype=float)
+        return self.evaluate(x, np.zeros_like(x) if xd is None else np.asarray(xd, dtype=float))[1]
+
     def batch_key(self):
         """A hashable key: leaves with equal keys act identically on stacked inputs; None opts out."""
         return None
@@ -86,17 +96,19 @@ class Leaf:
     def batched(cls, leaves: list[Leaf]):
         """An object with ``evaluate(X, Xd)`` → M (k, m, m), F (k, m) and ``evaluate_first_order(X)`` for
         stacked node states (k, m). Only called on leaves of equal ``batch_key``."""
-        raise NotImplementedError
+        raise NotImplementedError(f"{cls.__name__} gives a batch_key but no batched()")
 
-    def _label(self) -> str:
+    def label(self) -> str:
+        """The name the tree shows for this leaf: ``name``, else the class name."""
         return self.name or type(self).__name__
 
-    def _params(self) -> dict:
+    def params(self) -> dict:
+        """The leaf's parameters by name (``repr`` prints them)."""
         return {}
 
     def __repr__(self) -> str:
         args = ", ".join(
-            f"{k}={v:g}" if isinstance(v, float) else f"{k}={v!r}" for k, v in self._params().items()
+            f"{k}={v:g}" if isinstance(v, float) else f"{k}={v!r}" for k, v in self.params().items()
         )
         label = f"{type(self).__name__}({args})"
         return f"{label} '{self.name}'" if self.name else label

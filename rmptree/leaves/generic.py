@@ -27,7 +27,7 @@ class Quadratic(Leaf):
         self.name = name
         self._M: dict[int, np.ndarray] = {}
 
-    def _params(self):
+    def params(self):
         def show(v):
             return v if isinstance(v, float) else f"{v.shape[0]}x{v.shape[1]} matrix"
 
@@ -130,7 +130,7 @@ class Function(Leaf):
         self.validate = validate
         self.has_potential = potential is not None or gradient is not None
 
-    def _params(self):
+    def params(self):
         given = [
             k
             for k, v in (

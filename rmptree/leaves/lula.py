@@ -95,7 +95,7 @@ class TargetAttractor(_Acceleration):
         self.boost_length = positive(boost_length, "lula.TargetAttractor.boost_length")
         self.name = name
 
-    def _params(self):
+    def params(self):
         return dict(
             kp=self.kp,
             kd=self.kd,
@@ -173,7 +173,7 @@ class AxisTarget(_Acceleration):
         if m not in (3, 6):
             raise ShapeError(f"{self!r} needs a 3-D axis node or a 6-D [p − p_goal, axis] node, got {m}-D")
 
-    def _params(self):
+    def params(self):
         return dict(
             target=[round(float(v), 4) for v in self._target],
             kp=self.kp,
@@ -232,7 +232,7 @@ class CSpaceTarget(_Acceleration):
     def target(self, value) -> None:
         self._target = vector(value, "lula.CSpaceTarget.target", self.dim)
 
-    def _params(self):
+    def params(self):
         return dict(
             metric=self.metric_scalar,
             kp=self.kp,
@@ -294,7 +294,7 @@ class JointLimits(_Acceleration):
         self.potential_eps = positive(potential_eps, "lula.JointLimits.potential_eps")
         self.name = name
 
-    def _params(self):
+    def params(self):
         return dict(
             metric=self.metric_scalar,
             length_scale=self.length_scale,
@@ -353,7 +353,7 @@ class VelocityCap(_Acceleration):
         self.weight = _nonneg(weight, "lula.VelocityCap.weight")
         self.name = name
 
-    def _params(self):
+    def params(self):
         def show(v):
             return v if isinstance(v, float) else [round(float(e), 4) for e in v]
 
@@ -388,7 +388,7 @@ class Damping(_Acceleration):
         self.name = name
         self._M: dict[int, np.ndarray] = {}
 
-    def _params(self):
+    def params(self):
         return dict(kd=self.kd, metric=self.metric_scalar, inertia=self.inertia)
 
     def evaluate(self, x, xd):
@@ -444,7 +444,7 @@ class CollisionAvoidance(_Acceleration):
         self.exploder_eps = positive(exploder_eps, "lula.CollisionAvoidance.exploder_eps")
         self.name = name
 
-    def _params(self):
+    def params(self):
         return dict(
             repulsion_gain=self.repulsion_gain,
             repulsion_length=self.repulsion_length,

@@ -43,7 +43,7 @@ class GoalAttractor(Leaf):
         self.name = name
         self._eye: dict[int, np.ndarray] = {}
 
-    def _params(self):
+    def params(self):
         return dict(
             w_u=self.w_u,
             w_l=self.w_l,
@@ -74,9 +74,24 @@ class GoalAttractor(Leaf):
         return self._identity(x.shape[0]) * w, np.array([cx * a + cxd * b for a, b in zip(xl, vl)])
 
     def evaluate_first_order(self, x):
-        r2 = float(x @ x)
-        w, _ = self._weight(r2)
-        return self._identity(x.shape[0]) * w, self._grad_phi_coef(math.sqrt(r2), w) * x
+        M, f = self.evaluate(x, np.zeros_like(x))
+        return M, -f  # at ẋ = 0 the force is −∇Φ
+
+    def stacked(self, X: np.ndarray, Xd: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """The same formulas on k stacked states X, Ẋ (k, m) in numpy: (w (k,), F (k, m)), F the forces, or
+        with ``Xd`` None the potential gradients (fused batches use it; ``evaluate`` is its Python-float
+        twin, 4-10x faster on one 2-3-D state, and a property test ties the two)."""
+        r2 = np.einsum("ki,ki->k", X, X)
+        r = np.sqrt(r2)
+        beta = np.exp(-r2 / (2.0 * self.sigma**2))
+        w = (self.w_u - self.w_l) * beta + self.w_l
+        coef = np.where(r > self.tol, self.gain * w * np.tanh(self.alpha * r) / np.where(r > 0, r, 1.0), 0.0)
+        if Xd is None:
+            return w, coef[:, None] * X
+        gw = -beta * (self.w_u - self.w_l) / self.sigma**2
+        cx = -coef + 0.5 * gw * np.einsum("ki,ki->k", Xd, Xd)
+        cxd = -self.eta * w - gw * np.einsum("ki,ki->k", Xd, X)
+        return w, cx[:, None] * X + cxd[:, None] * Xd
 
     def gradient(self, x):
         return self.evaluate_first_order(np.asarray(x, dtype=float))[1]
@@ -103,7 +118,7 @@ class GoalAttractor(Leaf):
         return eye
 
     def batch_key(self):
-        return ("GoalAttractor", *self._params().values())
+        return ("GoalAttractor", *self.params().values())
 
     @classmethod
     def batched(cls, leaves):
@@ -111,32 +126,18 @@ class GoalAttractor(Leaf):
 
 
 class _GoalAttractorBatch:
-    """The goal attractor's formulas on k stacked states (k, m)."""
+    """k goal attractors of equal parameters on stacked states (k, m): ``GoalAttractor.stacked``."""
 
     def __init__(self, leaf: GoalAttractor):
         self.leaf = leaf
 
-    def _terms(self, X):
-        a = self.leaf
-        r2 = np.einsum("ki,ki->k", X, X)
-        r = np.sqrt(r2)
-        beta = np.exp(-r2 / (2.0 * a.sigma**2))
-        w = (a.w_u - a.w_l) * beta + a.w_l
-        coef = np.where(r > a.tol, a.gain * w * np.tanh(a.alpha * r) / np.where(r > 0, r, 1.0), 0.0)
-        M = w[:, None, None] * np.eye(X.shape[1])
-        return M, w, beta, coef
-
     def evaluate(self, X, Xd):
-        a = self.leaf
-        M, w, beta, coef = self._terms(X)
-        gw = -beta * (a.w_u - a.w_l) / a.sigma**2
-        cx = -coef + 0.5 * gw * np.einsum("ki,ki->k", Xd, Xd)
-        cxd = -a.eta * w - gw * np.einsum("ki,ki->k", Xd, X)
-        return M, cx[:, None] * X + cxd[:, None] * Xd
+        w, F = self.leaf.stacked(X, Xd)
+        return w[:, None, None] * np.eye(X.shape[1]), F
 
     def evaluate_first_order(self, X):
-        M, _, _, coef = self._terms(X)
-        return M, coef[:, None] * X
+        w, G = self.leaf.stacked(X, None)
+        return w[:, None, None] * np.eye(X.shape[1]), G
 
 
 def _log_cosh(z: float) -> float:
@@ -166,7 +167,7 @@ class CollisionAvoidance(Leaf):
         self.eta = positive(eta, "CollisionAvoidance.eta", allow_zero=True)
         self.name = name
 
-    def _params(self):
+    def params(self):
         return dict(epsilon=self.epsilon, alpha=self.alpha, eta=self.eta)
 
     def evaluate(self, x, xd):
@@ -207,7 +208,7 @@ class CollisionAvoidance(Leaf):
         return M, self.gradient(x)
 
     def batch_key(self):
-        return ("CollisionAvoidance", *self._params().values())
+        return ("CollisionAvoidance", *self.params().values())
 
     @classmethod
     def batched(cls, leaves):
@@ -247,13 +248,16 @@ class Damper(Leaf):
         self.name = name
         self._eye: dict[int, np.ndarray] = {}
 
-    def _params(self):
+    def params(self):
         return dict(w=self.w, eta=self.eta)
 
     def _metric(self, n):
+        """w·I as its diagonal (n,), kept per n: the tree adds it on a diagonal, and a diagonal on the root
+        certifies the solve's conditioning (λ_min ≥ w) so it skips LAPACK's estimate."""
         M = self._eye.get(n)
         if M is None:
-            M = self._eye[n] = self.w * np.eye(n) if n <= self._DIAGONAL_FROM else np.full(n, self.w)
+            M = self._eye[n] = np.full(n, self.w)
+            M.flags.writeable = False
         return M
 
     def evaluate(self, x, xd):
@@ -261,9 +265,6 @@ class Damper(Leaf):
 
     def evaluate_first_order(self, x):
         return self._metric(x.shape[0]), np.zeros_like(x)
-
-    # Above this dimension the damper's metric w·I is handed over as its diagonal.
-    _DIAGONAL_FROM = 3
 
     def potential(self, x) -> float:
         return 0.0

@@ -3,12 +3,13 @@
 from .base import Map, registered_maps
 from .distance import Distance
 from .generic import Affine, Compose, Function, Identity, Select, Stack
-from .kinematics import FrameAxis, FramePose, FramePosition, JointLimitGaps, LinkSpheres
+from .kinematics import FrameAxis, FramePose, FramePosition, JointLimitGaps, LinkSpheres, RobotMap
 from .obstacles import ObstacleDistances
 from .self_collision import SelfDistances
 
 __all__ = [
     "Map",
+    "RobotMap",
     "registered_maps",
     "Identity",
     "Affine",

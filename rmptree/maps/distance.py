@@ -8,7 +8,7 @@ from operator import mul
 import numpy as np
 
 from .._validate import positive, vector
-from .base import Map
+from .base import VERSION, Map
 
 _SMALL = 16  # up to this dimension, Python float arithmetic beats numpy calls
 
@@ -35,7 +35,7 @@ class Distance(Map):
     @center.setter
     def center(self, value) -> None:
         self._center = vector(value, "Distance.center", self.input_dim)
-        Map.generation += 1
+        self.version += 1
 
     @property
     def radius(self) -> float:
@@ -45,30 +45,28 @@ class Distance(Map):
     @radius.setter
     def radius(self, value) -> None:
         self._radius = positive(value, "Distance.radius")
-        Map.generation += 1
+        self.version += 1
 
     def output_dim_for(self, n: int) -> int:
-        self._check_input_dim(n)
+        self.check_input_dim(n)
         return 1
 
     def evaluate(self, x, xd):
+        if x.shape[0] > _SMALL:  # the numpy formula (the batch's), on one state
+            y, J, a = stacked(x[None], xd[None], self.center[None], np.array([self.radius]))
+            return y[0], J[0], a[0]
+        # Small vectors in Python floats, 3-8x faster than numpy's per-call overhead (a property test ties
+        # this twin to ``stacked``).
         R = self.radius
-        if x.shape[0] > _SMALL:
-            diff = x - self.center
-            r = math.sqrt(float(diff @ diff))
-            d2v, v2 = float(diff @ xd), float(xd @ xd)
-        else:  # small vectors in Python floats: 3x faster than numpy's per-call overhead
-            d, v = (x - self.center).tolist(), xd.tolist()
-            r = math.sqrt(sum(map(mul, d, d)))
-            d2v, v2 = sum(map(mul, d, v)), sum(map(mul, v, v))
-            diff = None
+        d, v = (x - self.center).tolist(), xd.tolist()
+        r = math.sqrt(sum(map(mul, d, d)))
+        d2v, v2 = sum(map(mul, d, v)), sum(map(mul, v, v))
         y = np.array([r / R - 1.0])
         if r < 1e-12:
             return y, np.zeros((1, x.shape[0])), np.zeros(1)
         rR = r * R
-        J = (x - self.center if diff is None else diff) * (1.0 / rR)
         radial = d2v / r
-        return y, J[None], np.array([(v2 - radial * radial) / rR])
+        return y, ((x - self.center) * (1.0 / rR))[None], np.array([(v2 - radial * radial) / rR])
 
     def __repr__(self) -> str:
         return f"Distance(center={self.center.tolist()}, radius={self.radius:g})"
@@ -85,25 +83,30 @@ class Distance(Map):
         return cls(rng.normal(size=3), 0.5 + rng.random()), 3
 
 
+def stacked(X: np.ndarray, Xd: np.ndarray, C: np.ndarray, R: np.ndarray):
+    """k distances at once, in numpy: states X, Ẋ (k, n), centres C (k, n), radii R (k,) → d (k, 1),
+    J (k, 1, n), J̇ẋ (k, 1). At a centre (‖x − c‖ < 1e-12) J and J̇ẋ are zero, as for one Distance."""
+    diff = X - C
+    r = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+    y = (r / R - 1.0)[:, None]
+    safe = np.where(r < 1e-12, np.inf, r * R)
+    J = diff / safe[:, None]
+    radial = np.einsum("ki,ki->k", J, Xd) * R
+    jdx = (np.einsum("ki,ki->k", Xd, Xd) - radial * radial) / safe
+    return y, J[:, None, :], jdx[:, None]
+
+
 class _DistanceBatch:
-    """k distances at once: centres C (k, n), radii R (k,)."""
+    """k distances of one dimension (``stacked``), their centres and radii re-read after a change."""
 
     def __init__(self, maps):
         self.maps = maps
-        self.generation = -1
+        self.versions = -1
 
     def evaluate(self, X, Xd):
-        if self.generation != Map.generation:  # a centre or radius moved somewhere: re-read ours
+        versions = sum(map(VERSION, self.maps))
+        if versions != self.versions:  # a centre or radius moved: re-read them
             self.C = np.stack([m.center for m in self.maps])
             self.R = np.array([m.radius for m in self.maps])
-            self.generation = Map.generation
-        diff = X - self.C
-        r = np.sqrt(np.einsum("ki,ki->k", diff, diff))
-        R = self.R
-        y = (r / R - 1.0)[:, None]
-        rR = r * R
-        safe = np.where(r < 1e-12, np.inf, rR)  # at the centre J and J̇ẋ are zero, as for one Distance
-        J = diff / safe[:, None]
-        radial = np.einsum("ki,ki->k", J, Xd) * R
-        jdx = (np.einsum("ki,ki->k", Xd, Xd) - radial * radial) / safe
-        return y, J[:, None, :], jdx[:, None]
+            self.versions = versions
+        return stacked(X, Xd, self.C, self.R)

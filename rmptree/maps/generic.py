@@ -8,7 +8,7 @@ import numpy as np
 
 from .._validate import matrix, vector
 from ..errors import ParameterError, ShapeError
-from .base import Map
+from .base import VERSION, Map
 
 
 class Identity(Map):
@@ -25,7 +25,7 @@ class Identity(Map):
         self._eye: dict[int, np.ndarray] = {}
 
     def output_dim_for(self, n: int) -> int:
-        self._check_input_dim(n)
+        self.check_input_dim(n)
         return n
 
     def _identity(self, n: int) -> np.ndarray:
@@ -80,10 +80,10 @@ class Affine(Map):
     @b.setter
     def b(self, value) -> None:
         self._b = vector(value, "Affine.b", self.output_dim)
-        Map.generation += 1
+        self.version += 1
 
     def output_dim_for(self, n: int) -> int:
-        self._check_input_dim(n)
+        self.check_input_dim(n)
         return self.output_dim
 
     def evaluate(self, x, xd):
@@ -172,12 +172,23 @@ class Compose(Map):
         self.input_dim = inner.input_dim
         self.name = name
         self.is_linear = outer.is_linear and inner.is_linear
+        # An inner robot map makes this one: it reads the robot's state the tree computes once.
+        self.reads_kinematics = inner.reads_kinematics
+        self.robot = getattr(inner, "robot", None)
 
     def output_dim_for(self, n: int) -> int:
         return self.outer.output_dim_for(self.inner.output_dim_for(n))
 
     def evaluate(self, x, xd):
-        y, Ji, ai = self.inner.evaluate(x, xd)
+        return self._chain(self.inner.evaluate(x, xd), xd)
+
+    def evaluate_from(self, state, x, xd):
+        """``evaluate`` from the inner robot map's kinematic state (``reads_kinematics``)."""
+        z, J, a = self._chain(self.inner.evaluate_from(state, x, xd)[:3], xd)
+        return z, J, a, J @ xd
+
+    def _chain(self, inner, xd):
+        y, Ji, ai = inner
         yd = Ji @ xd
         z, Jo, ao = self.outer.evaluate(y, yd)
         return z, Jo @ Ji, Jo @ ai + ao
@@ -206,12 +217,29 @@ class Stack(Map):
         self.input_dim = dims.pop() if dims else None
         self.name = name
         self.is_linear = all(m.is_linear for m in maps)
+        # Robot maps of one robot side by side: they read the robot's state the tree computes once.
+        robots = {id(m.robot): m.robot for m in maps if m.reads_kinematics}
+        self.reads_kinematics = len(robots) == 1
+        self.robot = next(iter(robots.values())) if self.reads_kinematics else None
 
     def output_dim_for(self, n: int) -> int:
         return sum(m.output_dim_for(n) for m in self.maps)
 
     def evaluate(self, x, xd):
-        parts = [m.evaluate(x, xd) for m in self.maps]
+        return self._stacked([m.evaluate(x, xd) for m in self.maps])
+
+    def evaluate_from(self, state, x, xd):
+        """``evaluate``, the robot maps among the parts reading the kinematic state (``reads_kinematics``)."""
+        y, J, a = self._stacked(
+            [
+                m.evaluate_from(state, x, xd)[:3] if m.reads_kinematics else m.evaluate(x, xd)
+                for m in self.maps
+            ]
+        )
+        return y, J, a, J @ xd
+
+    @staticmethod
+    def _stacked(parts):
         return (
             np.concatenate([p[0] for p in parts]),
             np.concatenate([p[1] for p in parts], axis=0),
@@ -256,7 +284,7 @@ class Function(Map):
         self.name = name
 
     def output_dim_for(self, n: int) -> int:
-        self._check_input_dim(n)
+        self.check_input_dim(n)
         if self.output_dim is None:
             try:
                 y = np.asarray(self._value(np.zeros(n)), dtype=float)
@@ -324,12 +352,13 @@ class _AffineBatch:
         self.identity = maps[0].identity_jacobian
         self.A = np.stack([m.A for m in maps])
         self.zeros = np.zeros((len(maps), maps[0].output_dim))
-        self.generation = -1
+        self.versions = -1
 
     def evaluate(self, X, Xd):
-        if self.generation != Map.generation:  # an offset moved somewhere: re-read ours
+        versions = sum(map(VERSION, self.maps))
+        if versions != self.versions:  # an offset moved: re-read them
             self.b = np.stack([m.b for m in self.maps])
-            self.generation = Map.generation
+            self.versions = versions
         if self.identity:
             return X + self.b, self.A, self.zeros
         return np.matmul(self.A, X[:, :, None])[:, :, 0] + self.b, self.A, self.zeros

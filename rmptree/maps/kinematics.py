@@ -8,28 +8,56 @@ J̇q̇ = a0ⱼ + αⱼ × P + wⱼ × Ṗ with Ṗ = v0ⱼ + wⱼ × P; both are
 
 from __future__ import annotations
 
+import abc
+
 import numpy as np
 
+from .._pinocchio import pinocchio
 from .._validate import vector
 from ..errors import ShapeError
 from .base import Map
 
 
-class _RobotMap(Map):
-    def _bind(self, robot) -> None:
-        from ..robot import Robot
+def bind_robot(map_: Map, robot) -> None:
+    """Give ``map_`` its robot (an rmptree Robot, else ShapeError) and the robot's dof as input dimension."""
+    from ..robot import Robot
 
-        if not isinstance(robot, Robot):
-            raise ShapeError(f"{type(self).__name__} needs an rmptree Robot, got {type(robot).__name__}")
-        self.robot = robot
-        self.input_dim = robot.dof
+    if not isinstance(robot, Robot):
+        raise ShapeError(f"{type(map_).__name__} needs an rmptree Robot, got {type(robot).__name__}")
+    map_.robot = robot
+    map_.input_dim = robot.dof
 
-    def output_dim_for(self, n: int) -> int:
-        self._check_input_dim(n)
+
+class RobotMap(Map):
+    """A map of a robot's configuration q ∈ R^dof that reads the robot's kinematic state.
+
+    A subclass writes ``output_dim`` and ``evaluate_from(state, q, qd)`` → ``(y, J, J̇q̇, ẏ)`` from the
+    :class:`~rmptree.robot.KinematicState` at (q, q̇). In a tree, the state is computed once per evaluation
+    and handed to every robot map of the same robot and input node; on its own, ``evaluate`` computes it.
+    """
+
+    reads_kinematics = True
+    output_dim: int | None
+
+    def __init__(self, robot):
+        bind_robot(self, robot)
+
+    def output_dim_for(self, n: int) -> int | None:
+        self.check_input_dim(n)
         return self.output_dim
 
+    @abc.abstractmethod
+    def evaluate_from(self, state, q: np.ndarray, qd: np.ndarray):
+        """(y, J, J̇q̇, ẏ) from the robot's kinematic state at (q, q̇)."""
 
-class _PairDistances(_RobotMap):
+    def evaluate(self, x, xd):
+        return self.evaluate_from(self.robot.kinematics(x, xd), x, xd)[:3]
+
+    def evaluate_with_rate(self, x, xd):
+        return self.evaluate_from(self.robot.kinematics(x, xd), x, xd)
+
+
+class PairDistances(RobotMap):
     """A map over the pairs that matter at each evaluation (sphere-obstacle, sphere-sphere): its output
     dimension varies, so its leaves must act elementwise; ``pairs`` holds the last evaluation's pairs."""
 
@@ -39,12 +67,8 @@ class _PairDistances(_RobotMap):
         self.name = name
         self.pairs = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
 
-    def output_dim_for(self, n: int) -> None:
-        self._check_input_dim(n)
-        return None  # varies with the active pairs
 
-
-class _Points(_RobotMap):
+class _Points(RobotMap):
     """N points rigidly attached to joints (joint index, offset in the joint frame): R^dof → R^{3N}.
 
     With the state's stacked terms (``KinematicState``) the N points cost three products, each taking the
@@ -77,13 +101,9 @@ class _Points(_RobotMap):
         """The points' world positions (N, 3)."""
         return (self._offsets_h @ state.T.reshape(-1, 4).T).take(self._take_p)
 
-    def evaluate(self, x, xd):
-        return self.evaluate_with_rate(x, xd)[:3]
-
-    def evaluate_with_rate(self, x, xd):
+    def evaluate_from(self, st, q, qd):
         """(y, J, J̇q̇, ẏ): the value, Jacobian, J̇q̇ and the velocity ẏ = J q̇, the last two from one product with
         the per-joint [B | c] over [[w]× | v0] (so the tree needs no J q̇ of its own)."""
-        st = self.robot.state(x, xd)
         dof = self.robot.dof
         if self.output_dim == 3:  # one point (a frame position): the same formulas on vectors
             k = self._joint
@@ -110,11 +130,10 @@ class _Points(_RobotMap):
         J *= self._mask_rows
         return H, Ph, J
 
-    def _columns(self, x, xd) -> tuple[np.ndarray, np.ndarray]:
-        """(J (3, N, dof), Y (3, 3, N)), component-major: J[c] the c-th rows of the points' Jacobians, and,
-        a point a column, their positions, velocities J q̇ and J̇q̇ (both from the per-joint ``BcV``): the
-        layout of ``World._sphere_pairs``' kernel and of ``ObstacleDistances``' nᵀJ."""
-        st = self.robot.state(x, xd)
+    def columns(self, st) -> tuple[np.ndarray, np.ndarray]:
+        """(J (3, N, dof), Y (3, 3, N)) from the kinematic state, component-major: J[c] the c-th rows of the
+        points' Jacobians, and, a point a column, their positions, velocities J q̇ and J̇q̇ (both from the
+        per-joint ``BcV``): the layout of the sphere-pair kernel and of ``ObstacleDistances``' nᵀJ."""
         H, Ph = self._poses(st)
         dof = self.robot.dof
         J = np.matmul(Ph, st.K.reshape(4, 3, dof).transpose(1, 0, 2))  # (N, 4) @ (3, 4, dof)
@@ -130,7 +149,7 @@ class FramePosition(_Points):
     R^dof → R³, J = (Jl − [P]×Ja)·mask, J̇q̇ = a0 + α × P + w × Ṗ."""
 
     def __init__(self, robot, frame: str | None = None, offset=None, name: str | None = None):
-        self._bind(robot)
+        super().__init__(robot)
         self.frame = frame or robot.ee_frame
         joint, R, t = robot.frame_on_joint(self.frame)
         self.offset = np.zeros(3) if offset is None else vector(offset, "FramePosition.offset", 3)
@@ -153,7 +172,7 @@ class LinkSpheres(_Points):
     spheres (no Python loop per sphere). ``radii`` (N,) are their radii (m), ``links`` their links."""
 
     def __init__(self, robot, spheres=None, name: str | None = None):
-        self._bind(robot)
+        super().__init__(robot)
         spheres = spheres if spheres is not None else robot.spheres
         if spheres is None or len(spheres) == 0:
             raise ShapeError(
@@ -182,12 +201,12 @@ class LinkSpheres(_Points):
         return cls(tiny_robot()), 4
 
 
-class FrameAxis(_RobotMap):
+class FrameAxis(RobotMap):
     """A frame's axis in the world, a = R·e (unit vector), for axis-alignment targets: R^dof → R³.
     ȧ = w × a, so J[:, k] = Ja[:, k] × a (masked) and J̇q̇ = α × a + w × (w × a) = ([α]× + [w]×²) a."""
 
     def __init__(self, robot, frame: str | None = None, axis="z", name: str | None = None):
-        self._bind(robot)
+        super().__init__(robot)
         self.frame = frame or robot.ee_frame
         self.joint, R, _ = robot.frame_on_joint(self.frame)
         if isinstance(axis, str):
@@ -205,12 +224,11 @@ class FrameAxis(_RobotMap):
         self.output_dim = 3
         self.name = name
 
-    def evaluate(self, x, xd):
-        st = self.robot.state(x, xd)
+    def evaluate_from(self, st, q, qd):
         j = self.joint
         a = st.R[j] @ self._e_joint
         J = (a @ st.K[:3]).reshape(3, -1) * self.mask  # column k: Ja[:, k] × a
-        return a, J, st.B[j] @ a
+        return a, J, st.B[j] @ a, J @ qd
 
     def __repr__(self) -> str:
         return f"FrameAxis('{self.frame}', axis={self.axis.tolist()})"
@@ -222,14 +240,14 @@ class FrameAxis(_RobotMap):
         return cls(tiny_robot(), "tip", axis=rng.normal(size=3)), 4
 
 
-class FramePose(_RobotMap):
+class FramePose(RobotMap):
     """A frame's pose error to a target pose T_t = (R_t, p_t): y = (p − p_t, log(R_tᵀR)) ∈ R⁶ (m, rad),
     zero at the target. The rotation part's Jacobian is Jlog(R_tᵀR)·Rᵀ·Ja (pinocchio's Jlog3, the inverse right
     Jacobian of SO(3)); its J̇q̇ uses a central difference of Jlog3 along the motion (accurate to ~1e-9).
     Set ``target`` (4x4) to move the target between steps."""
 
     def __init__(self, robot, frame: str | None = None, target=None, name: str | None = None):
-        self._bind(robot)
+        super().__init__(robot)
         self.frame = frame or robot.ee_frame
         self.joint, self._R_jf, t = robot.frame_on_joint(self.frame)
         self._position = FramePosition(robot, self.frame)
@@ -244,16 +262,13 @@ class FramePose(_RobotMap):
 
     @target.setter
     def target(self, T) -> None:
-        from ..robot import _as_pose
+        from ..robot import as_pose
 
-        self._target = _as_pose(T)
+        self._target = as_pose(T)
 
-    def evaluate(self, x, xd):
-        from ..robot import _pin
-
-        pin = _pin()
-        p, Jp, ap = self._position.evaluate(x, xd)
-        st = self.robot.state(x, xd)
+    def evaluate_from(self, st, q, qd):
+        pin = pinocchio()
+        p, Jp, ap, _ = self._position.evaluate_from(st, q, qd)
         j = self.joint
         R = st.R[j] @ self._R_jf
         Rt = self._target[:3, :3]
@@ -267,7 +282,8 @@ class FramePose(_RobotMap):
         dJlog = (pin.Jlog3(Re @ pin.exp3(h * wb)) - pin.Jlog3(Re @ pin.exp3(-h * wb))) / (2 * h)
         ar = dJlog @ wb + Jlog @ (R.T @ st.alpha[j])
         y = np.concatenate([p - self._target[:3, 3], e])
-        return y, np.vstack([Jp, Jr]), np.concatenate([ap, ar])
+        J = np.vstack([Jp, Jr])
+        return y, J, np.concatenate([ap, ar]), J @ qd
 
     def __repr__(self) -> str:
         return f"FramePose('{self.frame}')"
@@ -282,7 +298,7 @@ class FramePose(_RobotMap):
         return cls(robot, "tip", target=T), 4
 
 
-class JointLimitGaps(_RobotMap):
+class JointLimitGaps(Map):
     """Distances to the position limits, y = (q − lower, upper − q) ∈ R^{2·dof} (rad or m), positive inside the
     limits; J = [I; −I]. Joints with an infinite limit get no row for it. ``buffer`` (per joint or scalar)
     shifts the limits inwards."""
@@ -290,7 +306,7 @@ class JointLimitGaps(_RobotMap):
     is_linear = True
 
     def __init__(self, robot, buffer=0.0, name: str | None = None):
-        self._bind(robot)
+        bind_robot(self, robot)
         buf = np.broadcast_to(np.asarray(buffer, dtype=float), (robot.dof,)).copy()
         lo, hi = robot.lower + buf, robot.upper - buf
         self.lower_rows = np.flatnonzero(np.isfinite(lo))
@@ -306,6 +322,10 @@ class JointLimitGaps(_RobotMap):
         self.output_dim = self._J.shape[0]
         self._zeros = np.zeros(self.output_dim)
         self.name = name
+
+    def output_dim_for(self, n: int) -> int:
+        self.check_input_dim(n)
+        return self.output_dim
 
     def evaluate(self, x, xd):
         return self._J @ x + self._b, self._J, self._zeros

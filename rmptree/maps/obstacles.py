@@ -6,18 +6,20 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import ShapeError
-from .kinematics import LinkSpheres, _PairDistances
+from ..world.pairs import SpherePairQuery
+from .kinematics import LinkSpheres, PairDistances
 
 _SUM = np.add.reduce
 
 
-class ObstacleDistances(_PairDistances):
+class ObstacleDistances(PairDistances):
     """Sphere-surface-to-obstacle distances d_k = sd_o(c_i) − r_i (m) for the (sphere i, obstacle o) pairs with
     d_k < ``influence``: R^dof → R^K, where K is the number of such pairs at this evaluation (a node of varying
     dimension: its leaves must act elementwise, like ``CollisionAvoidance``). Cost grows with the pairs that
     matter, not with spheres × obstacles (the world prunes far pairs by bounding spheres, and keeps the
-    candidates between evaluations while the spheres stay within ``rmptree.world.world.SKIN``, 3 cm, of
-    where they were found).
+    candidates between evaluations while the spheres stay within ``rmptree.world.SKIN``, 3 cm, of where
+    they were found: ``pair_query``, a :class:`~rmptree.world.SpherePairQuery` built from ``world``,
+    ``radii`` and ``influence`` at construction).
 
     With n the obstacle's outward normal at the sphere centre c and v_w the velocity of the obstacle's
     material point at c (v + ω × (c − p)): J_k = nᵀ J_c (1 × dof), ḋ = nᵀ(ċ − v_w) (the obstacle's own motion
@@ -25,37 +27,62 @@ class ObstacleDistances(_PairDistances):
     distance field's curvature) comes from each shape's exact formula (a mesh's from a central difference of
     its normal, ~1e-8 relative); the obstacle's own acceleration is left out. One pass computes all of it,
     one vectorised kernel for spheres, boxes and capsules together and one per other kind
-    (``World._sphere_pairs``). ``pairs`` holds the last evaluation's (sphere, obstacle) indices, so leaves
+    (``SpherePairQuery.query``). ``pairs`` holds the last evaluation's (sphere, obstacle) indices, so leaves
     and recordings can say which pair each coordinate is.
     """
 
     def __init__(self, robot, world, influence: float = 0.3, spheres=None, name: str | None = None):
         from ..world import World
 
-        self._bind(robot)
+        super().__init__(robot)
         if not isinstance(world, World):
             raise ShapeError(f"ObstacleDistances needs an rmptree World, got {type(world).__name__}")
-        self.world = world
-        self.influence = positive(influence, "ObstacleDistances.influence")
         self.spheres = LinkSpheres(robot, spheres)
         self.radii = self.spheres.radii
+        self._world, self._influence = world, positive(influence, "ObstacleDistances.influence")
+        self._query()
         self._no_pairs(name)
 
-    def evaluate(self, x, xd):
-        return self.evaluate_with_rate(x, xd)[:3]
+    def _query(self) -> None:
+        # The pairs within reach, from the world's query; it keeps its candidates between evaluations.
+        self.pair_query = SpherePairQuery(self._world, self.radii, self._influence)
 
-    def evaluate_with_rate(self, x, xd):
+    @property
+    def world(self):
+        """The :class:`~rmptree.World` avoided; setting another one builds a new pair query."""
+        return self._world
+
+    @world.setter
+    def world(self, value) -> None:
+        from ..world import World
+
+        if not isinstance(value, World):
+            raise ShapeError(f"ObstacleDistances.world must be an rmptree World, got {type(value).__name__}")
+        self._world = value
+        self._query()
+
+    @property
+    def influence(self) -> float:
+        """m: the pairs closer than this are the map's coordinates; setting it builds a new pair query."""
+        return self._influence
+
+    @influence.setter
+    def influence(self, value) -> None:
+        self._influence = positive(value, "ObstacleDistances.influence")
+        self._query()
+
+    def evaluate_from(self, st, q, qd):
         """(d, J, J̇q̇, ḋ): the map's value, Jacobian, curvature term and velocity ḋ = nᵀ(ċ − v_w), which
         includes the obstacles' motion (the tree takes it in place of J q̇)."""
-        Jc, Y = self.spheres._columns(x, xd)  # (3, N, dof) and centres, velocities, J̇q̇: a sphere a column
-        near = self.world._sphere_pairs(Y, self.radii, self.influence)
-        i, block = near.sphere, near.block  # [d, n (3), curvature, ḋ, d̈ at q̈ = 0 (that is J̇q̇)]
+        Jc, Y = self.spheres.columns(st)  # (3, N, dof) and centres, velocities, J̇q̇: a sphere a column
+        near = self.pair_query.query(Y)  # d̈ at q̈ = 0 is the map's J̇q̇
+        i = near.sphere
         self.pairs = (i, near.obstacle)
         if not len(i):
-            return block[0], np.zeros((0, self.robot.dof)), block[6], block[5]
+            return near.distance, np.zeros((0, self.robot.dof)), near.acceleration, near.rate
         J = Jc.take(i, axis=1)  # (3, K, dof), then nᵀJ_c summed over the components
-        J *= block[1:4, :, None]
-        return block[0], _SUM(J, axis=0), block[6], block[5]
+        J *= near.normal[:, :, None]
+        return near.distance, _SUM(J, axis=0), near.acceleration, near.rate
 
     def __repr__(self) -> str:
         return (

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .._pinocchio import pinocchio
 from .._validate import positive
 from ..errors import RobotError
-from .kinematics import LinkSpheres, _PairDistances
+from .kinematics import LinkSpheres, PairDistances
 
 # Why a pair of links is not a self-collision candidate (None: it is one).
 SAME_BODY, ADJACENT, SRDF = "same body", "adjacent", "srdf"
@@ -22,9 +23,7 @@ SAME_BODY, ADJACENT, SRDF = "same body", "adjacent", "srdf"
 
 def link_bodies(robot) -> dict[str, int]:
     """Each link's body: the index of the pinocchio joint it is rigidly attached to (0 is the universe)."""
-    from ..robot import _pin
-
-    pin = _pin()
+    pin = pinocchio()
     return {f.name: int(f.parentJoint) for f in robot.model.frames if f.type == pin.FrameType.BODY}
 
 
@@ -109,7 +108,7 @@ def self_collision_pairs(robot, links=None, srdf=None) -> list[tuple[str, str]]:
     return [p for p, reason in link_pair_reasons(robot, links, srdf).items() if reason is None]
 
 
-class SelfDistances(_PairDistances):
+class SelfDistances(PairDistances):
     """Sphere-surface-to-sphere-surface distances d_k = ‖c_i − c_j‖ − r_i − r_j (m) between the robot's own
     collision spheres, R^dof → R^P, for the candidate pairs (i, j) with d_k < ``influence``: P varies with
     the evaluation (a node of varying dimension: its leaves must act elementwise, like ``CollisionAvoidance``).
@@ -131,7 +130,7 @@ class SelfDistances(_PairDistances):
     """
 
     def __init__(self, robot, spheres=None, influence: float = 0.2, srdf=None, name: str | None = None):
-        self._bind(robot)
+        super().__init__(robot)
         self.influence = positive(influence, "SelfDistances.influence")
         self.spheres = LinkSpheres(robot, spheres)
         self.radii = self.spheres.radii
@@ -170,9 +169,9 @@ class SelfDistances(_PairDistances):
         self._flat_j = (3 * cj[:, None] + np.arange(3)).ravel()
         self._no_pairs(name)
 
-    def evaluate(self, x, xd):
+    def evaluate_from(self, st, x, xd):
         N, dof = len(self.radii), self.robot.dof
-        P, Js, As = self.spheres.evaluate(x, xd)
+        P, Js, As, _ = self.spheres.evaluate_from(st, x, xd)
         # Centre differences of every candidate by flat takes (3x faster than fancy-indexing (N, 3) rows).
         diff = (P.take(self._flat_i) - P.take(self._flat_j)).reshape(-1, 3)
         dist = np.sqrt(np.einsum("kc,kc->k", diff, diff))
@@ -190,7 +189,7 @@ class SelfDistances(_PairDistances):
         a = A3.take(i, axis=0) - A3.take(j, axis=0)
         nv = J @ xd  # nᵀv
         jdx = np.einsum("kc,kc->k", n, a) + (np.einsum("kc,kc->k", v, v) - nv * nv) / dist
-        return d[keep], J, jdx
+        return d[keep], J, jdx, nv
 
     def __repr__(self) -> str:
         return (

@@ -48,9 +48,6 @@ from .drawing import DrawingMixin
 from .errors import RecorderError
 from .files import announce, default_log_dir, viewer_command
 from .geometry import PALETTE, compress, ellipse_points, lift3
-from .geometry import _ellipsoid_fields as _ellipsoid_fields
-from .geometry import _quaternion_xyzw as _quaternion_xyzw
-from .geometry import _quaternions_xyzw as _quaternions_xyzw
 from .meshes import LinkMesh, link_meshes
 from .recorder import DISPLAY_FPS, Recorder, display_every
 from .robot import RobotMixin
@@ -80,12 +77,3 @@ __all__ = [
     "link_meshes",
     "viewer_command",
 ]
-
-# The batch sizes live here, on the package, and the recorder reads them when it uses them: setting
-# ``rmptree.record._BLOCK_BATCH`` (as the tests do, to send rows in several batches) takes effect.
-
-# Buffered scalar rows are sent as columns once this many are pending (or on flush/close): one
-# ``send_columns`` of 1000 rows costs about as much as two or three single ``log`` calls (25-100 µs each).
-_SCALAR_BATCH = 2048
-# Frames of buffered robot and task-space rows (transforms, spheres, arrows, ...) sent at once.
-_BLOCK_BATCH = 1024

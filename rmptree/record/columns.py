@@ -1,11 +1,21 @@
 """Buffers of per-step data that the recorder sends as columns (``send_columns``): scalar series and blocks
-of rows."""
+of rows, and how many rows each holds before it is sent.
+
+The batch sizes are read when used (``columns.BLOCK_BATCH``, not imported by value): setting them (as the
+tests do, to send rows in several batches) takes effect.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
 import numpy as np
+
+# Buffered scalar rows are sent as columns once this many are pending (or on flush/close): one
+# ``send_columns`` of 1000 rows costs about as much as two or three single ``log`` calls (25-100 µs each).
+SCALAR_BATCH = 2048
+# Frames of buffered robot and task-space rows (transforms, spheres, arrows, ...) sent at once.
+BLOCK_BATCH = 1024
 
 
 def time_indexes(rr, steps, times) -> list:
@@ -17,7 +27,7 @@ def time_indexes(rr, steps, times) -> list:
     return indexes
 
 
-class _Block:
+class Block:
     """Rows of one kind of per-step data, one row per recorded frame, buffered and sent as columns.
 
     ``keys``: what the row's items are for (entities, leaves); ``send(key, indexes, items)`` turns one key's
@@ -48,7 +58,10 @@ class _Block:
         self.steps, self.times, self.rows = [], [], []
 
 
-class _Series:
+class Series:
+    """One scalar series of ``width`` values per step (a vector logged with :meth:`Recorder.scalar`),
+    buffered until sent as columns."""
+
     __slots__ = ("steps", "times", "values", "width")
 
     def __init__(self, width: int):

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import ShapeError
 from .errors import RecorderError
-from .geometry import PALETTE, _quaternion_xyzw, compress, ellipse_points, lift3
+from .geometry import PALETTE, compress, ellipse_points, lift3, quaternion_xyzw
 
 # What the viewer's fonts (Inter, JetBrains Mono) draw: ASCII, Latin-1, Greek and box drawing; the rest of the
 # seed's notation is spelled out, anything else becomes "?".
@@ -48,7 +48,8 @@ def viewer_text(text: str) -> str:
     return "".join(out)
 
 
-def _entity(path: str | Sequence[str]) -> str | list[str]:
+def entity_path(path: str | Sequence[str]) -> str | list[str]:
+    """An entity path as rerun takes it: a string as is, a sequence as a list of its parts (str)."""
     # A list of parts lets rerun escape characters such as '#' (the tree's suffix for repeated names).
     return path if isinstance(path, str) else [str(p) for p in path]
 
@@ -59,7 +60,7 @@ class DrawingMixin:
     def log(self, entity: str | Sequence[str], archetype, *, static: bool = False) -> None:
         """Log any rerun archetype at the current time (or as static)."""
         self._check_open()
-        self.rec.log(_entity(entity), archetype, static=static)
+        self.rec.log(entity_path(entity), archetype, static=static)
 
     def text(self, entity: str | Sequence[str], text: str, *, static: bool = True) -> None:
         """A markdown document, with the characters the viewer's fonts lack spelled out (:func:`viewer_text`):
@@ -110,7 +111,7 @@ class DrawingMixin:
                     rr.Ellipsoids3D(
                         centers=o3,
                         half_sizes=[half],
-                        quaternions=[rr.Quaternion(xyzw=_quaternion_xyzw(V))],
+                        quaternions=[rr.Quaternion(xyzw=quaternion_xyzw(V))],
                         colors=[color],
                     ),
                 )

@@ -56,7 +56,7 @@ def ellipse_points(center, metric, scale: float = 0.1, segments: int = 48) -> np
     return np.asarray(center, dtype=float) + (unit * (scale * compress(lam))) @ V.T
 
 
-def _quaternion_xyzw(R: np.ndarray) -> np.ndarray:
+def quaternion_xyzw(R: np.ndarray) -> np.ndarray:
     """The unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method, stable for every R)."""
     t = np.trace(R)
     if t > 0:
@@ -71,9 +71,9 @@ def _quaternion_xyzw(R: np.ndarray) -> np.ndarray:
     return np.asarray(q) / np.linalg.norm(q)
 
 
-def _quaternions_xyzw(R) -> np.ndarray:
+def quaternions_xyzw(R) -> np.ndarray:
     """Unit quaternions (n, 4) (x, y, z, w) of rotation matrices (n, 3, 3): Shepperd's method, batched (each
-    row takes the branch of its largest of trace and diagonal, as :func:`_quaternion_xyzw` does)."""
+    row takes the branch of its largest of trace and diagonal, as :func:`quaternion_xyzw` does)."""
     R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
     m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
     branch = np.argmax(np.stack([m00 + m11 + m22, m00, m11, m22], axis=1), axis=1)
@@ -93,10 +93,10 @@ def _quaternions_xyzw(R) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
-def _ellipsoid_fields(metrics, scale: float) -> tuple[np.ndarray, np.ndarray]:
+def ellipsoid_fields(metrics, scale: float) -> tuple[np.ndarray, np.ndarray]:
     """Half sizes (n, 3) and quaternions (n, 4) of the ellipsoids drawing PSD metrics (n, 3, 3): semi-axes
     scale·log(1 + λᵢ) along the eigenvectors (at least 0.1 mm, so a flat ellipsoid still shows)."""
     M = np.asarray(metrics, dtype=float).reshape(-1, 3, 3)
     lam, V = np.linalg.eigh(0.5 * (M + np.swapaxes(M, 1, 2)))
     V[np.linalg.det(V) < 0, :, 0] *= -1.0  # a rotation, not a reflection
-    return np.maximum(scale * compress(lam), 1e-4), _quaternions_xyzw(V)
+    return np.maximum(scale * compress(lam), 1e-4), quaternions_xyzw(V)

@@ -25,7 +25,9 @@ _DEFAULT_COLOR = (200, 200, 205, 255)
 _MESH_CACHE: dict[tuple, dict[str, LinkMesh]] = {}
 
 
-def _rgba(values) -> np.ndarray:
+def rgba(values) -> np.ndarray:
+    """A colour as RGBA bytes (4,) uint8, from 3 or 4 components in [0, 1] or in [0, 255] (a missing alpha is
+    opaque)."""
     c = np.asarray(values, dtype=float).ravel()
     if c.size == 3:
         c = np.append(c, 1.0 if c.max() <= 1.0 else 255.0)
@@ -73,9 +75,9 @@ def _trimesh_parts(geometry, urdf_dir: Path, package_dirs) -> list[tuple[object,
         if getattr(visual, "kind", None) == "vertex":
             color = np.asarray(visual.vertex_colors, dtype=np.uint8)
         elif hasattr(visual, "material"):
-            color = _rgba(visual.material.main_color)
+            color = rgba(visual.material.main_color)
         elif getattr(visual, "kind", None) == "face":
-            color = _rgba(visual.main_color)
+            color = rgba(visual.main_color)
         parts.append((mesh, color))
     scale = geometry.mesh.scale
     if scale is not None:
@@ -90,9 +92,9 @@ def _material_color(visual, materials: dict) -> np.ndarray | None:
     if material is None:
         return None
     if material.color is not None:
-        return _rgba(material.color.rgba)
+        return rgba(material.color.rgba)
     named = materials.get(material.name)
-    return _rgba(named.color.rgba) if named is not None and named.color is not None else None
+    return rgba(named.color.rgba) if named is not None and named.color is not None else None
 
 
 def link_meshes(robot, *, collision: bool = False) -> dict[str, LinkMesh]:

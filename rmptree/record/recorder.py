@@ -5,24 +5,21 @@ from __future__ import annotations
 
 import atexit
 import math
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ParameterError
-from .columns import _Block, _Series, time_indexes
-from .drawing import DrawingMixin, _entity
+from . import columns as buffers  # their batch sizes, read when used (the tests set them)
+from .columns import Block, Series, time_indexes
+from .drawing import DrawingMixin, entity_path
 from .errors import RecorderError
 from .files import default_log_dir
 from .geometry import PALETTE
-from .robot import RobotMixin, _RobotView
+from .robot import RobotMixin, RobotView
 from .task import TaskGeometryMixin
 from .world import WorldMixin
-
-# The package (rmptree.record), whose batch sizes _SCALAR_BATCH and _BLOCK_BATCH are read when used.
-_package = sys.modules[__name__.rpartition(".")[0]]
 
 DISPLAY_FPS = 30.0  # frames per simulated second that recordings aim for (the viewer plays ~60)
 
@@ -45,16 +42,18 @@ class _Term:
 
 
 class _LeafOutputs:
-    """A recorded step's leaf outputs as a sequence of :class:`_Term`, each made when first indexed: a step
-    reads every leaf's raw metric (``raws``) but the terms of few (the drawn anchors)."""
+    """A recorded step's leaf outputs (an :class:`~rmptree.evaluation.Evaluation`'s) as a sequence of
+    :class:`_Term`, each made when first indexed: a step reads every leaf's raw metric (``raws``) but the
+    terms of few (the drawn anchors)."""
 
-    __slots__ = ("_rec", "_made", "raws", "paths")
+    __slots__ = ("_evaluation", "_outputs", "_made", "raws", "paths")
 
-    def __init__(self, rec):
-        self._rec = rec
-        self.raws = [M for M, _ in rec.leaf_out]
+    def __init__(self, evaluation):
+        self._evaluation = evaluation
+        self._outputs = evaluation.outputs
+        self.raws = [M for M, _ in self._outputs]
         self._made: list[_Term | None] = [None] * len(self.raws)
-        self.paths = rec.plan.leaf_paths
+        self.paths = evaluation.plan.leaf_paths
 
     def __len__(self) -> int:
         return len(self._made)
@@ -62,9 +61,10 @@ class _LeafOutputs:
     def __getitem__(self, i: int) -> _Term:
         term = self._made[i]
         if term is None:
-            rec = self._rec
-            k, leaf = rec.plan.leaves[i]
-            term = self._made[i] = _Term(self.paths[i], leaf, rec.xs[k], rec.xds[k], *rec.leaf_out[i])
+            evaluation = self._evaluation
+            k, leaf = evaluation.plan.leaves[i]
+            push = evaluation.push
+            term = self._made[i] = _Term(self.paths[i], leaf, push.xs[k], push.xds[k], *self._outputs[i])
         return term
 
     def __iter__(self):
@@ -96,12 +96,11 @@ def _varying_weight(M: np.ndarray) -> float:
 
 def _leaf_outputs(result) -> list:
     """Each leaf's output at this step as :class:`_Term` (what ``leaf_terms(root=False)`` gives, without
-    squaring the diagonal metrics nor building the public dataclasses)."""
-    rec = getattr(result, "_record", None)
-    if rec is None:
+    squaring the diagonal metrics nor building the public dataclasses), from the result's evaluation."""
+    evaluation = getattr(result, "evaluation", None)
+    if evaluation is None:
         return result.leaf_terms(root=False) if hasattr(result, "leaf_terms") else []
-    rec._scatter()
-    return _LeafOutputs(rec)
+    return _LeafOutputs(evaluation)
 
 
 def display_every(dt: float, fps: float = DISPLAY_FPS) -> int:
@@ -154,7 +153,7 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         self._unsynced: set[str] = set()  # timelines set here but not yet on the stream
         self.step: int | None = None
         self.time: float | None = None
-        self._series: dict[str, _Series] = {}
+        self._series: dict[str, Series] = {}
         self._buffered = 0
         self._named: set[str] = set()
         self._trails: dict[str, list[np.ndarray]] = {}
@@ -162,9 +161,9 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         self._paths: tuple[str, ...] = ()
         self._paths_source: list | None = None  # the list _paths was made from (a tree plan's leaf paths)
         self._pending: tuple[tuple, Callable | None] | None = None
-        self._blocks: dict[tuple, _Block] = {}
+        self._blocks: dict[tuple, Block] = {}
         self._styled: set[str] = set()
-        self._robots: dict[str, _RobotView] = {}
+        self._robots: dict[str, RobotView] = {}
         self._joint_names: list[str] | None = None
         self._tree = None
         self._weights_plan: tuple | None = None
@@ -334,7 +333,7 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         if extra is not None:
             extra(k, t, q, qd, result)
 
-    def _weights_block(self, terms, raws, changed: bool = False) -> tuple[_Block, list[int], list[int], int]:
+    def _weights_block(self, terms, raws, changed: bool = False) -> tuple[Block, list[int], list[int], int]:
         """The block of the leaves' weights for this tree's leaves (one per leaf-path list), with the leaves whose
         metrics go into the row (``fixed``) and those whose weight does (``varying``: on a node of varying
         dimension, such as ObstacleDistances, or seen to change size). At send time the fixed leaves are grouped
@@ -393,14 +392,14 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
                 columns = rr.Scalars.columns(scalars=np.ascontiguousarray(A[:, start + j]))
                 self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
 
-        block = self._blocks[("weights", paths, tuple(varying))] = _Block([0], send)
+        block = self._blocks[("weights", paths, tuple(varying))] = Block([0], send)
         width = start + len(varying)
         self._weights_plan = (paths, block, fixed, varying, [shapes[i] for i in fixed], width)
         return block, fixed, varying, width
 
-    def _append(self, block: _Block, items) -> None:
+    def _append(self, block: Block, items) -> None:
         block.append(self.step, self.time, items)
-        if len(block.rows) >= _package._BLOCK_BATCH:
+        if len(block.rows) >= buffers.BLOCK_BATCH:
             block.flush(self._rr)
 
     def _style(self, entity: str, archetype) -> None:
@@ -448,20 +447,20 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         if (names is not None or colors is not None) and key not in self._named:
             self._named.add(key)
             style = self._rr.SeriesLines(names=None if names is None else list(names), colors=colors)
-            self.rec.log(_entity(entity), style, static=True)
+            self.rec.log(entity_path(entity), style, static=True)
         if self.step is None:
-            self.rec.log(_entity(entity), self._rr.Scalars(v))
+            self.rec.log(entity_path(entity), self._rr.Scalars(v))
             return
         series = self._series.get(key)
         if series is None or series.width != v.size:
             if series is not None:
                 self._send_scalars()
-            series = self._series[key] = _Series(v.size)
+            series = self._series[key] = Series(v.size)
         series.steps.append(self.step)
         series.times.append(self.time if self.time is not None else np.nan)
         series.values.append(v)
         self._buffered += 1
-        if self._buffered >= _package._SCALAR_BATCH:
+        if self._buffered >= buffers.SCALAR_BATCH:
             self._send_scalars()
 
     def scalars(self, values: Mapping[str, float], prefix: str = "") -> None:

@@ -9,14 +9,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ShapeError
-from .columns import _Block
+from .columns import Block
 from .errors import RecorderError
-from .geometry import _quaternions_xyzw, lift3
-from .meshes import LinkMesh, _rgba, link_meshes
+from .geometry import lift3, quaternions_xyzw
+from .meshes import LinkMesh, link_meshes, rgba
 
 
 @dataclass
-class _RobotView:
+class RobotView:
     """What a recorder keeps about one robot it draws: where, which links, and how to place them fast."""
 
     robot: object
@@ -69,7 +69,7 @@ class RobotMixin:
             mesh = meshes.get(link)
             if mesh is None:
                 continue
-            colors = mesh.colors if color is None else np.tile(_rgba(color), (len(mesh.vertices), 1))
+            colors = mesh.colors if color is None else np.tile(rgba(color), (len(mesh.vertices), 1))
             self.rec.log(
                 f"{path}/{link}/{mesh.source}",
                 rr.Mesh3D(
@@ -94,12 +94,12 @@ class RobotMixin:
                 f"{path}/spheres",
                 rr.Ellipsoids3D.from_fields(
                     half_sizes=np.repeat(radii[:, None], 3, axis=1),
-                    colors=None if sphere_color is None else [_rgba(sphere_color)],
+                    colors=None if sphere_color is None else [rgba(sphere_color)],
                     fill_mode="majorwireframe",
                     line_radii=0.0008,
                 ),
             )
-        view = _RobotView(
+        view = RobotView(
             robot,
             path,
             links,
@@ -143,7 +143,7 @@ class RobotMixin:
 
         return self.step_logger(draw)
 
-    def _robot_blocks(self, view: _RobotView) -> None:
+    def _robot_blocks(self, view: RobotView) -> None:
         rr, rec, path, robot = self._rr, self.rec, view.path, view.robot
         names = robot.joint_names
         limits = view.limits_entity
@@ -162,7 +162,7 @@ class RobotMixin:
             R_link = Rj @ view.R_joint_link
             p_link = P[:, view.joints] + np.einsum("flij,lj->fli", Rj, view.t_joint_link)
             # Quaternions: rerun converts a mat3x3 column one Python object per matrix (4x slower).
-            quats = _quaternions_xyzw(R_link).reshape(frames, -1, 4)
+            quats = quaternions_xyzw(R_link).reshape(frames, -1, 4)
             for i, link in enumerate(view.links):
                 columns = rr.Transform3D.columns(translation=p_link[:, i], quaternion=quats[:, i])
                 rec.send_columns(f"{path}/{link}", indexes=indexes, columns=columns)
@@ -181,9 +181,9 @@ class RobotMixin:
             active = np.count_nonzero(margin < view.limit_threshold, axis=1).astype(float)
             rec.send_columns(f"{limits}/active", indexes=indexes, columns=rr.Scalars.columns(scalars=active))
 
-        self._blocks[("robot", path)] = _Block([0], send)
+        self._blocks[("robot", path)] = Block([0], send)
 
-    def _view(self, robot, path: str | None) -> _RobotView:
+    def _view(self, robot, path: str | None) -> RobotView:
         if path is not None:
             view = self._robots.get(path.strip("/"))
         else:

@@ -87,22 +87,22 @@ def _shrink(path: Path, width: int) -> None:
 def demo_screenshots(names=None, folder: str | Path | None = None, *, size=SIZE) -> list[Path]:
     """Run each demo (all of them by default) to its end, recorded with the timeline following the data,
     and save its picture as ``folder/NAME.png`` (default ``examples/screenshots``)."""
-    from .. import cli
+    from ..demos import demo_name, demos, examples_dir, find_demo, load_demo
     from .recorder import Recorder
 
-    found = cli.demos()
+    found = demos()
     names = list(found) if not names else names
-    folder = Path(folder) if folder is not None else cli.examples_dir() / "screenshots"
+    folder = Path(folder) if folder is not None else examples_dir() / "screenshots"
     pictures = []
     before = Recorder.play_state, Recorder.time_panel
     Recorder.play_state, Recorder.time_panel = "following", "collapsed"
     try:
         for name in names:
-            path = cli._find(name, found)
+            path = find_demo(name, found)
             if path is None:
                 raise ScreenshotError(f"no demo named {name!r}; the demos are {', '.join(found)}")
-            slug = cli._DEMO_FILE.match(path.name).group(2).replace("_", "-")
-            recording = cli.load_demo(path).main(out=folder / f"{slug}.rrd")
+            slug = demo_name(path)
+            recording = load_demo(path).main(out=folder / f"{slug}.rrd")
             pictures.append(screenshot(recording, folder / f"{slug}.png", size=size))
             Path(recording).unlink(missing_ok=True)
             print(f"{slug}: {pictures[-1]}")

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..results import NaturalGradient
-from .columns import _Block
+from .columns import Block
 from .errors import RecorderError
-from .geometry import PALETTE, _ellipsoid_fields, compress
+from .geometry import PALETTE, compress, ellipsoid_fields
 
 
 @dataclass
@@ -185,7 +185,7 @@ class TaskGeometryMixin:
             vectors = np.where(
                 norm > 0, f * (force_scale * compress(norm) / np.where(norm > 0, norm, 1.0)), 0.0
             )
-            half, quats = _ellipsoid_fields(A[:, :, 6:], metric_scale)  # all anchors and frames at once
+            half, quats = ellipsoid_fields(A[:, :, 6:], metric_scale)  # all anchors and frames at once
             half, quats = half.reshape(frames, -1, 3), quats.reshape(frames, -1, 4)
             for i, a in enumerate(anchors):
                 columns = rr.Arrows3D.columns(origins=origins[:, i], vectors=vectors[:, i])
@@ -195,7 +195,7 @@ class TaskGeometryMixin:
                 )
                 rec.send_columns(f"{a.entity}/metric", indexes=indexes, columns=columns)
 
-        block = self._blocks[("task", *key)] = _Block([0], send)
+        block = self._blocks[("task", *key)] = Block([0], send)
         needed = {a.anchor for a in anchors} | {node.parent.path for a in anchors for node in a.chain}
         self._task_plan = (key, block, anchors, robots, needed)
         return block, anchors

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .columns import _Block, time_indexes
+from .columns import Block, time_indexes
 from .errors import RecorderError
-from .geometry import PALETTE, _quaternion_xyzw, _quaternions_xyzw
+from .geometry import PALETTE, quaternion_xyzw, quaternions_xyzw
 
 CLEARANCE_SCALE = 0.15  # [m] sphere clearance drawn green from here on (red at contact, orange halfway)
 _RED, _ORANGE, _GREEN = np.array([[220, 40, 40], [255, 150, 20], [50, 185, 70]], dtype=float)
@@ -27,15 +27,6 @@ _MOVING_COLOR = (180, 120, 215)  # obstacles with one
 # A frame without arrows: origins (0, 3), lengths (0,), obstacle slots (0,), obstacles [].
 _NO_ARROWS = (np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.intp), [])
 _PLANE_THICKNESS = 0.004  # [m] the slab drawn behind a plane (the solid side)
-# The attributes that hold each obstacle kind's shape (they are replaced, never written into, when it changes).
-_SHAPE_FIELDS = {
-    "sphere": ("_r",),
-    "box": ("_h",),
-    "capsule": ("_L", "_r"),
-    "cylinder": ("_r", "_hh"),
-    "plane": (),
-    "mesh": ("geometry",),
-}
 
 
 def clearance_colors(clearance, scale: float = CLEARANCE_SCALE) -> np.ndarray:
@@ -57,22 +48,23 @@ def _packed(rgba: np.ndarray) -> np.ndarray:
 
 
 def _shape_archetype(rr, obstacle, color, label: str, plane_size: float):
-    """The obstacle's shape in its own frame (the frame that ``position`` and ``rotation`` place)."""
-    kind = obstacle.kind
+    """The obstacle's shape in its own frame (the frame that ``position`` and ``rotation`` place), from its
+    snapshot's shape parameters; a kind the recorder does not know is drawn as its ``collision_mesh()``."""
+    kind, shape = obstacle.kind, obstacle.snapshot().shape
     solid = dict(colors=[color], fill_mode="solid", labels=[label])
     if kind == "sphere":
-        return [rr.Ellipsoids3D(half_sizes=[[obstacle.radius] * 3], **solid)]
+        return [rr.Ellipsoids3D(half_sizes=[[shape["radius"]] * 3], **solid)]
     if kind == "box":
-        return [rr.Boxes3D(half_sizes=[obstacle.size / 2.0], **solid)]
+        return [rr.Boxes3D(half_sizes=[shape["size"] / 2.0], **solid)]
     if kind == "capsule":
-        half = float(np.linalg.norm(obstacle.b - obstacle.a)) / 2.0  # along its own z, from −L to L
+        half = shape["length"] / 2.0  # along its own z, from −L to L
         return [
             rr.Capsules3D(
-                lengths=[2.0 * half], radii=[obstacle.radius], translations=[[0.0, 0.0, -half]], **solid
+                lengths=[2.0 * half], radii=[shape["radius"]], translations=[[0.0, 0.0, -half]], **solid
             )
         ]
     if kind == "cylinder":
-        return [rr.Cylinders3D(lengths=[obstacle.height], radii=[obstacle.radius], **solid)]
+        return [rr.Cylinders3D(lengths=[shape["height"]], radii=[shape["radius"]], **solid)]
     if kind == "plane":  # a square slab on the solid side (its own z is the normal)
         h = _PLANE_THICKNESS / 2.0
         return [
@@ -80,8 +72,10 @@ def _shape_archetype(rr, obstacle, color, label: str, plane_size: float):
                 half_sizes=[[plane_size / 2.0, plane_size / 2.0, h]], centers=[[0.0, 0.0, -h]], **solid
             )
         ]
-    if kind == "mesh":
-        mesh = obstacle.geometry  # in the mesh frame (its convex hull, for a mesh that is not watertight)
+    # A mesh's own triangles, in the mesh frame (its convex hull, for a mesh that is not watertight), or
+    # the collision mesh of a kind of the user's.
+    mesh = shape["geometry"] if kind == "mesh" else obstacle.collision_mesh()
+    if mesh is not None:
         centre = mesh.bounds.mean(axis=0)
         return [
             rr.Mesh3D(
@@ -95,11 +89,7 @@ def _shape_archetype(rr, obstacle, color, label: str, plane_size: float):
     raise RecorderError(f"log_world: no drawing for the obstacle kind {kind!r} ({obstacle!r})")
 
 
-def _shape_state(obstacle, names: tuple[str, ...]) -> tuple:
-    return tuple(getattr(obstacle, n) for n in names)
-
-
-class _PoseBlock(_Block):
+class _PoseBlock(Block):
     """Per recorded frame, the (entity, p, R) of each obstacle that moved since the frame before; sent per
     entity, over the frames where it moved, as Transform3D columns (quaternions batched when sent)."""
 
@@ -122,8 +112,8 @@ class _PoseBlock(_Block):
 
 @dataclass
 class _WorldView:
-    """What a recorder keeps about a world it draws: where, and per obstacle drawn (by id) its entity, the
-    position and rotation arrays last drawn, its shape's fields and their last values."""
+    """What a recorder keeps about a world it draws: where, and per obstacle drawn (by id) its entity and the
+    snapshot last drawn (a new snapshot is a change: a new pose or a new shape, told apart by identity)."""
 
     world: object
     path: str
@@ -131,7 +121,7 @@ class _WorldView:
     plane_size: float
     block: _PoseBlock
     members: tuple = ()
-    drawn: dict = field(default_factory=dict)  # id(obstacle) → [entity, p, R, shape fields, shape state]
+    drawn: dict = field(default_factory=dict)  # id(obstacle) → [entity, ObstacleSnapshot]
 
 
 class WorldMixin:
@@ -168,7 +158,7 @@ class WorldMixin:
 
         def send(entity, indexes, poses):
             P, R = poses
-            columns = self._rr.Transform3D.columns(translation=P, quaternion=_quaternions_xyzw(R))
+            columns = self._rr.Transform3D.columns(translation=P, quaternion=quaternions_xyzw(R))
             rec.send_columns(entity, indexes=indexes, columns=columns)
 
         block = _PoseBlock([0], send)
@@ -197,10 +187,11 @@ class WorldMixin:
         rr = self._rr
         entity = self._obstacle_entity(view, obstacle.name)
         self._draw_shape(view, obstacle, entity)
-        p, R = obstacle._p, obstacle._R  # replaced, never written into, when the obstacle moves
-        self.rec.log(entity, rr.Transform3D(translation=p, quaternion=_quaternion_xyzw(R)))
-        names = _SHAPE_FIELDS.get(obstacle.kind, ())
-        view.drawn[id(obstacle)] = [entity, p, R, names, _shape_state(obstacle, names)]
+        snap = obstacle.snapshot()
+        self.rec.log(
+            entity, rr.Transform3D(translation=snap.position, quaternion=quaternion_xyzw(snap.rotation))
+        )
+        view.drawn[id(obstacle)] = [entity, snap]
 
     def _draw_shape(self, view: _WorldView, obstacle, entity: str) -> None:
         alpha = (
@@ -237,15 +228,16 @@ class WorldMixin:
         moved = []
         for obstacle in members:
             d = drawn[id(obstacle)]
-            p, R = obstacle._p, obstacle._R
-            if p is not d[1] or R is not d[2]:
-                d[1], d[2] = p, R
+            snap = obstacle.snapshot()
+            last = d[1]
+            if snap is last:  # the same object until the obstacle changes
+                continue
+            d[1] = snap
+            p, R = snap.position, snap.rotation  # replaced, never written into, when the obstacle moves
+            if p is not last.position or R is not last.rotation:
                 moved.append((d[0], p, R))
-            if d[3]:
-                state = _shape_state(obstacle, d[3])
-                if any(a is not b for a, b in zip(state, d[4])):
-                    d[4] = state
-                    self._draw_shape(view, obstacle, d[0])  # the new shape, from this step on
+            if snap.shape is not last.shape:  # the same object until a shape parameter changes
+                self._draw_shape(view, obstacle, d[0])  # the new shape, from this step on
         if moved:
             self._append(view.block, [moved])
         return len(moved)
@@ -331,7 +323,7 @@ class WorldMixin:
                     "clearance colours; draw the robot with log_robot(robot, sphere_color=None)",
                     stacklevel=2,
                 )
-            block = self._blocks[("clearance", view.path)] = _Block([0], self._clearance_send(view, scale))
+            block = self._blocks[("clearance", view.path)] = Block([0], self._clearance_send(view, scale))
         self._append(block, [clearance])
         return clearance
 
@@ -430,7 +422,7 @@ class WorldMixin:
             on = o[sel]
             present = np.bincount(on) > 0  # which obstacles push (np.unique is 10x slower on a few ints)
             slots = (np.cumsum(present) - 1)[on]
-            snaps = [(type(ob), ob._row()) for ob in (m.world[int(k)] for k in np.flatnonzero(present))]
+            snaps = [(type(ob), ob.parameters()) for ob in (m.world[int(k)] for k in np.flatnonzero(present))]
             for f, p in zip(forces, push):
                 keep = p[sel]
                 length = force_scale * np.log1p(f[sel][keep])
@@ -439,7 +431,7 @@ class WorldMixin:
         self._append(block, parts)
         return count
 
-    def _avoidance_block(self, terms, nodes, force_scale, entity) -> _Block:
+    def _avoidance_block(self, terms, nodes, force_scale, entity) -> Block:
         key = ("avoidance", self._paths, tuple(id(n) for n, _ in nodes), force_scale, entity)
         block = self._blocks.get(key)
         if block is not None:
@@ -472,13 +464,13 @@ class WorldMixin:
                     c: np.concatenate([np.repeat(np.asarray(r[c])[None], n, axis=0) for r, n in cols])
                     for c in cols[0][0]
                 }
-                normals[where] = cls._evaluate(origins[where], stacked)[1]
+                normals[where] = cls.distance(origins[where], stacked)[1]
             columns = rr.Arrows3D.columns(origins=origins, vectors=normals * lengths[:, None]).partition(
                 lengths=[len(it[0]) for it in items]
             )
             rec.send_columns(e, indexes=indexes, columns=columns)
 
-        block = self._blocks[key] = _Block(entities, send)
+        block = self._blocks[key] = Block(entities, send)
         return block
 
     # --- all of it, per step ------------------------------------------------------------------------------

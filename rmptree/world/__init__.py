@@ -8,18 +8,27 @@ trimesh for a watertight mesh and the convex hull used for any other (see :mod:`
 
 Every obstacle takes ``name=``, ``velocity=``, ``angular_velocity=`` and ``trajectory=`` (t → (position or
 pose, velocity[, angular velocity])), and can be moved between steps by setting ``pose``, ``position``,
-``rotation``, its velocities or its shape parameters.
+``rotation``, its velocities or its shape parameters. A new kind of obstacle subclasses :class:`Obstacle`
+(its docstring lists what to write). ``obstacle.snapshot()`` reads one's state without reaching into it.
+
+Modules: ``world`` (the World: membership, names, motion), ``packing`` (the obstacles packed by kind, kept
+up to date), ``queries`` (the dense and sparse point queries), ``pairs`` (the robot's sphere-pair query and
+its Verlet list), ``obstacle`` (the base class and its snapshot), ``shapes`` and ``mesh`` (the kinds),
+``rounded`` (the one kernel of spheres, boxes and capsules), ``checks`` (input checks), ``_numeric``.
 """
 
 from .errors import ObstacleError, TrajectoryError, UnknownObstacleError, WorldError
 from .mesh import Mesh
-from .obstacle import Obstacle
+from .obstacle import Obstacle, ObstacleSnapshot
+from .pairs import SKIN, SpherePairQuery, SpherePairs
+from .queries import Proximity, SignedDistance
 from .shapes import Box, Capsule, Cylinder, Plane, Sphere
-from .world import Proximity, SignedDistance, World
+from .world import World
 
 __all__ = [
     "World",
     "Obstacle",
+    "ObstacleSnapshot",
     "Sphere",
     "Box",
     "Capsule",
@@ -28,6 +37,9 @@ __all__ = [
     "Mesh",
     "SignedDistance",
     "Proximity",
+    "SpherePairQuery",
+    "SpherePairs",
+    "SKIN",
     "WorldError",
     "ObstacleError",
     "TrajectoryError",

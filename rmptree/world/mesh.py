@@ -22,9 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import fmt
+from .checks import pose as parse_pose
 from .errors import ObstacleError
-from .obstacle import Obstacle, fmt
-from .obstacle import pose as parse_pose
+from .obstacle import Obstacle
 
 _TINY = 1e-12  # [m]: a point this close to the surface takes the face normal
 
@@ -153,10 +154,16 @@ class Mesh(Obstacle):
     def bounding_radius(self) -> float:
         return self._radius
 
-    def _local_center(self) -> np.ndarray:
+    def local_center(self) -> np.ndarray:
         return self._center_local
 
-    def _row(self):
+    def shape_parameters(self):
+        return {"geometry": self.geometry}
+
+    def collision_mesh(self):
+        return self.geometry
+
+    def parameters(self):
         cell = np.empty((), dtype=object)
         cell[()] = self
         return {"position": self._p, "rotation": self._R, "mesh": cell}
@@ -195,7 +202,7 @@ class Mesh(Obstacle):
         return int(np.argmin(_dot(w - qi, w - qi)))
 
     @classmethod
-    def _evaluate(cls, x, cols):
+    def distance(cls, x, cols):
         q = np.einsum("...j,...ji->...i", x - cols["position"], cols["rotation"])
         shape = q.shape[:-1]
         qf = q.reshape(-1, 3)
@@ -210,7 +217,7 @@ class Mesh(Obstacle):
         n = np.einsum("mij,mj->mi", Rf, g)
         return d.reshape(shape), n.reshape(shape + (3,))
 
-    def _shape_repr(self):
+    def describe(self):
         what = repr(self._source) if self._source else f"<{self.faces_in} faces>"
         parts = [what]
         if not (np.array_equal(self._R, np.eye(3)) and not self._p.any()):

@@ -10,7 +10,7 @@ radius. In the obstacle's frame, q = Rᵀ(x − p), a = |q| − h, o = max(a, 0)
     vᵀ(∇n)v = (Σ_{oᵢ>0} vᵢ² − (n·v)²)/‖o‖ outside the core (v local), 0 inside
 
 Rounding shifts d and leaves the normal field, and so its curvature, unchanged; each shape's own formulas
-(``shapes.py``) give the same values, and a test checks that they do. Evaluating the three kinds as one
+(:mod:`rmptree.world.shapes`) give the same values, and a test checks that they do. Evaluating the three kinds as one
 costs a World one kernel call instead of one per kind (each ~10-20 µs of numpy calls on a few dozen pairs).
 
 The kernel works component-major: a pair's vectors are columns, (3, M), so every elementwise operation is
@@ -22,11 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .shapes import _MIN
+from ._numeric import reduce_min, reduce_sum
 
 WIDTH = 16  # a packed column: p (3), R (9, row-major), h (3), r (1)
 _ZERO = np.zeros(())  # a 0-d array operand: numpy skips the conversion of a Python scalar (~0.15 µs a call)
-_SUM = np.add.reduce
 
 
 def row(p: np.ndarray, R: np.ndarray, half: np.ndarray, radius: float) -> np.ndarray:
@@ -42,12 +41,12 @@ def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
     block = np.empty((7, xv.shape[2]))
     xv[0] -= cols[0:3]
     R = cols[3:12].reshape(3, 3, -1)  # R[c, r, m]: the pair's rotation, row c, column r
-    q, vl = _SUM(xv[:2, :, None] * R, axis=1)  # Rᵀ(x − p) and Rᵀv in one product
+    q, vl = reduce_sum(xv[:2, :, None] * R, axis=1)  # Rᵀ(x − p) and Rᵀv in one product
     a = np.abs(q)
     a -= cols[12:15]
     o = np.maximum(a, _ZERO)
-    out = np.sqrt(_SUM(o * o, axis=0))
-    outside = _MIN(out) > 0.0  # every point outside its core: the common case, no masks
+    out = np.sqrt(reduce_sum(o * o, axis=0))
+    outside = reduce_min(out) > 0.0  # every point outside its core: the common case, no masks
     if outside:
         g = o / out
     else:
@@ -60,13 +59,13 @@ def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
         gi[face, np.arange(len(face))] = 1.0
         g[:, inside] = gi
     np.copysign(g, q, out=g)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
-    nv = _SUM(g * vl, axis=0, out=block[5])  # n·v, in either frame
+    nv = reduce_sum(g * vl, axis=0, out=block[5])  # n·v, in either frame
     past = np.sign(o)  # 1 past face i, else 0
     past *= vl
     past *= vl
-    curvature = _SUM(past, axis=0, out=block[4])
+    curvature = reduce_sum(past, axis=0, out=block[4])
     curvature -= nv * nv
-    _SUM(R * g, axis=1, out=block[1:4])
+    reduce_sum(R * g, axis=1, out=block[1:4])
     if outside:
         curvature /= out
         np.subtract(out, cols[15], out=block[0])
@@ -75,6 +74,6 @@ def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
         block[0] = out + np.minimum(np.maximum(np.maximum(a[0], a[1]), a[2]), 0.0) - cols[15]
     acc = xv[2]
     acc *= block[1:4]
-    _SUM(acc, axis=0, out=block[6])
+    reduce_sum(acc, axis=0, out=block[6])
     block[6] += block[4]
     return block

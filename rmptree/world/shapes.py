@@ -1,8 +1,8 @@
 """The analytic obstacles: exact signed distances and normals, vectorised over points and obstacles.
 
-Each ``_evaluate(x, cols)`` takes points x (..., 3) and per-obstacle columns that broadcast against x's
-leading axes: a World passes (N, 1, 3) against (1, K, ...) for the dense N×K table, or gathered (M, ...)
-pairs for the sparse one; an obstacle alone passes (N, 3) against its own row. It returns d (...) [m]
+Each ``distance(x, cols)`` (:meth:`Obstacle.distance`) takes points x (..., 3) and per-obstacle columns that
+broadcast against x's leading axes: a World passes (N, 1, 3) against (1, K, ...) for the dense N×K table, or
+gathered (M, ...) pairs for the sparse one; an obstacle alone passes (N, 3) against its own row. It returns d (...) [m]
 (negative inside) and n = ∇ₓd (..., 3), unit everywhere: where ∇ₓd does not exist (the centre of a sphere,
 the axis of a capsule, a box's medial planes, exact edges) a fixed one-sided choice is returned. For these
 exact distances the closest surface point is x − d n.
@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._numeric import dot, matvec, vecmat
+from .checks import fmt, positive, vec3
 from .errors import ObstacleError
-from .obstacle import Obstacle, fmt, frame_from_axis, positive, vec3
+from .obstacle import Obstacle
 
 _TINY = 1e-100  # below this length [m] a direction is taken as undefined (its square would underflow)
 _EZ = np.array([0.0, 0.0, 1.0])
@@ -30,7 +32,7 @@ def _to_local(x: np.ndarray, cols) -> np.ndarray:
         q -= np.einsum("kj,kji->ki", p[0], Rk)
         return q
     if R.ndim == 3:
-        return _vecmat(x - p, R)
+        return vecmat(x - p, R)
     return (x - p) @ R
 
 
@@ -40,14 +42,14 @@ def _to_world(g: np.ndarray, cols) -> np.ndarray:
     if R.ndim == 4:
         return np.matmul(g.transpose(1, 0, 2), R[0].transpose(0, 2, 1)).transpose(1, 0, 2)
     if R.ndim == 3:
-        return _matvec(R, g)
+        return matvec(R, g)
     return g @ R.T
 
 
 def _dir_local(v: np.ndarray, cols) -> np.ndarray:
     """Rᵀv (M, 3) for directions v (M, 3) of gathered pairs (R (M, 3, 3)) or one obstacle (R (3, 3))."""
     R = cols["rotation"]
-    return _vecmat(v, R) if R.ndim == 3 else v @ R
+    return vecmat(v, R) if R.ndim == 3 else v @ R
 
 
 def _over(num: np.ndarray, den: np.ndarray) -> np.ndarray:
@@ -55,44 +57,17 @@ def _over(num: np.ndarray, den: np.ndarray) -> np.ndarray:
     return np.divide(num, den, out=np.zeros(np.broadcast_shapes(num.shape, den.shape)), where=den > _TINY)
 
 
-# numpy ≥ 2 has gufuncs for row dots and stacked matrix-vector products, ~2x faster than einsum on the
-# (M, 3) rows of a query; older numpy uses einsum forms.
-if hasattr(np, "vecdot"):
-
-    def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Σᵢ aᵢbᵢ over the last axis of two arrays of one shape."""
-        return np.vecdot(a, b)
-
-else:  # pragma: no cover - numpy < 2
-    _DOT = {1: "i,i->", 2: "mi,mi->m", 3: "nki,nki->nk"}  # explicit subscripts: ~2x faster than an ellipsis
-
-    def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Σᵢ aᵢbᵢ over the last axis of two arrays of one shape."""
-        return np.einsum(_DOT[a.ndim], a, b)
-
-
-if hasattr(np, "matvec"):
-    _matvec = np.matvec  # (M, i, j) @ (M, j)
-
-    def _vecmat(x: np.ndarray, A: np.ndarray) -> np.ndarray:
-        """(M, i) @ (M, i, j): np.matvec on the transposed view is ~1.5x faster than np.vecmat (numpy 2.3)."""
-        return np.matvec(A.swapaxes(-1, -2), x)
-
-else:  # pragma: no cover - numpy < 2.2
-
-    def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-        return np.einsum("...ij,...j->...i", A, x)
-
-    def _vecmat(x: np.ndarray, A: np.ndarray) -> np.ndarray:
-        return np.einsum("...i,...ij->...j", x, A)
-
-
-_MIN = np.minimum.reduce  # the smallest element, without ndarray.min's Python wrapper
-
-
 def _max3(a: np.ndarray) -> np.ndarray:
     """max over the last axis of length 3 (numpy's reduction over a short last axis is ~10x slower)."""
     return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
+
+
+def frame_from_axis(z: np.ndarray) -> np.ndarray:
+    """A rotation whose third column is the unit vector ``z`` (the first column is a fixed choice)."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = helper - (helper @ z) * z
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
 
 
 def _get_radius(self) -> float:
@@ -101,7 +76,7 @@ def _get_radius(self) -> float:
 
 def _set_radius(self, value) -> None:
     self._r = positive(value, self._what("radius"))
-    self._changed()
+    self.notify_changed(shape=True)
 
 
 # The radius of a sphere, capsule or cylinder: validated, and the world told when it changes.
@@ -126,32 +101,35 @@ class Sphere(Obstacle):
     def bounding_radius(self) -> float:
         return self._r
 
-    def _row(self):
+    def parameters(self):
         return {"position": self._p, "radius": np.asarray(self._r)}
 
     @classmethod
-    def _evaluate(cls, x, cols):
+    def distance(cls, x, cols):
         diff = x - cols["position"]
-        r = np.sqrt(_dot(diff, diff))
+        r = np.sqrt(dot(diff, diff))
         n = diff / np.maximum(r, _TINY)[..., None]
         centre = r < _TINY
         if centre.any():
             n[centre] = _EZ
         return r - cols["radius"], n
 
-    def _rounded(self):
+    def rounded_box(self):
         return np.zeros(3), self._r
 
     @classmethod
-    def _curvature(cls, x, cols, v):
+    def curvature(cls, x, cols, v):
         """vᵀ(∇n)v for gathered pairs: ∇n = (I − nnᵀ)/‖x − c‖."""
         diff = x - cols["position"]
-        r2 = _dot(diff, diff)
+        r2 = dot(diff, diff)
         r = np.sqrt(r2)
-        nv = _over(_dot(diff, v), r)
-        return _over(_dot(v, v) - nv * nv, r)
+        nv = _over(dot(diff, v), r)
+        return _over(dot(v, v) - nv * nv, r)
 
-    def _shape_repr(self):
+    def shape_parameters(self):
+        return {"radius": self._r}
+
+    def describe(self):
         return [f"center={fmt(self._p)}", f"radius={fmt(self._r)}"]
 
 
@@ -186,21 +164,21 @@ class Box(Obstacle):
     @size.setter
     def size(self, value) -> None:
         self._h = self._check_size(value) / 2.0
-        self._changed()
+        self.notify_changed(shape=True)
 
     @property
     def bounding_radius(self) -> float:
         return float(np.linalg.norm(self._h))
 
-    def _row(self):
+    def parameters(self):
         return {"position": self._p, "rotation": self._R, "half": self._h}
 
     @classmethod
-    def _evaluate(cls, x, cols):
+    def distance(cls, x, cols):
         q = _to_local(x, cols)
         a = np.abs(q) - cols["half"]
         o = np.maximum(a, 0.0)
-        out = np.sqrt(_dot(o, o))
+        out = np.sqrt(dot(o, o))
         d = out + np.minimum(_max3(a), 0.0)
         inside = out <= 0.0
         g = o / np.where(inside, 1.0, out)[..., None]
@@ -213,23 +191,26 @@ class Box(Obstacle):
             g[inside] = gi
         return d, _to_world(np.copysign(g, q), cols)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
 
-    def _rounded(self):
+    def rounded_box(self):
         return self._h, 0.0
 
+    def shape_parameters(self):
+        return {"size": 2.0 * self._h}
+
     @classmethod
-    def _curvature(cls, x, cols, v):
+    def curvature(cls, x, cols, v):
         """vᵀ(∇n)v: outside, (Σ over the axes past the faces of v_i² − (n·v)²)/‖max(a, 0)‖ (0 off a face,
         along an edge the edge's line, at a corner a point); inside, 0 (n is a face's constant normal)."""
         q = _to_local(x, cols)
         vl = _dir_local(v, cols)
         a = np.abs(q) - cols["half"]
         o = np.maximum(a, 0.0)
-        out = np.sqrt(_dot(o, o))
-        nv = _over(_dot(np.copysign(o, q), vl), out)
-        past = _dot(np.where(a > 0.0, vl, 0.0), vl)
+        out = np.sqrt(dot(o, o))
+        nv = _over(dot(np.copysign(o, q), vl), out)
+        past = dot(np.where(a > 0.0, vl, 0.0), vl)
         return _over(past - nv * nv, out)
 
-    def _shape_repr(self):
+    def describe(self):
         parts = [f"center={fmt(self._p)}", f"size={fmt(2 * self._h)}"]
         if not np.array_equal(self._R, np.eye(3)):
             parts.append(f"rotation={fmt(self._R)}")
@@ -260,7 +241,7 @@ class Capsule(Obstacle):
 
     def _set_segment(self, a, b) -> None:
         self._p, self._R, self._L = (a + b) / 2.0, self._frame(a, b), float(np.linalg.norm(b - a)) / 2.0
-        self._changed()
+        self.notify_changed(shape=True)
 
     @property
     def a(self) -> np.ndarray:
@@ -286,7 +267,7 @@ class Capsule(Obstacle):
     def bounding_radius(self) -> float:
         return self._L + self._r
 
-    def _row(self):
+    def parameters(self):
         return {
             "position": self._p,
             "rotation": self._R,
@@ -295,34 +276,37 @@ class Capsule(Obstacle):
         }
 
     @classmethod
-    def _evaluate(cls, x, cols):
+    def distance(cls, x, cols):
         q = _to_local(x, cols)
         L = cols["half_length"]
         q[..., 2] -= np.clip(q[..., 2], -L, L)
-        r = np.sqrt(_dot(q, q))
+        r = np.sqrt(dot(q, q))
         g = q / np.maximum(r, _TINY)[..., None]
         axis = r < _TINY
         if axis.any():
             g[axis] = (1.0, 0.0, 0.0)
         return r - cols["radius"], _to_world(g, cols)
 
-    def _rounded(self):
+    def rounded_box(self):
         return np.array([0.0, 0.0, self._L]), self._r
 
+    def shape_parameters(self):
+        return {"length": 2.0 * self._L, "radius": self._r}  # along its own z, centred on its origin
+
     @classmethod
-    def _curvature(cls, x, cols, v):
+    def curvature(cls, x, cols, v):
         """vᵀ(∇n)v = (‖v‖² − [v_z² beside the segment] − (n·v)²)/r, r the distance to the segment."""
         q = _to_local(x, cols)
         vl = _dir_local(v, cols)
         L = cols["half_length"]
         beside = np.abs(q[..., 2]) < L
         q[..., 2] -= np.clip(q[..., 2], -L, L)
-        r = np.sqrt(_dot(q, q))
-        nv = _over(_dot(q, vl), r)
-        free = _dot(vl, vl) - np.where(beside, vl[..., 2] * vl[..., 2], 0.0)
+        r = np.sqrt(dot(q, q))
+        nv = _over(dot(q, vl), r)
+        free = dot(vl, vl) - np.where(beside, vl[..., 2] * vl[..., 2], 0.0)
         return _over(free - nv * nv, r)
 
-    def _shape_repr(self):
+    def describe(self):
         return [f"a={fmt(self.a)}", f"b={fmt(self.b)}", f"radius={fmt(self._r)}"]
 
 
@@ -354,7 +338,7 @@ class Cylinder(Obstacle):
     @height.setter
     def height(self, value) -> None:
         self._hh = positive(value, self._what("height")) / 2.0
-        self._changed()
+        self.notify_changed(shape=True)
 
     @property
     def axis(self) -> np.ndarray:
@@ -365,7 +349,7 @@ class Cylinder(Obstacle):
     def bounding_radius(self) -> float:
         return float(np.hypot(self._r, self._hh))
 
-    def _row(self):
+    def parameters(self):
         return {
             "position": self._p,
             "rotation": self._R,
@@ -374,7 +358,7 @@ class Cylinder(Obstacle):
         }
 
     @classmethod
-    def _evaluate(cls, x, cols):
+    def distance(cls, x, cols):
         q = _to_local(x, cols)
         rho = np.hypot(q[..., 0], q[..., 1])
         ar, az = rho - cols["radius"], np.abs(q[..., 2]) - cols["half_height"]
@@ -395,7 +379,7 @@ class Cylinder(Obstacle):
         return d, _to_world(g, cols)
 
     @classmethod
-    def _curvature(cls, x, cols, v):
+    def curvature(cls, x, cols, v):
         """vᵀ(∇n)v, with t = e_z × u the direction around the axis: beside the side (outside, or inside
         nearer the side) (t·v)²/ρ; past a cap 0; off the rim (‖v‖² − (n·v)² − (r/ρ)(t·v)²)/D, D the distance
         to the rim circle."""
@@ -411,12 +395,15 @@ class Cylinder(Obstacle):
             D = np.hypot(ar, az)
             nv = _over(ar * _over(q[..., 0] * vl[..., 0] + q[..., 1] * vl[..., 1], rho), D)
             nv = nv + _over(az * np.sign(q[..., 2]) * vl[..., 2], D)
-            off_rim = _over(_dot(vl, vl) - nv * nv - _over(r * tv * tv, rho), D)
+            off_rim = _over(dot(vl, vl) - nv * nv - _over(r * tv * tv, rho), D)
             side = np.where(rim, off_rim, side)
         cap = (az > 0.0) & (ar <= 0.0) | ((ar <= 0.0) & (az <= 0.0) & (az > ar))  # past a cap, or nearer it
         return np.where(cap, 0.0, side)
 
-    def _shape_repr(self):
+    def shape_parameters(self):
+        return {"radius": self._r, "height": 2.0 * self._hh}
+
+    def describe(self):
         parts = [f"center={fmt(self._p)}", f"radius={fmt(self._r)}", f"height={fmt(2 * self._hh)}"]
         if not np.array_equal(self._R, np.eye(3)):
             parts.append(f"rotation={fmt(self._R)}")
@@ -458,31 +445,34 @@ class Plane(Obstacle):
     @normal.setter
     def normal(self, value) -> None:
         self._set_rotation(frame_from_axis(self._unit(value)))
-        self._changed()
+        self.notify_changed()
 
     @property
     def bounding_radius(self) -> float:
         return float("inf")
 
-    def _row(self):
+    def parameters(self):
         return {"position": self._p, "normal": self._n}
 
     @classmethod
-    def _evaluate(cls, x, cols):
+    def distance(cls, x, cols):
         diff = x - cols["position"]
         n = np.broadcast_to(cols["normal"], diff.shape)
-        return _dot(diff, n), n
+        return dot(diff, n), n
 
     @classmethod
-    def _pair_terms(cls, x, cols, v):
+    def pair_terms(cls, x, cols, v):
         """(d, n, 0): the normal is constant, so is its rate."""
         n = cols["normal"]
-        return _dot(x - cols["position"], n), n, np.zeros(len(x))
+        return dot(x - cols["position"], n), n, np.zeros(len(x))
 
     @classmethod
-    def _curvature(cls, x, cols, v):
+    def curvature(cls, x, cols, v):
         """0: a plane's normal is constant."""
         return np.zeros(x.shape[:-1])
 
-    def _shape_repr(self):
+    def shape_parameters(self):
+        return {}  # nothing in its own frame: the normal is the rotation's z axis
+
+    def describe(self):
         return [f"point={fmt(self._p)}", f"normal={fmt(self._n)}"]

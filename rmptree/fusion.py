@@ -115,12 +115,13 @@ class BatchNode:
             F = F - np.matmul(M, A[:, :, None])[:, :, 0]
         return M, F
 
-    def scatter(self, rec, store):
-        """Hand each member's state and leaf results back to the record's per-node lists (for inspection)."""
+    def scatter(self, push, outputs, store):
+        """Hand each member's state (into the :class:`~rmptree.passes.Pushforward` ``push``) and leaf results
+        (into ``outputs``) back, as if evaluated one by one (for inspection)."""
         for b in self.nodes():
             Y, Yd, J, A, leaf_out = store[b.slot]
             for j, i in enumerate(b.index):
-                rec.xs[i], rec.xds[i], rec.Js[i], rec.jdx[i] = Y[j], Yd[j], J[j], A[j]
+                push.xs[i], push.xds[i], push.Js[i], push.curvatures[i] = Y[j], Yd[j], J[j], A[j]
             for (Ml, Fl), positions in zip(leaf_out, b.leaf_pos):
                 for j, pos in enumerate(positions):
-                    rec.leaf_out[pos] = (Ml[j], Fl[j])
+                    outputs[pos] = (Ml[j], Fl[j])

@@ -1,9 +1,9 @@
 """``rmptree bench speed``: the per-``resolve`` timings of the core, robot and world suites in one table, with
 their spread, and how the time scales with obstacles and with collision spheres.
 
-Every case is timed by :func:`rmptree.bench.median_us` (the median of 7 batches of CPU time); the spread is
-the fastest and slowest batch. ``--json PATH`` (default ``examples/benchmarks/speed.json``, kept in the
-repository so a change that slows the library shows in its diff) stores the table; with matplotlib, the
+Every case is timed by :func:`~rmptree.bench.timing.median_us` (the median of 7 batches of CPU time); the
+spread is the fastest and slowest batch. ``--json PATH`` (default ``examples/benchmarks/speed.json``, kept in
+the repository so a change that slows the library shows in its diff) stores the table; with matplotlib, the
 scaling plot goes beside it as ``speed.png``.
 """
 
@@ -11,89 +11,51 @@ from __future__ import annotations
 
 import json
 import platform
-import statistics
 import time
 from pathlib import Path
 
 import numpy as np
 
-from . import bench, leaves, maps
+from ..demos import examples_dir
+from .cases import (
+    active_pairs,
+    formation,
+    panda_reach_tree,
+    panda_reach_tree_with_spheres,
+    panda_world_tree,
+    point_example,
+    resolve_step,
+)
+from .timing import spread_us
 
 OBSTACLES = (0, 10, 30, 100, 300, 1000)  # world sizes of the scaling rows, 3 obstacles near the arm
 SPHERES = (12, 25, 49, 98, 196)  # collision-sphere counts of the scaling rows (the Panda has 49)
-
-
-def _timed(fn) -> dict:
-    """{median, low, high} in µs: the median batch and the spread of the 7 batches."""
-    samples = []
-    bench.median_us(fn, record=samples)
-    return dict(median=statistics.median(samples), low=min(samples), high=max(samples))
-
-
-def _resolve(tree, robot, q, qd):
-    def step():
-        robot._key = None  # a new state every control step: the kinematics is part of the cost
-        tree.resolve(q, qd)
-
-    return step
-
-
-def _sphere_set(robot, n: int):
-    """``n`` of the robot's spheres: every k-th for fewer, copies shifted by 1 mm for more (same links)."""
-    from .spheres import SphereSet
-
-    s = robot.spheres
-    idx = np.resize(np.arange(len(s.radii)), n) if n > len(s.radii) else np.linspace(0, len(s.radii) - 1, n)
-    idx = np.round(idx).astype(int)
-    shift = (np.arange(n) // len(s.radii))[:, None] * 1e-3
-    return SphereSet([s.links[i] for i in idx], s.centers[idx] + shift, s.radii[idx], robot=s.robot)
-
-
-def _reach_with_spheres(n: int):
-    """:func:`rmptree.bench.panda_reach_tree` with ``n`` spheres in its sphere node."""
-    from . import presets
-
-    _, robot, q, qd = bench.panda_reach_tree()
-    tree = presets.reach(robot, maps.FramePosition(robot).value(robot.q0) + np.array([0.1, -0.2, -0.1]))
-    tree.root.add(maps.LinkSpheres(robot, _sphere_set(robot, n)), name="spheres").add(
-        leaves.Damper(w=1e-3, eta=0.0)
-    )
-    return tree, robot, q, qd
+WORLD_TARGETS = {10: 150.0, 100: 300.0, 1000: 2000.0}  # µs, by world size
 
 
 def cases() -> list[dict]:
     """Every case: {name, group, median, low, high, target (µs or None), size (obstacles or spheres)}."""
     rows = []
     for label, build, target in (
-        ("core (a): 2-D example, 1 goal, 1 obstacle, damper", bench.point_example, 25.0),
-        ("core (b): 10-robot formation, 20-D root, 45 pairs", bench.formation, 400.0),
+        ("core (a): 2-D example, 1 goal, 1 obstacle, damper", point_example, 25.0),
+        ("core (b): 10-robot formation, 20-D root, 45 pairs", formation, 400.0),
     ):
         tree, q, qd = build()
-        rows.append(
-            dict(
-                name=label, group="core", target=target, **_timed(lambda t=tree, q=q, qd=qd: t.resolve(q, qd))
-            )
-        )
-    tree, robot, q, qd = bench.panda_reach_tree()
-    rows.append(
-        dict(
-            name="robot: Panda reach tree + 49 spheres",
-            group="robot",
-            target=100.0,
-            **_timed(_resolve(tree, robot, q, qd)),
-        )
-    )
+        timing = spread_us(lambda t=tree, q=q, qd=qd: t.resolve(q, qd))
+        rows.append(dict(name=label, group="core", target=target, **timing))
+    tree, robot, q, qd = panda_reach_tree()
+    timing = spread_us(resolve_step(tree, robot, q, qd))
+    rows.append(dict(name="robot: Panda reach tree + 49 spheres", group="robot", target=100.0, **timing))
     for n in OBSTACLES:
-        tree, robot, q, qd = bench.panda_world_tree(n if n else None, min(3, n), seed=n + 3)
-        target = {10: 150.0, 100: 300.0, 1000: 2000.0}.get(n)
-        pairs = 0 if not n else (tree.resolve(q, qd), len(tree.nodes_by_name["obstacles"].map.pairs[0]))[1]
+        tree, robot, q, qd = panda_world_tree(n if n else None, min(3, n), seed=n + 3)
+        pairs = active_pairs(tree, q, qd) if n else 0
         rows.append(
             dict(name=f"world: {n} obstacles ({pairs} active pairs)", group="obstacles", size=n, pairs=pairs,
-                 target=target, **_timed(_resolve(tree, robot, q, qd)))
+                 target=WORLD_TARGETS.get(n), **spread_us(resolve_step(tree, robot, q, qd)))
         )  # fmt: skip
     for n in SPHERES:
-        tree, robot, q, qd = _reach_with_spheres(n)
-        timing = _timed(_resolve(tree, robot, q, qd))
+        tree, robot, q, qd = panda_reach_tree_with_spheres(n)
+        timing = spread_us(resolve_step(tree, robot, q, qd))
         rows.append(dict(name=f"spheres: Panda reach tree + {n} spheres", group="spheres", size=n, **timing))
     return rows
 
@@ -147,12 +109,12 @@ def plot(rows: list[dict], path: Path) -> Path | None:
 
 
 def default_json() -> Path:
-    from .cli import examples_dir
-
+    """Where the table is kept: ``examples/benchmarks/speed.json`` of the checkout."""
     return examples_dir() / "benchmarks" / "speed.json"
 
 
 def main(json_path: str | Path | None = None) -> int:
+    """Time every case, print the table, write the JSON (and the plot beside it); returns the exit status."""
     rows = cases()
     print(
         "rmptree bench speed: median time per Tree.resolve (CPU time), spread = fastest–slowest of 7 batches"

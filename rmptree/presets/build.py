@@ -1,0 +1,175 @@
+"""``reach``: check the arguments, then build each part that is switched on with the family's builder."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from .._validate import positive, vector
+from ..errors import ParameterError, ShapeError
+from ..robot import Robot
+from ..world import World
+from .families import LulaFamily, RMPflowFamily
+from .goals import AXES, orientation_targets, split_target
+from .parts import PARTS, Family, ReachRequest
+from .reach_tree import ReachTree
+
+# The leaf families by name, for reach(family=name). Register your own by adding an instance of a Family
+# subclass: ``FAMILIES["mine"] = MyFamily()`` (its ``name`` the key); reach(family=MyFamily()) works too.
+FAMILIES: dict[str, Family] = {family.name: family for family in (RMPflowFamily(), LulaFamily())}
+
+# The built-in families' data by name, as each family object holds it (``FAMILIES[name].max_step`` ...).
+# s: the longest explicit-Euler sub-step each family's leaves tolerate on the Panda (``tree.max_step``).
+MAX_STEP = {name: family.max_step for name, family in FAMILIES.items()}
+# m: how far from an obstacle a collision sphere's pair becomes active (the avoidance leaf's range).
+OBSTACLE_INFLUENCE = {name: family.obstacle_influence for name, family in FAMILIES.items()}
+
+
+def reach(
+    robot: Robot,
+    target=None,
+    *,
+    orientation=None,
+    family: str | Family = "rmpflow",
+    posture=None,
+    world=None,
+    frame: str | None = None,
+    axis: str = "z",
+    joint_limits: bool = True,
+    velocity_cap: bool = True,
+    damping: bool = True,
+    joint_limit_buffer=None,
+    params: dict[str, dict] | None = None,
+    influence: float | None = None,
+    self_collision: bool = False,
+) -> ReachTree:
+    """The standard arm tree: reach ``target`` with ``frame`` (default ``robot.ee_frame``).
+
+    - ``target``: the goal position (3,) m in the world, or a 4x4 pose (its rotation becomes ``orientation``
+      unless that is given); None: the frame's position at ``robot.q0`` (hold still)
+    - ``orientation``: None (position only); a 3-vector: the world direction for the frame's ``axis``
+      ("x", "y" or "z"); a 3x3 rotation or 4x4 pose: the full rotation (its z and x axes are aligned)
+    - ``family``: "rmpflow" (geometric leaves, ``RMPFLOW_DEFAULTS``) or "lula" (``LULA_DEFAULTS``, the
+      Franka values), any name registered in ``FAMILIES``, or a :class:`Family` instance
+    - ``posture``: the posture target q (default ``robot.q0``); False drops the posture leaf
+    - ``joint_limits``, ``velocity_cap``, ``damping``: False drops that part
+    - ``joint_limit_buffer``: rad, scalar or per joint, by which the limits are moved in (default: 0 for
+      "rmpflow"; the Franka buffers for "lula" on the Panda, else 0.01)
+    - ``world``: a :class:`~rmptree.World` to avoid: an ``obstacles`` node ``ObstacleDistances(robot, world,
+      influence)`` (the robot's collision spheres to the obstacles, over the pairs within ``influence``)
+      with one elementwise avoidance leaf (``ObstacleAvoidance``, cut off at the influence, or
+      ``lula.CollisionAvoidance``, modulated to zero there); the world may move and change between steps
+    - ``influence``: m, the range of obstacle avoidance (default the family's, ``OBSTACLE_INFLUENCE``)
+    - ``self_collision``: True adds a ``self_collision`` node, ``SelfDistances(robot, influence=SELF_INFLUENCE)``
+      (pairs of spheres on links that can touch: not adjacent, not disabled by the robot's SRDF), with the
+      family's avoidance leaf; off by default (the posture leaf keeps an arm unfolded, and it costs ~60 µs
+      per resolve on the Panda)
+    - ``params``: {part: {leaf argument: value}} overrides of the family's defaults, for the parts
+      "target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles",
+      "self_collision" (the obstacles' leaf arguments, for the self-collision leaf)
+
+    Returns a :class:`ReachTree`.
+    """
+    if not isinstance(robot, Robot):
+        raise ParameterError(f"reach needs an rmptree Robot, got {type(robot).__name__}")
+    leaf_family = _family(family)
+    if world is not None and not isinstance(world, World):
+        raise ParameterError(f"reach: world must be an rmptree World, got {type(world).__name__}")
+    if (world is not None or self_collision) and robot.spheres is None:
+        raise ParameterError(
+            f"reach(world=..., self_collision=...): {robot.name} has no collision spheres: fit them to its "
+            "collision meshes (`rmptree spheres URDF`, or rmptree.spheres.fit_urdf) and give them to "
+            "robot.set_spheres"
+        )
+    if axis not in AXES:
+        raise ParameterError(f"reach: axis must be 'x', 'y' or 'z', got {axis!r}")
+    params = _checked_params(params)
+    if world is None and (influence is not None or "obstacles" in params):
+        raise ParameterError(
+            "reach: influence and params['obstacles'] configure obstacle avoidance: give world="
+        )
+    frame = frame or robot.ee_frame
+    robot.frame_id(frame)  # an unknown frame raises here, listing the frames that exist
+    if target is None:
+        target = robot.frame_pose(frame, robot.q0)[:3, 3]
+    position, orientation = split_target(target, orientation)
+    axes = orientation_targets(orientation, axis)
+
+    switched_on = {
+        "target": True,
+        "orientation": axes is not None,
+        "posture": posture is not False,
+        "joint_limits": bool(joint_limits),
+        "velocity_cap": bool(velocity_cap),
+        "damping": bool(damping),
+        "obstacles": world is not None,
+        "self_collision": bool(self_collision),
+    }
+    parts = [part for part in PARTS if switched_on[part]]
+    for part in parts:
+        leaf_family.check_overrides(part, params.get(part, {}))
+    posture_target = None  # rad (dof,), for the posture part
+    if switched_on["posture"]:
+        posture_target = robot.q0 if posture is None else vector(posture, "reach posture", robot.dof)
+    if switched_on["joint_limits"] and joint_limit_buffer is not None:
+        _check_buffer(joint_limit_buffer, robot.dof)
+    if world is not None:
+        influence = (
+            leaf_family.obstacle_influence if influence is None else positive(influence, "reach influence")
+        )
+    request = ReachRequest(
+        robot=robot,
+        frame=frame,
+        position=position,
+        axes=axes or {},
+        posture=posture_target,
+        joint_limit_buffer=joint_limit_buffer,
+        world=world,
+        influence=influence,
+        params=params,
+    )
+
+    tree = ReachTree(robot, leaf_family, frame, position)
+    for part in parts:  # the family's builder for each part switched on, in the order of PARTS
+        for branch in leaf_family.build(part, request):
+            tree.add_branch(branch)
+    tree.world = world
+    return tree
+
+
+def _family(family) -> Family:
+    """The Family object for a registered name or a Family instance, else ParameterError."""
+    if isinstance(family, Family):
+        return family
+    if isinstance(family, str) and family in FAMILIES:
+        return FAMILIES[family]
+    raise ParameterError(f"reach: family must be one of {tuple(FAMILIES)} or a Family, got {family!r}")
+
+
+def _checked_params(params) -> dict[str, dict]:
+    """``params`` as {part: {leaf argument: value}} ({} for None), else ParameterError naming what is wrong."""
+    if params is None:
+        return {}
+    if not isinstance(params, Mapping):
+        raise ParameterError(
+            f"reach: params must be a dict {{part: {{leaf argument: value}}}}, got {type(params).__name__}"
+        )
+    unknown = sorted(set(params) - set(PARTS), key=str)
+    if unknown:
+        raise ParameterError(f"reach: unknown params part(s) {unknown}; the parts are {PARTS}")
+    for part, overrides in params.items():
+        if not isinstance(overrides, Mapping):
+            raise ParameterError(
+                f"reach: params[{part!r}] must be a dict {{leaf argument: value}}, got {type(overrides).__name__}"
+            )
+    return dict(params)
+
+
+def _check_buffer(buffer, dof: int) -> None:
+    """ShapeError unless ``buffer`` (rad) is a scalar or one value per joint."""
+    shape = np.shape(buffer)
+    if shape not in ((), (1,), (dof,)):
+        raise ShapeError(
+            f"reach joint_limit_buffer: expected a scalar or {dof} values (one per joint), got shape {shape}"
+        )

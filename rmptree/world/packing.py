@@ -1,0 +1,188 @@
+"""The World's obstacles packed by kind: the arrays every query reads, and their upkeep.
+
+Obstacles are given slots, grouped by kind: the rounded boxes first (spheres, boxes, capsules, one family
+for one kernel, :mod:`rmptree.world.rounded`), then each other kind in order of first appearance in the
+world. Per slot: the pose, velocities and bounding sphere; per kind, the obstacles' :meth:`Obstacle.parameters`
+stacked into columns (a row each); for the rounded boxes also the kernel's table (16, F), a column each.
+
+A :class:`Packing` is built once per membership (``World.add``/``remove`` drop it) and then rewritten only
+for the obstacles marked as changed (:meth:`Packing.mark`) at the next :meth:`Packing.sync`; a batch move
+(``World.set_positions``) rewrites the positions of all in a few vectorised writes (:meth:`Packing.move`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from . import rounded
+from .errors import WorldError
+
+if TYPE_CHECKING:
+    from .obstacle import Obstacle
+
+# Bounding-sphere pruning compares ‖x‖² − 2x·c + ‖c‖² (one matrix product) with (ρ + m)²; this relative slack
+# covers the rounding of that expansion so that no pair within reach is ever dropped.
+PRUNE_SLACK = 1e-12
+# Obstacles: from here on, a first O(K) pass against the query points' bounding sphere pays off.
+COARSE_FROM = 300
+# A cap on pruning reaches: a plane's ρ is inf, and inf · 0 is NaN in the product; (1e150)² still exceeds any
+# ‖x − c‖² of finite points.
+REACH_CAP = 1e150
+
+
+class PackedKind(NamedTuple):
+    """The obstacles of one kind: slots ``start`` to ``end`` (exclusive), and their parameters stacked."""
+
+    cls: type  # the obstacle class: its ``distance``/``pair_terms`` evaluate the columns
+    start: int
+    end: int
+    columns: dict[str, np.ndarray]  # name → (count, ...) array, a row per obstacle in slot order
+
+
+class Packing:
+    """The packed arrays of a list of obstacles (see the module docstring). Read by the queries; written
+    only by its own methods.
+
+    Attributes (K obstacles, slots in kind order; [m], [m/s], [rad/s]): ``count`` K; ``kinds`` the
+    :class:`PackedKind` blocks and ``kind_starts`` (len(kinds) + 1,) their first slots, then K;
+    ``rounded_end`` F, the slots [0, F) being the rounded boxes, ``rounded_columns`` (16, F) their kernel
+    table; ``world_of_slot`` (K,) and ``slot_of_world`` (K,) the two index maps, ``in_world_order`` True
+    when they are the identity; ``position``, ``velocity``, ``angular_velocity``, ``bounding_center`` (K, 3)
+    and ``bounding_radius`` (K,) per slot; ``prune_rows`` (K, 5) [−2c (3), 1 − ε, (1 − ε)‖c‖²] the parts of
+    the pruning products that the reach does not change; ``moving``/``spinning``: some obstacle has a
+    velocity / an angular velocity; ``pending``: the obstacles marked since the last sync, by id.
+    """
+
+    def __init__(self, obstacles: Sequence[Obstacle]):
+        by_kind: dict[type, list[int]] = {}
+        for k, o in enumerate(obstacles):
+            by_kind.setdefault(type(o), []).append(k)
+        # The rounded-box kinds (spheres, boxes, capsules) first: one family, one kernel (``rounded``).
+        family = {cls: obstacles[ks[0]].rounded_box() is not None for cls, ks in by_kind.items()}
+        by_kind = dict(sorted(by_kind.items(), key=lambda item: not family[item[0]]))
+        self._obstacles = tuple(obstacles)  # in world order, as at the build
+        K = self.count = len(obstacles)
+        self.rounded_end = sum(len(ks) for cls, ks in by_kind.items() if family[cls])
+        self.rounded_columns = np.empty((rounded.WIDTH, self.rounded_end))  # the kernel's table
+        self.world_of_slot = np.array([k for ks in by_kind.values() for k in ks], dtype=np.intp)
+        self.slot_of_world = np.argsort(self.world_of_slot)
+        self.in_world_order = bool((self.world_of_slot == np.arange(K)).all())
+        self.position, self.velocity, self.angular_velocity = (np.empty((K, 3)) for _ in range(3))
+        self.bounding_center, self._bounding_offset = np.empty((K, 3)), np.empty((K, 3))
+        self.bounding_radius = np.empty(K)
+        self.prune_rows = np.empty((K, 5))
+        self.prune_rows[:, 3] = 1.0 - PRUNE_SLACK
+        self.kinds: list[PackedKind] = []
+        self._where: dict[int, tuple[int, dict, int]] = {}  # id(obstacle) → (slot, its kind's columns, row)
+        start = 0
+        for cls, ks in by_kind.items():
+            sample = obstacles[ks[0]].parameters()
+            columns = {c: np.empty((len(ks),) + v.shape, dtype=v.dtype) for c, v in sample.items()}
+            self.kinds.append(PackedKind(cls, start, start + len(ks), columns))
+            for row, k in enumerate(ks):
+                self._where[id(obstacles[k])] = (start + row, columns, row)
+            start += len(ks)
+        self.kind_starts = np.array([kind.start for kind in self.kinds] + [K], dtype=np.intp)
+        self._point_pruning: tuple | None = None  # (m, rows, reach) of the last sparse query, until a change
+        self.pending: dict[int, Obstacle] = {}
+        for o in obstacles:
+            self._write(o)
+        self._derive_flags()
+
+    # -- upkeep ----------------------------------------------------------------------------------------------
+
+    def mark(self, obstacle: Obstacle) -> None:
+        """Rewrite this obstacle's rows at the next :meth:`sync`."""
+        self.pending[id(obstacle)] = obstacle
+
+    def sync(self) -> None:
+        """Rewrite the rows of the obstacles marked since the last sync."""
+        for o in self.pending.values():
+            self._write(o)
+        self.pending.clear()
+        self._derive_flags()
+
+    def move(self, positions: np.ndarray, velocities: np.ndarray | None) -> None:
+        """Every obstacle's position (K, 3) [m] (and velocity (K, 3) [m/s] if given), in world order, as
+        ``World.set_positions`` sets them: a few vectorised writes, rotations and shapes kept."""
+        slots = self.slot_of_world
+        self.position[slots] = positions
+        if velocities is not None:
+            self.velocity[slots] = velocities
+        self.bounding_center = self.position + self._bounding_offset
+        self.rounded_columns[0:3] = self.position[: self.rounded_end].T
+        for kind in self.kinds:
+            if "position" in kind.columns:
+                kind.columns["position"][:] = self.position[kind.start : kind.end]
+            else:  # a kind that names its position otherwise: rewrite its rows from the obstacles
+                self.pending.update((id(o), o) for o in self._obstacles_of(kind))
+        self.prune_rows[:, :3] = -2.0 * self.bounding_center
+        self.prune_rows[:, 4] = (1.0 - PRUNE_SLACK) * np.einsum(
+            "ki,ki->k", self.bounding_center, self.bounding_center
+        )
+        self._point_pruning = None
+        self._derive_flags()
+
+    def _obstacles_of(self, kind: PackedKind) -> list:
+        return [self._obstacles[k] for k in self.world_of_slot[kind.start : kind.end]]
+
+    def _write(self, o: Obstacle) -> None:
+        slot, columns, row = self._where[id(o)]
+        state = o.snapshot()
+        if slot < self.rounded_end:
+            self.rounded_columns[:, slot] = rounded.row(state.position, state.rotation, *o.rounded_box())
+        params = o.parameters()
+        try:
+            if len(params) != len(columns):
+                raise KeyError("the number of parameters")
+            for c, v in params.items():
+                columns[c][row] = v[()] if v.dtype == object else v
+        except (KeyError, ValueError, AttributeError) as exc:  # a kind of the user's, inconsistent
+            shapes = {c: np.shape(v) for c, v in params.items()}
+            expected = {c: col.shape[1:] for c, col in columns.items()}
+            raise WorldError(
+                f"{o!r}: parameters() gave {shapes}, but every {type(o).__name__} must give the names and "
+                f"shapes of the first one, {expected}"
+            ) from exc
+        self.position[slot], self.velocity[slot] = state.position, state.velocity
+        self.angular_velocity[slot] = state.angular_velocity
+        bc = o.bounding_center
+        self.bounding_center[slot], self.bounding_radius[slot] = bc, o.bounding_radius
+        self._bounding_offset[slot] = bc - state.position
+        self.prune_rows[slot, :3] = -2.0 * bc
+        self.prune_rows[slot, 4] = (1.0 - PRUNE_SLACK) * float(bc @ bc)
+        self._point_pruning = None
+
+    def _derive_flags(self) -> None:
+        self.spinning = bool(self.angular_velocity.any())
+        self.moving = self.spinning or bool(self.velocity.any())
+
+    # -- what the queries derive -----------------------------------------------------------------------------
+
+    def point_pruning(self, m: float) -> tuple[np.ndarray, np.ndarray]:
+        """(rows (K, 5), reach (K,)) for points within m [m] of the obstacles: rows [−2c, 1 − ε,
+        (1 − ε)‖c‖² − (ρ + m)²] whose product with the columns [x, ‖x‖², 1] is ≤ 0 when ‖x − c‖ ≤ ρ + m (up to
+        the slack ε, towards keeping), and reach = min(ρ + m, REACH_CAP). Kept for the next query with this m,
+        until an obstacle changes."""
+        cached = self._point_pruning
+        if cached is None or cached[0] != m:
+            reach = np.clip(self.bounding_radius + m, 0.0, REACH_CAP)
+            rows = self.prune_rows.copy()
+            rows[:, 4] -= reach * reach
+            cached = self._point_pruning = (m, rows, reach)
+        return cached[1], cached[2]
+
+    def sphere_pruning(self, m: float) -> np.ndarray:
+        """Rows (K, 7) [−2c, 1 − ε, (1 − ε)‖c‖² − (ρ + m)², −2(ρ + m), −1] whose product with the columns
+        [x, ‖x‖², 1, r, r²] of spheres (centre x, radius r) is ≤ 0 exactly when ‖x − c‖ ≤ ρ + m + r (up to
+        the slack ε, towards keeping)."""
+        reach = np.clip(self.bounding_radius + m, 0.0, REACH_CAP)
+        rows = np.empty((self.count, 7))
+        rows[:, :5] = self.prune_rows
+        rows[:, 4] -= reach * reach
+        rows[:, 5] = -2.0 * reach
+        rows[:, 6] = -1.0
+        return rows

@@ -1,0 +1,232 @@
+"""The robot's hot path: the (sphere, obstacle) pairs within reach of a set of collision spheres, with
+everything the obstacle map needs from them in one pass (:class:`SpherePairQuery`, owned by
+:class:`~rmptree.maps.ObstacleDistances`).
+
+Spheres, boxes and capsules are one family (rounded boxes, :mod:`rmptree.world.rounded`) evaluated by one
+kernel, which also gives the curvature term, so a world of those costs one call whatever its mix (~40 µs for
+~70 pairs); every other kind costs one call of its ``pair_terms``. The candidate pairs are kept between
+queries while they are sure to hold every pair within reach (a Verlet list, ``SKIN``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from ..errors import ShapeError
+from ._numeric import dot, pairs_of, reduce_max, reduce_sum
+from .errors import WorldError
+from .packing import COARSE_FROM, PRUNE_SLACK, REACH_CAP, PackedKind
+from .rounded import terms as rounded_terms
+
+if TYPE_CHECKING:
+    from .packing import Packing
+    from .world import World
+
+# m: the sphere pairs are searched with this much more reach, then kept while no sphere has moved farther: the
+# search is skipped at most steps of a control loop (a sphere moves ~2 mm a step at 1 m/s and 500 Hz).
+SKIN = 0.03
+_SKIN_PER_AXIS = SKIN / 3**0.5  # a move within it on every axis is within SKIN
+
+
+class SpherePairs(NamedTuple):
+    """The (sphere, obstacle) pairs within reach, grouped by obstacle kind (the rounded boxes first, then
+    each other kind in order of first appearance in the world), then obstacle, then sphere. The float
+    fields are views of one block (7, M), so that dropping pairs is one take. The index arrays may be the
+    kept candidates' own (read-only: copy them to edit)."""
+
+    sphere: np.ndarray  # (M,) int, row of the spheres
+    obstacle: np.ndarray  # (M,) int, index of the obstacle in the world
+    distance: np.ndarray  # (M,) [m] sphere surface to obstacle, d = sd(x) − r, negative when overlapping
+    normal: np.ndarray  # (3, M) unit ∇ₓsd at the centre, component-major
+    curvature: np.ndarray  # (M,) [1/s²] uᵀ(∇n)u for the centre's velocity u relative to the obstacle
+    rate: np.ndarray  # (M,) [m/s] ḋ = nᵀu
+    acceleration: np.ndarray  # (M,) [m/s²] d̈ = nᵀa + uᵀ(∇n)u (the obstacle's own acceleration left out)
+
+
+_EMPTY = np.zeros((7, 0))
+NO_PAIRS = SpherePairs(
+    np.zeros(0, dtype=np.intp),
+    np.zeros(0, dtype=np.intp),
+    _EMPTY[0],
+    _EMPTY[1:4],
+    _EMPTY[4],
+    _EMPTY[5],
+    _EMPTY[6],
+)
+for _field in NO_PAIRS:
+    _field.flags.writeable = False
+
+
+class _Run(NamedTuple):
+    """Candidate (sphere, obstacle) pairs on obstacles of one kind."""
+
+    kind: PackedKind | None  # None for the rounded boxes
+    slots: np.ndarray  # (M,) the obstacles' slots
+    spheres: np.ndarray  # (M,) the spheres
+    params: object  # the obstacles' packed parameters: the kernel's columns (16, M), or a kind's rows
+    radii: np.ndarray  # (M,) the spheres' radii
+    pairs: np.ndarray  # (2, M) the spheres, and the obstacles' indices in the world: one take keeps both
+
+
+class SpherePairQuery:
+    """The (sphere, obstacle) pairs of N spheres of radii r (N,) [m] whose surface distance
+    d = sd(x_i) − r_i is below ``influence`` m [m], and their terms: :meth:`query`.
+
+    Pruning: by bounding spheres grown by each sphere's own radius (‖x_i − c‖ ≥ ρ + m + r_i implies d ≥ m),
+    as one matrix product of per-obstacle rows and per-sphere columns; in worlds of more than 300 obstacles a
+    first O(K) pass keeps the obstacles within reach of all the spheres.
+
+    **Reuse rule (a Verlet list).** The candidate pairs are found with ``SKIN`` (3 cm) more reach, m + SKIN,
+    and kept, with the obstacles' parameters and the spheres' radii gathered for them, while
+
+    - the world is unchanged (its ``version`` is the one they were found at: no obstacle added, removed,
+      moved or reshaped), and
+    - no sphere centre has moved farther than SKIN from where it was when they were found (checked per axis
+      against SKIN/√3, a little stricter),
+
+    since ‖x_i − c‖ ≤ ρ + m + r_i then gives ‖x_i⁰ − c‖ ≤ ρ + m + SKIN + r_i: every pair within reach is
+    among them. Otherwise they are found again. Only the candidates are reused; every query evaluates the
+    pairs anew. ``searches`` counts the searches made.
+    """
+
+    def __init__(self, world: World, radii, influence: float):
+        try:
+            r, m = np.array(radii, dtype=float), float(influence)
+        except (TypeError, ValueError) as exc:
+            raise WorldError(f"SpherePairQuery: radii and influence must be numbers, got {exc}") from exc
+        if r.ndim != 1:
+            raise ShapeError(f"SpherePairQuery: radii must be a vector (N,), got shape {r.shape}")
+        if r.size and not (np.isfinite(r).all() and r.min() >= 0.0):
+            raise WorldError(f"SpherePairQuery: radii must be finite and ≥ 0 m, got {r}")
+        if not (0.0 <= m < np.inf):
+            raise WorldError(f"SpherePairQuery: influence must be a finite distance ≥ 0 m, got {influence!r}")
+        self.world, self.radii, self.influence = world, r, m
+        self._shape = (3, 3, len(r))  # of the input, component-major
+        self.searches = 0
+        # The columns [x, ‖x‖², 1, r, r²] of the pruning product; the constant rows written once.
+        self._columns = np.empty((7, len(r)))
+        self._columns[4], self._columns[5], self._columns[6] = 1.0, r, r * r
+        self._version = None  # the world's version when the candidates were found
+        self._found_at: np.ndarray | None = None  # (3, N) the centres then
+        self._runs: list[_Run] = []
+
+    def __repr__(self) -> str:
+        return f"SpherePairQuery({len(self.radii)} spheres, {len(self.world)} obstacles, influence={self.influence:g})"
+
+    def query(self, xv: np.ndarray) -> SpherePairs:
+        """The pairs within reach of spheres with centres, velocities and accelerations ``xv`` (3, 3, N)
+        [m, m/s, m/s²], component-major (xv[0] the centres as columns; finite, as the caller checks), with
+        every term the obstacle map needs in one pass per kind of obstacle (``Obstacle.pair_terms``; spheres,
+        boxes and capsules together, :func:`rmptree.world.rounded.terms`).
+
+        The velocity relative to the obstacle is that of its material point at x_i, u = v_i − v_o −
+        ω × (x_i − p): nᵀu is ḋ (the same as at the witness point, as ω × (d n) ⊥ n) and uᵀ(∇n)u the normal's
+        rate along it.
+        """
+        if xv.shape != self._shape:
+            raise ShapeError(
+                f"SpherePairQuery.query: expected centres, velocities, accelerations {self._shape}, got {xv.shape}"
+            )
+        packing = self.world.packed()
+        if not packing.count or not xv.shape[2]:
+            return NO_PAIRS
+        runs = self._candidates(packing, xv[0])
+        if len(runs) == 1:  # one kind (or only rounded boxes): no concatenation
+            sphere, obstacle, block = self._pairs(packing, runs[0], xv)
+        elif runs:
+            parts = [self._pairs(packing, run, xv) for run in runs]
+            sphere, obstacle = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+            block = np.concatenate([p[2] for p in parts], axis=1)
+        else:
+            return NO_PAIRS
+        # The rows of the block, named: [d, n (3), uᵀ(∇n)u, ḋ, d̈]
+        return SpherePairs(sphere, obstacle, block[0], block[1:4], block[4], block[5], block[6])
+
+    def _candidates(self, packing: Packing, x: np.ndarray) -> list[_Run]:
+        """The candidate pairs of the spheres at x (3, N), as runs by obstacle kind: kept (see the class
+        docstring; the test costs three numpy calls, the search and the gathers about a dozen) or found."""
+        version = self.world.version
+        if version == self._version:
+            moved = x - self._found_at
+            if reduce_max(np.abs(moved, out=moved), axis=None) <= _SKIN_PER_AXIS:
+                return self._runs
+        m = self.influence + SKIN
+        lhs = packing.sphere_pruning(m)
+        rhs = self._columns
+        rhs[:3] = x
+        reduce_sum(x * x, axis=0, out=rhs[3])
+        radii = self.radii
+        if packing.count > COARSE_FROM:  # first the obstacles within reach of all the spheres
+            cx = (x.min(axis=1) + x.max(axis=1)) / 2.0
+            dx = x - cx[:, None]
+            rx = float(np.sqrt(reduce_max(reduce_sum(dx * dx, axis=0)))) + float(radii.max())
+            dc = packing.bounding_center - cx
+            reach = np.clip(packing.bounding_radius + m, 0.0, REACH_CAP)
+            cand = np.flatnonzero(dot(dc, dc) <= ((reach + rx) * (1.0 + PRUNE_SLACK)) ** 2)
+            kk, ii = pairs_of(lhs.take(cand, axis=0) @ rhs <= 0.0)
+            slots = cand.take(kk)
+        else:
+            slots, ii = pairs_of(lhs @ rhs <= 0.0)  # slots ascending: one run of pairs per kind
+        runs = []
+        if len(ii):
+            F = packing.rounded_end
+            if F == packing.count:  # spheres, boxes and capsules only: one kernel for all pairs
+                spans = [(None, 0, len(ii))]
+            else:
+                bounds = np.searchsorted(slots, packing.kind_starts).tolist()
+                spans = [(None, 0, int(np.searchsorted(slots, F)))]
+                spans += [
+                    (kind, a, b)
+                    for kind, a, b in zip(packing.kinds, bounds[:-1], bounds[1:])
+                    if kind.start >= F
+                ]
+            for kind, a, b in spans:
+                if a == b:
+                    continue
+                sl, pi = slots[a:b], ii[a:b]
+                if kind is None:
+                    params = packing.rounded_columns.take(sl, axis=1)
+                else:
+                    params = {c: col.take(sl - kind.start, axis=0) for c, col in kind.columns.items()}
+                obstacle = sl if packing.in_world_order else packing.world_of_slot.take(sl)
+                pairs = np.stack([pi, obstacle])
+                run = _Run(kind, sl, pairs[0], params, radii.take(pi), pairs)
+                for kept in (run.slots, run.pairs, run.radii, *(params.values() if kind else [params])):
+                    kept.flags.writeable = False  # kept between calls, and handed out as they are
+                runs.append(run)
+        self._version, self._found_at, self._runs = version, x.copy(), runs
+        self.searches += 1
+        return runs
+
+    def _pairs(self, packing: Packing, run: _Run, xv: np.ndarray):
+        """(pairs' spheres, obstacles, block (7, M)) of the pairs of one run of candidates whose surface
+        distance is below the influence; see :meth:`query`."""
+        kind, sl, pi = run.kind, run.slots, run.spheres
+        # (3, 3, M): the pairs' centres, velocities (made relative below) and accelerations
+        xu = xv.take(pi, axis=2)
+        if packing.moving:
+            vo = packing.velocity.take(sl, axis=0)
+            if packing.spinning:
+                vo += np.cross(
+                    packing.angular_velocity.take(sl, axis=0), xu[0].T - packing.position.take(sl, axis=0)
+                )
+            xu[1] -= vo.T
+        if kind is None:
+            block = rounded_terms(xu, run.params)
+        else:
+            x, u = xu[0].T, xu[1].T
+            d, n, curvature = kind.cls.pair_terms(x, run.params, u)
+            block = np.empty((7, len(pi)))
+            block[0], block[1:4], block[4], block[5] = d, n.T, curvature, dot(n, u)
+            block[6] = dot(n, xu[2].T) + curvature
+        d = block[0]
+        d -= run.radii
+        keep = (d < self.influence).nonzero()[
+            0
+        ]  # not the pairs in the skin, nor those the bounding spheres let through
+        if len(keep) < len(d):
+            pairs, block = run.pairs.take(keep, axis=1), block.take(keep, axis=1)
+            return pairs[0], pairs[1], block
+        return pi, run.pairs[1], block
