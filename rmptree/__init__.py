@@ -9,12 +9,14 @@ acceleration (``Tree.resolve``).
 from . import errors, interop, leaves, linalg, maps, presets, robots, surfaces, world
 from ._version import __version__ as __version__
 from .check import MapCheck, check_map
+from .command import Command, CommandStage
 from .contact import Contact, ContactChecker, ContactReport
 from .errors import RmpTreeError
+from .limits import Limits
 from .record import Recorder
 from .results import LeafTerm, NaturalGradient, Resolved
 from .robot import Robot
-from .rollout import Descent, Limits, Trajectory, descend, rollout
+from .rollout import Descent, Trajectory, descend, rollout
 from .targets import TargetResult, TargetSequence
 from .tree import Node, Tree, TreeError
 from .world import World
@@ -42,6 +44,8 @@ __all__ = [
     "descend",
     "Trajectory",
     "Limits",
+    "CommandStage",
+    "Command",
     "Descent",
     "ContactChecker",
     "ContactReport",

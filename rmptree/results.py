@@ -47,6 +47,12 @@ class Resolved:
     needed the pseudoinverse or damped fallback; ``method`` which one ran; ``clamped`` whether the tree's
     ``max_acceleration`` scaled q̈ down). ``evaluation``: the :class:`~rmptree.evaluation.Evaluation` it
     came from (every node's state, every leaf's output).
+
+    A limit-aware resolve (``Tree.resolve(..., limits=...)``, :mod:`rmptree.feasible`) makes ``qdd`` the
+    feasible acceleration closest to M⁺f in M: ``unconstrained_qdd`` is M⁺f, ``active`` the bounds ``qdd``
+    sits on (:class:`~rmptree.feasible.ActiveBound`; empty when M⁺f was feasible, and then qdd is M⁺f
+    itself), ``bounds`` the step's box. Without limits, ``unconstrained_qdd`` is ``qdd``. In an executed
+    rollout, ``executed_qdd`` is the command stage's acceleration at this state.
     """
 
     q: np.ndarray
@@ -58,6 +64,10 @@ class Resolved:
     method: str
     evaluation: object = field(repr=False, compare=False, default=None)
     clamped: bool = False
+    unconstrained_qdd: np.ndarray | None = field(repr=False, default=None)
+    active: tuple = ()
+    bounds: object = field(repr=False, compare=False, default=None)
+    executed_qdd: np.ndarray | None = field(repr=False, default=None)
 
     def leaf_terms(self, root: bool = True) -> list[LeafTerm]:
         """Each leaf's metric and force in its own space and, with ``root``, pulled back to the root alone

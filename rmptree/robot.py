@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ._pinocchio import pinocchio
-from ._validate import vector
+from ._validate import positive, vector
 from .errors import RobotError, ShapeError, UnknownFrameError
+from .limits import Limits, per_joint
 from .packages import resolve_uri as resolve_package_uri  # noqa: F401  (the name users were given)
 from .packages import share_dirs  # noqa: F401
 
@@ -176,6 +177,11 @@ class Robot:
     ``model`` (the pinocchio model; its joints are the root's coordinates, in its order), ``joint_names``,
     ``lower``/``upper`` (position limits, rad or m), ``velocity_limit`` (rad/s or m/s), ``base_pose`` (4x4),
     ``spheres`` (a :class:`~rmptree.spheres.SphereSet` or None), ``urdf_path``, ``package_dirs``, ``name``.
+
+    Limits a real controller enforces, beside the URDF's: ``acceleration_limit`` (rad/s² or m/s²) and
+    ``jerk_limit`` (rad/s³ or m/s³), one per joint or None where unknown (a URDF has neither: give them to
+    :meth:`from_urdf`), and ``control_rate`` (Hz, the rate the controller takes commands at, or None);
+    ``limits`` gathers all five into a :class:`~rmptree.limits.Limits`.
     """
 
     def __init__(
@@ -190,6 +196,9 @@ class Robot:
         spheres=None,
         srdf_path=None,
         base_pose=None,
+        acceleration_limit=None,
+        jerk_limit=None,
+        control_rate=None,
     ):
         pin = pinocchio()
         model = _angle_coordinates(pin, model)
@@ -217,6 +226,13 @@ class Robot:
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)
+        self.acceleration_limit = per_joint(
+            acceleration_limit, f"{name}: acceleration_limit", self.joint_names, unit="rad/s² or m/s²"
+        )
+        self.jerk_limit = per_joint(
+            jerk_limit, f"{name}: jerk_limit", self.joint_names, unit="rad/s³ or m/s³"
+        )
+        self.control_rate = None if control_rate is None else positive(control_rate, f"{name}: control_rate")
         self.q0 = self._default_q(q0)
         self.ee_frame = ee_frame if ee_frame is not None else model.frames[model.nframes - 1].name
         self.frame_id(self.ee_frame)  # fail now, naming the frames, rather than at the first map
@@ -244,13 +260,19 @@ class Robot:
         spheres=None,
         srdf=None,
         name=None,
+        acceleration_limit=None,
+        jerk_limit=None,
+        control_rate=None,
     ) -> Robot:
         """Build a robot from a URDF file (kinematics, limits, inertias by pinocchio).
 
         ``package_dirs`` are folders ``package://`` mesh URIs resolve against (example-robot-data's share folder
         is always tried); ``locked_joints`` are joint names fixed at their ``q0`` value (or their neutral
         value, clipped into the limits) and removed from the configuration; ``base_pose`` places the robot in
-        the world (4x4, SE3 or translation).
+        the world (4x4, SE3 or translation). Position and velocity limits come from the URDF; a URDF has no
+        acceleration or jerk limits: ``acceleration_limit`` and ``jerk_limit`` (a number, one per joint, or
+        {joint: value}) give them, else they stay None (the limit-aware resolve then needs them given);
+        ``control_rate`` (Hz) is the controller's command rate.
         """
         from ._urdf import check_urdf_file
 
@@ -288,6 +310,9 @@ class Robot:
             spheres=spheres,
             srdf_path=srdf,
             base_pose=base_pose,
+            acceleration_limit=acceleration_limit,
+            jerk_limit=jerk_limit,
+            control_rate=control_rate,
         )
 
     def _default_q(self, q0) -> np.ndarray:
@@ -315,6 +340,11 @@ class Robot:
             spheres = SphereSet.load(spheres)
         spheres.check_links(self.link_names())
         self.spheres = spheres
+
+    @property
+    def limits(self) -> Limits:
+        """Position, velocity, acceleration and jerk limits per joint (:class:`~rmptree.limits.Limits`)."""
+        return Limits.of(self)
 
     # --- names ------------------------------------------------------------------------------------------
     def frames(self) -> list[str]:

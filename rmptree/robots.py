@@ -79,11 +79,20 @@ def _check_types(data: dict, path: Path) -> None:
     locked = data.get("locked_joints", [])
     if not isinstance(locked, list) or not all(isinstance(j, str) for j in locked):
         raise bad("locked_joints", "a list of joint names")
-    q0 = data["q0"]
-    if not isinstance(q0, list) or not all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) for v in q0
-    ):
+
+    def numbers(value) -> bool:
+        return isinstance(value, list) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        )
+
+    if not numbers(data["q0"]):
         raise bad("q0", "a list of numbers")
+    for key in ("acceleration_limit", "jerk_limit"):
+        if data.get(key) is not None and not numbers(data[key]):
+            raise bad(key, "a list of numbers (one per joint) or null")
+    rate = data.get("control_rate")
+    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float))):
+        raise bad("control_rate", "a number (Hz) or null")
 
 
 def _resolve(value: str, folder: Path) -> Path:
@@ -107,4 +116,7 @@ def load(name: str, base_pose=None, *, spheres: bool = True) -> Robot:
         spheres=sphere_file,
         srdf=srdf,
         name=data["name"],
+        acceleration_limit=data.get("acceleration_limit"),
+        jerk_limit=data.get("jerk_limit"),
+        control_rate=data.get("control_rate"),
     )

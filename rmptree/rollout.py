@@ -12,23 +12,18 @@ import numpy as np
 from ._validate import positive, root_state
 from .contact import Contact, ContactChecker
 from .errors import NoPotentialError, ParameterError, RmpTreeError
+from .limits import Limits
 
 _METHODS = ("euler", "rk4")
 
 
 @dataclass(frozen=True)
-class Limits:
-    """Box limits a rollout enforces: positions in [lower, upper] (rad or m) and |q̇ᵢ| ≤ velocity (per second);
-    any may be infinite. ``names`` label the coordinates in reports."""
+class Cycles:
+    """The positions ``q`` (C, n) a run went through, one every ``period`` s (its integration sub-steps, or
+    its control cycles when executed), the first at the start."""
 
-    lower: np.ndarray
-    upper: np.ndarray
-    velocity: np.ndarray
-    names: tuple[str, ...] = ()
-
-    @classmethod
-    def of(cls, robot) -> Limits:
-        return cls(robot.lower, robot.upper, robot.velocity_limit, tuple(robot.joint_names))
+    period: float
+    q: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -44,6 +39,11 @@ class Trajectory:
     clearance at each row (negative when penetrating), ``min_clearance`` [m] its minimum over the run,
     ``first_contact`` the first row in contact as a :class:`~rmptree.contact.Contact` (or None), and
     ``start_in_collision`` whether row 0 was already in contact. Without one, all four are None.
+
+    Executed (``rollout(..., execute=True)``): ``qdd`` stays the tree's acceleration at each row and
+    ``executed_qdd`` (T, n) is the command stage's.
+    ``cycles`` holds the positions at every sub-step or control cycle (for :meth:`ratios`), ``guard_steps``
+    the sub-steps at which the clamp to the limits acted: with a limit-aware tree it never should (a defect).
     """
 
     t: np.ndarray
@@ -60,9 +60,21 @@ class Trajectory:
     min_clearance: float | None = None
     first_contact: Contact | None = None
     start_in_collision: bool | None = None
+    executed_qdd: np.ndarray | None = None
+    cycles: Cycles | None = field(default=None, repr=False)
+    guard_steps: int = 0
 
     def __len__(self) -> int:
         return len(self.t)
+
+    def ratios(self) -> dict[str, float | None]:
+        """The largest |value| / limit over joints and time of the velocity, acceleration and jerk of the
+        positions the run went through at every integration sub-step or control cycle (``cycles``), by
+        finite differences: ≤ 1 for each means a real arm with these limits accepts the motion. None where a
+        limit is unknown (or the run has no limits)."""
+        if self.limits is None or self.cycles is None:
+            return {"velocity": None, "acceleration": None, "jerk": None}
+        return self.limits.ratios(self.cycles.q, self.cycles.period)
 
     def contact_summary(self) -> str:
         """One line on the mesh contact check: the minimum clearance and the first contact (or why there is
@@ -125,6 +137,7 @@ def rollout(
     clearance: Callable | None = None,
     contact=None,
     stop_on_contact: bool = False,
+    execute=False,
 ) -> Trajectory:
     """Integrate q̈ = tree.resolve(q, q̇).qdd from (q0, q̇0) for ``steps`` steps of ``dt`` seconds.
 
@@ -135,10 +148,21 @@ def rollout(
     (a reason string, or True) to end early; ``on_step(k, t, q, qd, result)`` runs after every recorded step
     (e.g. a Rerun recorder); ``clearance(q) -> float`` is recorded per step.
 
-    ``limits``: "auto" (the tree's ``robot``, if it has one), a Robot, a :class:`Limits`, or None. After
-    every sub-step, positions are clamped into their limits (the velocity into the limit is zeroed) and
-    speeds to their caps; the trajectory reports where they bound. A start outside the position limits raises
-    :class:`~rmptree.errors.LimitError`.
+    ``limits``: "auto" (the tree's ``robot``, if it has one), a Robot, a :class:`Limits`, or None. With
+    acceleration limits (every catalogue robot's), each resolve is the limit-aware one over the sub-step
+    (``Tree.resolve(q, qd, limits=..., dt=h)``, the tree's own ``limits`` if it has them): positions,
+    velocities and accelerations stay within the limits by braking in time, not by clamping. After every
+    sub-step, positions are still clamped into their limits (the velocity into the limit is zeroed) and
+    speeds to their caps, as a last guard: where that acts, the trajectory reports it (``position_limited``,
+    ``velocity_limited``, ``guard_steps``), a defect of a limit-aware tree. A start outside the position
+    limits raises :class:`~rmptree.errors.LimitError`.
+
+    ``execute``: True (or a :class:`~rmptree.command.CommandStage`) passes every control cycle through the
+    command stage (a jerk-limited tracker, :mod:`rmptree.command`): each step of ``dt`` is split into cycles
+    of at most the robot's control period (1 ms when its ``control_rate`` is unknown, and no longer than the tree's
+    ``max_step``), each resolved at the executed state, and the returned ``q``, ``qd`` are the executed ones,
+    within velocity, acceleration and jerk limits; ``executed_qdd`` is the command's acceleration (``qdd``
+    the tree's). Needs ``method="euler"`` and limits with acceleration and jerk.
 
     ``contact``: a :class:`~rmptree.contact.ContactChecker`, True (one built from the tree's ``robot`` and
     ``world`` at each call, ~0.2 s: pass a checker to reuse one), or None. After every recorded step, the
@@ -156,7 +180,11 @@ def rollout(
     """
     _check_method(method)
     dt = positive(dt, "rollout dt")
-    if substeps is None:
+    box = _limits(tree, limits, getattr(tree, "dim", np.size(q0)))
+    stage = _command_stage(tree, execute, box, dt, method)
+    if stage is not None:
+        substeps = round(dt / stage.period)
+    elif substeps is None:
         substeps = tree.substeps_for(dt) if hasattr(tree, "substeps_for") else 1
     if int(steps) < 0 or int(substeps) < 1:
         raise ParameterError(
@@ -164,7 +192,6 @@ def rollout(
         )
     q = root_state(q0, "q0", tree.dim).copy()
     qd = np.zeros_like(q) if qd0 is None else root_state(qd0, "qd0", tree.dim).copy()
-    box = _limits(tree, limits, q.size)
     checker = _checker(tree, contact)
     if stop_on_contact and checker is None:
         raise ParameterError(
@@ -178,8 +205,11 @@ def rollout(
     if box is not None:
         _check_start(box, q)
     h = dt / int(substeps)
-    ts, Q, QD, QDD, PL, VL, CL, MC = [], [], [], [], [], [], [], []
-    singular = 0
+    resolve = _resolver(tree, box, h)
+    if stage is not None:
+        stage.reset(q, qd)
+    ts, Q, QD, QDD, EQ, PL, VL, CL, MC, fine = [], [], [], [], [], [], [], [], [], [q.copy()]
+    singular = guard = 0
     reason = "steps"
     t = 0.0
     hit_p = hit_v = np.zeros(q.size, dtype=bool)
@@ -208,13 +238,19 @@ def rollout(
             (float(mc.min()) if mc.size else None) if mc is not None else None,
             first,
             start_hit,
+            np.array(EQ).reshape(-1, n) if stage is not None else None,
+            Cycles(h, np.array(fine).reshape(-1, n)),
+            guard,
         )
 
     try:
         for k in range(int(steps) + 1):
             move(t)
-            res = tree.resolve(q, qd)
+            res = resolve(q, qd)
             ts.append(t), Q.append(q.copy()), QD.append(qd.copy()), QDD.append(res.qdd)
+            if stage is not None:
+                EQ.append(stage.qdd.copy())
+                res.executed_qdd = EQ[-1]
             PL.append(hit_p), VL.append(hit_v)
             CL.append(clearance(q) if clearance is not None else math.nan)
             singular += bool(res.singular)
@@ -242,15 +278,71 @@ def rollout(
             hit_p = hit_v = np.zeros(q.size, dtype=bool)
             for s in range(int(substeps)):
                 acc = res.qdd if s == 0 else None
-                q, qd = _step(tree, q, qd, h, method, acc, t + s * h, move if worlds else None)
+                if stage is None:
+                    q, qd = _step(resolve, q, qd, h, method, acc, t + s * h, move if worlds else None)
+                else:
+                    if acc is None:
+                        move(t + s * h)
+                        acc = resolve(q, qd).qdd
+                    command = stage.step(acc)
+                    q, qd = command.q, command.qd
                 if box is not None:
                     q, qd, bp, bv = _clamp(box, q, qd)
+                    guard += bool(bp.any() or bv.any())
                     hit_p, hit_v = hit_p | bp, hit_v | bv
+                    if stage is not None and (bp.any() or bv.any()):
+                        stage.reset(q, qd, stage.qdd)
+                fine.append(q.copy())
             t += dt
     except RmpTreeError as exc:
         exc.trajectory = result("error")
         raise
     return result(reason)
+
+
+def _resolver(tree, box: Limits | None, h: float) -> Callable:
+    """The rollout's resolve(q, q̇): the limit-aware one over the sub-step h when the tree has limits or the
+    rollout's have accelerations (and the tree takes them: it has a ``limits`` attribute, as an rmptree
+    Tree does), else the tree's own."""
+    takes = hasattr(tree, "limits")
+    own = getattr(tree, "limits", None)
+    if takes and (own is not None or (box is not None and box.acceleration is not None)):
+        chosen = own if own is not None else box
+        return lambda q, qd: tree.resolve(q, qd, limits=chosen, dt=h)
+    return tree.resolve
+
+
+def _command_stage(tree, execute, box: Limits | None, dt: float, method: str):
+    """The command stage of ``rollout(..., execute=...)``, or None; its period divides dt."""
+    from .command import CommandStage
+
+    if execute is False or execute is None:
+        return None
+    if method != "euler":
+        raise ParameterError(
+            "rollout(execute=...): the command stage integrates the motion itself; use method='euler'"
+        )
+    if isinstance(execute, CommandStage):
+        cycles = dt / execute.period
+        if abs(cycles - round(cycles)) > 1e-9 * cycles or round(cycles) < 1:
+            raise ParameterError(
+                f"rollout(execute=stage): dt = {dt:g} s is not a whole number of the stage's periods "
+                f"({execute.period:g} s)"
+            )
+        return execute
+    if execute is not True:
+        raise ParameterError(f"rollout: execute must be True, False or a CommandStage, got {execute!r}")
+    if box is None:
+        raise ParameterError(
+            "rollout(execute=True) needs joint limits: give limits= (a Robot or a Limits), or a tree with a robot"
+        )
+    robot = getattr(tree, "robot", None)
+    rate = getattr(robot, "control_rate", None)
+    period = 1.0 / rate if rate else 1e-3
+    max_step = getattr(tree, "max_step", None)
+    if max_step is not None:
+        period = min(period, max_step)  # the tree's leaves need cycles this short, whatever the robot's rate
+    return CommandStage(box, dt / math.ceil(dt / period - 1e-9))
 
 
 def _limits(tree, limits, n: int) -> Limits | None:
@@ -329,26 +421,27 @@ def _clamp(box: Limits, q, qd):
     return q, qd, bound_p, bound_v
 
 
-def _step(tree, q, qd, h, method, acc=None, t: float = 0.0, move: Callable | None = None):
-    """One integration step of h from time t; ``move(time)`` (if given) moves the worlds before each resolve."""
+def _step(resolve, q, qd, h, method, acc=None, t: float = 0.0, move: Callable | None = None):
+    """One integration step of h from time t with ``resolve(q, q̇)``; ``move(time)`` (if given) moves the
+    worlds before each resolve."""
     if acc is None and move is not None:
         move(t)
     if method == "euler":
-        qdd = tree.resolve(q, qd).qdd if acc is None else acc
+        qdd = resolve(q, qd).qdd if acc is None else acc
         qd = qd + h * qdd
         return q + h * qd, qd
-    a1 = tree.resolve(q, qd).qdd if acc is None else acc
+    a1 = resolve(q, qd).qdd if acc is None else acc
     v1 = qd
     v2 = qd + 0.5 * h * a1
     if move is not None:
         move(t + 0.5 * h)
-    a2 = tree.resolve(q + 0.5 * h * v1, v2).qdd
+    a2 = resolve(q + 0.5 * h * v1, v2).qdd
     v3 = qd + 0.5 * h * a2
-    a3 = tree.resolve(q + 0.5 * h * v2, v3).qdd
+    a3 = resolve(q + 0.5 * h * v2, v3).qdd
     v4 = qd + h * a3
     if move is not None:
         move(t + h)
-    a4 = tree.resolve(q + h * v3, v4).qdd
+    a4 = resolve(q + h * v3, v4).qdd
     return q + h / 6 * (v1 + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
 
 

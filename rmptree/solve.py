@@ -48,7 +48,9 @@ def solve_metric(
     if not (np.isfinite(M).all() and np.isfinite(f).all()):
         return np.full_like(f, np.nan), True, "pinv"  # the caller's diagnosis names the culprit
     scale = float(np.abs(M).max())
-    if 0.0 < scale < TINY or scale > 1.0 / TINY:  # M⁻¹f is scale-free: a tiny or huge metric, solved at scale 1
+    if (
+        0.0 < scale < TINY or scale > 1.0 / TINY
+    ):  # M⁻¹f is scale-free: a tiny or huge metric, solved at scale 1
         M, f = M / scale, f / scale
     if damping > 0.0:
         return linalg.damped_solve(M, f, damping), True, "damped"

@@ -16,9 +16,11 @@ import math
 
 import numpy as np
 
-from .errors import NonFiniteError, RmpTreeError, ShapeError
+from .errors import LimitError, NonFiniteError, RmpTreeError, ShapeError
 from .evaluation import Evaluation
+from .feasible import project, step_bounds
 from .leaves.base import Leaf
+from .limits import Limits
 from .maps.base import Map
 from .passes import pullback, pushforward
 from .plan import Plan
@@ -130,7 +132,11 @@ class Tree:
         self._fuse = bool(fuse)
         # ‖q̈‖ cap (rad/s² for a revolute root), None for none; resolve reports when it binds.
         self.max_acceleration: float | None = None
+        # The joint limits resolve keeps (rmptree.feasible), None for none, over steps of limits_dt s.
+        self.limits: Limits | None = None
+        self.limits_dt: float = 1e-3
         self._plan: Plan | None = None
+        self._checked: tuple | None = None  # the last (limits, dt) checked, so a control loop checks once
 
     # --- structure --------------------------------------------------------------------------------------
     @property
@@ -192,8 +198,14 @@ class Tree:
         return arr
 
     # --- second order -----------------------------------------------------------------------------------
-    def resolve(self, q, qd) -> Resolved:
-        """RMPflow's resolve at (q, q̇): M = Σ JᵀMᵢJ, f = Σ Jᵀ(fᵢ − MᵢJ̇ᵢq̇), q̈ = M⁺f."""
+    def resolve(self, q, qd, *, limits: Limits | None = None, dt: float | None = None) -> Resolved:
+        """RMPflow's resolve at (q, q̇): M = Σ JᵀMᵢJ, f = Σ Jᵀ(fᵢ − MᵢJ̇ᵢq̇), q̈ = M⁺f.
+
+        With joint limits (``limits``, else the tree's ``limits``; they need acceleration limits), q̈ is then
+        the feasible acceleration closest to M⁺f in the metric M, keeping every joint's acceleration,
+        velocity and (viable) position limits over a step of ``dt`` s (else the tree's ``limits_dt``), see
+        :mod:`rmptree.feasible`; the result keeps M⁺f as ``unconstrained_qdd`` and lists the ``active``
+        bounds."""
         q, qd = self._state(q, "q"), self._state(qd, "qd")
         if not math.isfinite(_sum(q) + _sum(qd)):  # one cheap test; the exact one only on failure
             _check_finite(q, "q"), _check_finite(qd, "qd")
@@ -204,13 +216,39 @@ class Tree:
         if not math.isfinite(_sum(qdd)) and not np.isfinite(qdd).all():
             evaluation.diagnose()
         clamped = False
-        if (
-            self.max_acceleration is not None
-        ):  # Lula's "max acceleration norm": scale q̈ down, keep its direction
+        if self.max_acceleration is not None:  # Lula's "max acceleration norm": scale q̈, keep its direction
             norm = math.sqrt(float(qdd @ qdd))
             if norm > self.max_acceleration:
                 qdd, clamped = qdd * (self.max_acceleration / norm), True
-        return Resolved(q, qd, M, f, qdd, singular, method, evaluation, clamped)
+        limits = self.limits if limits is None else limits
+        if limits is None:
+            return Resolved(q, qd, M, f, qdd, singular, method, evaluation, clamped, qdd)
+        h = self.limits_dt if dt is None else dt
+        if self._checked is None or self._checked[0] is not limits or self._checked[1] != h:
+            self._check_limits(limits, h)
+        bounds = step_bounds(limits, q, qd, h, limits.reaction)
+        projected = project(M, qdd, bounds, limits.names)
+        return Resolved(
+            q, qd, M, f, projected.qdd, singular, method, evaluation, clamped, qdd, projected.active, bounds
+        )
+
+    def _check_limits(self, limits, h) -> None:
+        if not isinstance(limits, Limits):
+            raise LimitError(f"resolve: limits must be an rmptree Limits (Limits.of(robot)), got {limits!r}")
+        if limits.dof != self.dim:
+            raise LimitError(
+                f"resolve: the limits are for {limits.dof} joints, the tree's root has {self.dim}"
+            )
+        if limits.acceleration is None:
+            raise LimitError(
+                "resolve: the limit-aware resolve needs acceleration limits (the robot has none: give "
+                "Robot.from_urdf(..., acceleration_limit=...), or Limits(..., acceleration=...))"
+            )
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+            raise LimitError(
+                f"resolve: dt must be a positive number of seconds (one control step), got {h!r}"
+            )
+        self._checked = (limits, h)
 
     # --- first order ------------------------------------------------------------------------------------
     def natural_gradient(self, q) -> NaturalGradient:

@@ -37,7 +37,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "rmptree"
 # Whether ``obj._name = …`` (obj not self/cls) defines ``_name`` for its module, as issue 13's brief has it.
 # False is stricter: only the class's own ``self._name = …`` (and defs, class attributes, slots) define, so
 # writing another module's object's private field (``obstacle._p = …``, ``robot._key = None``) is reported.
-WRITES_DEFINE = True
+WRITES_DEFINE = False
 
 # Public API that happens to start with an underscore (collections.namedtuple's methods and fields).
 PUBLIC_UNDERSCORE = frozenset({"_replace", "_asdict", "_fields", "_make", "_field_defaults"})

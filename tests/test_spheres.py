@@ -400,8 +400,12 @@ def test_catalogue_entries(name):
         "q0",
         "ee_frame",
         "spheres",
+        "limits",
+        "acceleration_limit",
+        "jerk_limit",
+        "control_rate",
     ]
-    assert entry["name"] == name and entry["description"]
+    assert entry["name"] == name and entry["description"] and entry["limits"]  # where the limits come from
 
     def path(value):
         return SHARE / value[len("package://") :] if value.startswith("package://") else ROBOTS / value

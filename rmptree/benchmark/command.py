@@ -36,6 +36,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="the output folder (default logs/bench)")
     p.add_argument("--no-recordings", action="store_true", help="skip the Rerun recordings")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument(
+        "--no-limits",
+        action="store_true",
+        help="run trees as before the joint limits (no limit-aware resolve, no command stage), to compare",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help="list the suites and methods and exit")
     return p
@@ -74,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
             first_seed=args.seed,
             json_path=json_path,
             progress=not args.quiet,
+            limits=not args.no_limits,
         )
     except BenchmarkError as exc:
         print(f"rmptree bench reach: {exc}", file=sys.stderr)
@@ -90,7 +96,9 @@ def main(argv: list[str] | None = None) -> int:
         f"rmptree bench reach: {args.suite}, {args.scenarios} scenarios, {len(records)} runs in {wall:.0f} s"
     )
     print(report.table(records, methods))
-    cases = report.rerun_cases(args.suite, records, methods, out, record=not args.no_recordings)
+    cases = report.rerun_cases(
+        args.suite, records, methods, out, record=not args.no_recordings, limits=not args.no_limits
+    )
     md = report.write_markdown(
         args.suite,
         records,

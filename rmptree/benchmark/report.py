@@ -5,11 +5,14 @@ Per method (over its runs of the suite): ``success`` % (within the tolerance bef
 ``collision`` % (any contact on the collision meshes), the time to goal (s; median and 90th percentile over
 the runs that reached it), the minimum clearance (mm; the worst run's, and the median of the runs' minima;
 negative: penetration), the end-effector's path length (m, median), the final error (mm, median), the runs
-whose method raised, and the CPU time of all the method's runs (s; where the time goes).
+whose method raised, and the CPU time of all the method's runs (s; where the time goes). Executable motion:
+``executable`` % (the run's motion within the robot's velocity, acceleration and jerk limits, by finite
+differences at every control cycle) and ``executable success`` % (success, and executable): what a real arm
+would run.
 
 Plots (matplotlib, the optional extra ``plots``; without it the Markdown says they were skipped): success and
-collision per method, the time-to-goal distribution, and the meshes' clearance over time in each method's
-worst scenario.
+collision per method, the time-to-goal distribution, the velocity, acceleration and jerk ratios (|value|/limit,
+1 the limit) per method, and the meshes' clearance over time in each method's worst scenario.
 """
 
 from __future__ import annotations
@@ -46,6 +49,8 @@ def summary(records: list[dict], methods: list[str] | None = None) -> list[dict]
                 method=name,
                 runs=n,
                 success=100.0 * sum(bool(r["success"]) for r in mine) / n,
+                executable_success=100.0 * sum(bool(r["success"] and r.get("executable")) for r in mine) / n,
+                executable=100.0 * sum(bool(r.get("executable")) for r in mine) / n,
                 collision=100.0 * sum(bool(r["collision"]) for r in mine) / n,
                 errors=sum(r.get("error") is not None for r in mine),
                 time_to_goal_median=_pct(ttg, 50),
@@ -64,6 +69,8 @@ _COLUMNS = (
     ("method", "method", "{}"),
     ("runs", "runs", "{:d}"),
     ("success", "success %", "{:.1f}"),
+    ("executable_success", "executable success %", "{:.1f}"),
+    ("executable", "executable %", "{:.1f}"),
     ("collision", "collision %", "{:.1f}"),
     ("time_to_goal_median", "time to goal s (median)", "{:.2f}"),
     ("time_to_goal_p90", "(p90)", "{:.2f}"),
@@ -174,6 +181,35 @@ def plot_time_to_goal(records: list[dict], methods: list[str], path: Path) -> Pa
     return path
 
 
+RATIOS = (
+    ("max_velocity_ratio", "velocity"),
+    ("max_acceleration_ratio", "acceleration"),
+    ("max_jerk_ratio", "jerk"),
+)
+
+
+def plot_ratios(records: list[dict], methods: list[str], path: Path) -> Path:
+    """Per method, the distribution over runs of the largest |value|/limit of velocity, acceleration and jerk
+    (log scale; the line at 1 is the limit)."""
+    fig = _figure(width=9.0, height=3.4)
+    for k, (key, label) in enumerate(RATIOS):
+        ax = fig.add_subplot(1, 3, k + 1)
+        data = [(m, _values([r for r in records if r["method"] == m], key)) for m in methods]
+        shown = [(m, d[d > 0]) for m, d in data if len(d[d > 0])]
+        if shown:
+            ax.boxplot([d for _, d in shown], showfliers=True)
+            ax.set_xticks(
+                np.arange(1, len(shown) + 1), [m for m, _ in shown], rotation=25, ha="right", fontsize=7
+            )
+            ax.set_yscale("log")
+        ax.axhline(1.0, color="#c03d3e", lw=1.0)
+        ax.set_title(f"max {label} / limit", fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
 def plot_clearance(runs: dict, path: Path) -> Path:
     """``runs``: {method: (record, Run)} of each method's worst scenario."""
     fig = _figure(height=4.0)
@@ -203,10 +239,12 @@ def have_matplotlib() -> bool:
 # --- recordings --------------------------------------------------------------------------------------------
 
 
-def rerun_cases(suite: str, records: list[dict], methods: list[str], out: Path, record: bool = True) -> dict:
-    """Re-run each method's worst and typical scenario (same seeds, same figures), saved as Rerun recordings
-    ``<suite>_<method>_<worst|typical>_seed<N>.rrd`` in ``out`` when ``record``. Returns {method: {"worst" |
-    "typical": (record, Run, path or None)}}."""
+def rerun_cases(
+    suite: str, records: list[dict], methods: list[str], out: Path, record: bool = True, limits: bool = True
+) -> dict:
+    """Re-run each method's worst and typical scenario (same seeds, same ``limits``, same figures), saved as
+    Rerun recordings ``<suite>_<method>_<worst|typical>_seed<N>.rrd`` in ``out`` when ``record``. Returns
+    {method: {"worst" | "typical": (record, Run, path or None)}}."""
     from .methods import get_method
     from .runner import run_one
     from .suites import scenario
@@ -226,9 +264,9 @@ def rerun_cases(suite: str, records: list[dict], methods: list[str], out: Path, 
 
                 sc = scenario(suite, rec["seed"])
                 with Recorder(path, app_id=f"rmptree_bench_{suite}", every=display_every(sc.dt)) as recorder:
-                    run = run_one(sc, get_method(method), recorder=recorder)
+                    run = run_one(sc, get_method(method), recorder=recorder, limits=limits)
             else:
-                run = run_one(scenario(suite, rec["seed"]), get_method(method))
+                run = run_one(scenario(suite, rec["seed"]), get_method(method), limits=limits)
             cases.setdefault(method, {})[kind] = (rec, run, path)
     return cases
 
@@ -270,7 +308,9 @@ def write_markdown(
     lines.append(
         "Success: the end-effector within the suite's tolerance of the goal before the horizon, with no contact on "
         "the collision meshes. Collision: any contact (the run stops there). Time to goal over the runs that "
-        "reached it. Clearance: the collision meshes' distance to the nearest obstacle (negative: penetration)."
+        "reached it. Clearance: the collision meshes' distance to the nearest obstacle (negative: penetration). "
+        "Executable: the run's motion within the robot's velocity, acceleration and jerk limits (finite "
+        "differences of the positions at every control cycle); executable success: both."
     )
     errors = [r for r in records if r.get("error")]
     if errors:
@@ -280,12 +320,17 @@ def write_markdown(
     if plots and have_matplotlib() and rows:
         success = plot_success(rows, out / f"{suite}_success.png")
         ttg = plot_time_to_goal(records, methods, out / f"{suite}_time_to_goal.png")
+        ratios = plot_ratios(records, methods, out / f"{suite}_limits.png")
         worst = {m: (c["worst"][0], c["worst"][1]) for m, c in cases.items() if "worst" in c}
         clear = plot_clearance(worst, out / f"{suite}_clearance.png")
         lines += [
             f"![success and collision per method]({success.name})",
             "",
             f"![time to goal]({ttg.name})",
+            "",
+            "The largest velocity, acceleration and jerk of each run over the robot's limits (1: at the limit):",
+            "",
+            f"![limit ratios]({ratios.name})",
             "",
             "Clearance over time in each method's worst scenario:",
             "",

@@ -19,6 +19,15 @@ the run, negative when penetrating), ``path_length`` (m, the end-effector's), ``
 the last step), ``duration`` (s simulated), ``steps``, ``stopped`` ("goal", "contact", "horizon" or "error"),
 ``first_contact`` ({time, link, obstacle, depth} or None), ``error`` (the exception's message when the method
 raised, else None), ``wall_time`` and ``cpu_time`` (s; the two fields that differ between identical runs).
+
+Executable motion: a tree runs through the command stage at the robot's control rate (``rollout(...,
+execute=True)``: the limit-aware resolve, then the jerk-limited command stage), a first-order method through
+its own velocity steps; either way the record measures the positions the run went through at every control
+cycle or sub-step (≥ 1 kHz for the Panda), by finite differences, against the robot's limits: ``max_velocity_ratio``,
+``max_acceleration_ratio``, ``max_jerk_ratio`` (largest |value|/limit over joints and time), ``executable``
+(all three ≤ 1, to ``EXECUTABLE_TOLERANCE``), and ``guard_steps`` (sub-steps at which the rollout's clamp to the
+limits acted). With ``limits=False`` trees run as before the limits existed (no limit-aware resolve, no command
+stage; positions and speeds clamped), for comparison; the ratios are measured all the same.
 """
 
 from __future__ import annotations
@@ -34,11 +43,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ..rollout import Cycles
 from .errors import BackendError, BenchmarkError
 from .methods import DEFAULT_METHODS, Method, VelocityPolicy, get_method
 from .suites import APPROACH_RADIUS, Scenario, get_suite, robot, scenario
 
 BACKENDS = ("processes", "ray")
+# A ratio within this of 1 is at the limit, not past it (the finite differences' round-off on limits met
+# exactly).
+EXECUTABLE_TOLERANCE = 1e-6
 SAVE_EVERY = 5.0  # s of wall time between rewrites of the partial JSON
 
 
@@ -104,9 +117,21 @@ class _Task:
         return None
 
 
-def _second_order(sc, tree, q0, checker, task, on_step):
+def _second_order(sc, tree, q0, checker, task, on_step, limits: bool):
+    from ..limits import Limits
     from ..rollout import rollout
 
+    bot = checker.robot
+    substeps = None
+    if limits:
+        box, execute = bot.limits, True
+    else:  # as before the limits: no limit-aware resolve (the tree's own switched off), positions clamped,
+        # integrated at the control rate (or finer) so that the measured ratios are those of a 1 kHz command
+        if hasattr(tree, "limits"):
+            tree.limits = None
+        box, execute = Limits(bot.lower, bot.upper, bot.velocity_limit, tuple(bot.joint_names)), False
+        own = tree.substeps_for(sc.dt) if hasattr(tree, "substeps_for") else 1
+        substeps = max(own, _control_cycles(bot, sc.dt))
     traj = rollout(
         tree,
         q0,
@@ -116,8 +141,11 @@ def _second_order(sc, tree, q0, checker, task, on_step):
         on_step=on_step,
         contact=checker,
         stop_on_contact=True,
+        limits=box,
+        execute=execute,
+        substeps=substeps,
     )
-    return traj.q, traj.contact_clearance, traj.first_contact, traj.stopped
+    return traj.q, traj.contact_clearance, traj.first_contact, traj.stopped, traj.cycles, traj.guard_steps
 
 
 def _first_order(sc, policy: VelocityPolicy, q0, checker, world, task, on_step):
@@ -125,10 +153,10 @@ def _first_order(sc, policy: VelocityPolicy, q0, checker, world, task, on_step):
 
     bot = policy.robot
     lower, upper = bot.lower, bot.upper
-    n = max(1, int(policy.substeps_for(sc.dt)))
+    n = max(1, int(policy.substeps_for(sc.dt)), _control_cycles(bot, sc.dt))  # velocity steps at ≥ 1 kHz
     h = sc.dt / n
     q = np.clip(np.array(q0, dtype=float), lower, upper)
-    Q, C = [], []
+    Q, C, fine = [], [], [q.copy()]
     first, stopped = None, "steps"
     for k in range(sc.steps + 1):
         t = k * sc.dt
@@ -153,13 +181,15 @@ def _first_order(sc, policy: VelocityPolicy, q0, checker, world, task, on_step):
                 world.update(t + s * h)
                 v = policy.velocity(q)
             q = np.clip(q + h * v, lower, upper)
-    return np.array(Q), np.array(C, dtype=float), first, stopped
+            fine.append(q.copy())
+    return np.array(Q), np.array(C, dtype=float), first, stopped, Cycles(h, np.array(fine)), 0
 
 
-def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
+def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: bool = True) -> Run:
     """Run ``method`` on ``sc``; an error inside the method becomes a record with ``error`` set (and the rows
     computed so far are lost). ``on_step(k, t, q, qd, result)`` sees every step (result None for first order);
-    ``recorder`` a :class:`~rmptree.record.Recorder` to draw the run into."""
+    ``recorder`` a :class:`~rmptree.record.Recorder` to draw the run into; ``limits`` False runs a tree as
+    before the joint limits (see the module docstring)."""
     from .methods import FrameKinematics
 
     start, cpu = time.perf_counter(), time.process_time()
@@ -175,9 +205,11 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
         if recorder is not None:
             step = _recording(recorder, world, policy, bot, task, checker, on_step)
         if isinstance(policy, VelocityPolicy):
-            Q, C, first, stopped = _first_order(sc, policy, bot.q0, checker, world, task, step)
+            Q, C, first, stopped, cycles, guard = _first_order(sc, policy, bot.q0, checker, world, task, step)
         elif callable(getattr(policy, "resolve", None)):
-            Q, C, first, stopped = _second_order(sc, policy, bot.q0, checker, task, step)
+            Q, C, first, stopped, cycles, guard = _second_order(
+                sc, policy, bot.q0, checker, task, step, limits
+            )
         else:
             raise BenchmarkError(
                 f"method {method.name!r}: the factory returned {type(policy).__name__}, neither a tree (resolve) "
@@ -213,11 +245,30 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None) -> Run:
         first_contact=None
         if first is None
         else {"time": first.time, "link": first.link, "obstacle": first.obstacle, "depth": first.depth},
+        **_motion(bot, cycles, guard),
         error=None,
         wall_time=time.perf_counter() - start,
         cpu_time=time.process_time() - cpu,
     )
     return Run(T, Q, P, E, C, record)
+
+
+def _control_cycles(bot, dt: float) -> int:
+    """The control cycles in a step of dt s at the robot's control rate (1 kHz when unknown)."""
+    return math.ceil(dt * (bot.control_rate or 1000.0) - 1e-9)
+
+
+def _motion(bot, cycles, guard: int) -> dict:
+    """The executable-motion fields of a record (see the module docstring)."""
+    ratios = bot.limits.ratios(cycles.q, cycles.period)
+    known = [v for v in ratios.values() if v is not None]
+    return dict(
+        max_velocity_ratio=ratios["velocity"],
+        max_acceleration_ratio=ratios["acceleration"],
+        max_jerk_ratio=ratios["jerk"],
+        executable=bool(len(known) == 3 and max(known) <= 1.0 + EXECUTABLE_TOLERANCE),
+        guard_steps=int(guard),
+    )
 
 
 def _failed(sc: Scenario, message: str, trace: str) -> dict:
@@ -233,6 +284,11 @@ def _failed(sc: Scenario, message: str, trace: str) -> dict:
         steps=0,
         stopped="error",
         first_contact=None,
+        max_velocity_ratio=None,
+        max_acceleration_ratio=None,
+        max_jerk_ratio=None,
+        executable=False,
+        guard_steps=0,
         error=message,
         traceback=trace,
     )
@@ -257,9 +313,9 @@ def _recording(rec, world, policy, bot, task, checker, on_step):
 # --- running many ------------------------------------------------------------------------------------------
 
 
-def _job(suite: str, seed: int, method: Method) -> dict:
+def _job(suite: str, seed: int, method: Method, limits: bool = True) -> dict:
     """One run by (suite, seed, method), where it executes (a worker process, a Ray task): its record."""
-    return run_one(scenario(suite, seed), method).record
+    return run_one(scenario(suite, seed), method, limits=limits).record
 
 
 def _init_worker() -> None:
@@ -377,13 +433,15 @@ def run(
     first_seed: int = 0,
     json_path: str | Path | None = None,
     progress: bool = True,
+    limits: bool = True,
 ) -> list[dict]:
     """Run ``scenarios`` scenarios of ``suite`` (seeds ``first_seed`` …) with each method (names, default all
     the built-in ones) and return the records sorted by method and seed; with ``json_path`` they are also
     written there as they come in (see :class:`Results`).
 
     ``workers``: processes on this machine (1 runs here; at most ``os.cpu_count()``); ``backend="ray"`` sends
-    the runs to Ray (``ray.init(address)``; None starts a local instance with ``workers`` CPUs).
+    the runs to Ray (``ray.init(address)``; None starts a local instance with ``workers`` CPUs). ``limits``
+    False runs the trees as before the joint limits (no limit-aware resolve, no command stage).
 
     Raises BenchmarkError for bad input before anything runs, and BackendError when the workers fail; a
     KeyboardInterrupt is passed on. In each case the records computed so far are in the JSON first
@@ -401,13 +459,14 @@ def run(
     if isinstance(first_seed, bool) or not isinstance(first_seed, (int, np.integer)) or first_seed < 0:
         raise BenchmarkError(f"the first seed must be an integer >= 0, got {first_seed!r}")
     seeds = list(range(int(first_seed), int(first_seed) + int(scenarios)))
-    jobs = [(spec.name, seed, m) for seed in seeds for m in methods]
+    jobs = [(spec.name, seed, m, bool(limits)) for seed in seeds for m in methods]
     meta = dict(
         suite=spec.name,
         methods=[m.name for m in methods],
         seeds=[seeds[0], seeds[-1]],
         backend=backend,
         workers=int(workers),
+        limits=bool(limits),
     )
     results = Results(None if json_path is None else Path(json_path), meta, [m.name for m in methods])
     bar = Progress(spec.name, len(seeds), len(methods)) if progress else None
@@ -443,7 +502,7 @@ def _run_processes(jobs, workers: int, done) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    for _, _, m in jobs[: len({m.name for _, _, m in jobs})]:
+    for _, _, m, _ in jobs[: len({job[2].name for job in jobs})]:
         try:
             pickle.dumps(m)
         except Exception as exc:

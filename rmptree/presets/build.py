@@ -7,7 +7,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from .._validate import positive, vector
-from ..errors import ParameterError, ShapeError
+from ..errors import LimitError, ParameterError, ShapeError
+from ..limits import Limits
 from ..robot import Robot
 from ..world import World
 from .families import LulaFamily, RMPflowFamily
@@ -43,6 +44,7 @@ def reach(
     params: dict[str, dict] | None = None,
     influence: float | None = None,
     self_collision: bool = False,
+    limits="auto",
 ) -> ReachTree:
     """The standard arm tree: reach ``target`` with ``frame`` (default ``robot.ee_frame``).
 
@@ -68,6 +70,11 @@ def reach(
     - ``params``: {part: {leaf argument: value}} overrides of the family's defaults, for the parts
       "target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles",
       "self_collision" (the obstacles' leaf arguments, for the self-collision leaf)
+
+    - ``limits``: the joint limits the tree's resolve keeps (``Tree.resolve``, :mod:`rmptree.feasible`):
+      "auto" (the default) the robot's own when it has acceleration limits (every catalogue robot does), else
+      none; True the robot's, a LimitError if it has no acceleration limits; a :class:`~rmptree.Limits`;
+      False none. Steps of 1/``robot.control_rate`` (1 ms when it is unknown) unless ``rollout`` says.
 
     Returns a :class:`ReachTree`.
     """
@@ -135,7 +142,28 @@ def reach(
         for branch in leaf_family.build(part, request):
             tree.add_branch(branch)
     tree.world = world
+    tree.limits = _limits(robot, limits)
+    if robot.control_rate is not None:
+        tree.limits_dt = 1.0 / robot.control_rate
     return tree
+
+
+def _limits(robot: Robot, limits) -> Limits | None:
+    """The Limits of ``reach(limits=...)``: see :func:`reach`."""
+    if isinstance(limits, Limits):
+        return limits
+    if limits is False or limits is None:
+        return None
+    if limits == "auto":
+        return robot.limits if robot.acceleration_limit is not None else None
+    if limits is True:
+        if robot.acceleration_limit is None:
+            raise LimitError(
+                f"reach(limits=True): {robot.name} has no acceleration limits; give them to Robot.from_urdf(..., "
+                "acceleration_limit=..., jerk_limit=...), or pass limits=Limits(...)"
+            )
+        return robot.limits
+    raise ParameterError(f"reach: limits must be 'auto', True, False or a Limits, got {limits!r}")
 
 
 def _family(family) -> Family:

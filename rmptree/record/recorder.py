@@ -301,18 +301,30 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
     def _log_step(self, k, t, q, qd, result, *, extra: Callable | None) -> None:
         self._pending = None
         self.set_time(k, t)
+        # The tree's acceleration M⁺f against the one commanded (the limit-aware resolve's, or the command
+        # stage's when the rollout executes), per joint.
+        rmp = getattr(result, "unconstrained_qdd", None)
+        command = None if rmp is None else getattr(result, "executed_qdd", None)
+        command = result.qdd if rmp is not None and command is None else command
         if "state/q" not in self._named:  # the series' names, once: the robot's joint names if it has one
             n = np.size(q)
             joints = self._joint_names if self._joint_names and len(self._joint_names) == n else None
-            self.scalar("state/q", q, names=joints or [f"q{i}" for i in range(n)])
+            joints = joints or [f"q{i}" for i in range(n)]
+            self.scalar("state/q", q, names=joints)
             if qd is not None:
+                self.scalar("state/qd", qd, names=[f"{j} velocity" for j in joints])
+            if rmp is not None:
+                self.scalar("state/qdd", rmp, names=[f"{j} RMP acceleration" for j in joints])
                 self.scalar(
-                    "state/qd", qd, names=[f"{j} velocity" for j in joints or [f"q{i}" for i in range(n)]]
+                    "state/qdd_command", command, names=[f"{j} commanded acceleration" for j in joints]
                 )
         else:
             self.scalar("state/q", q)
             if qd is not None:
                 self.scalar("state/qd", qd)
+            if rmp is not None:
+                self.scalar("state/qdd", rmp)
+                self.scalar("state/qdd_command", command)
         if result is not None:
             terms = self._terms(result)
             # The leaves' metrics, copied into one row; their largest eigenvalues are taken, batched, when sent.
