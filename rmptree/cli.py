@@ -154,6 +154,10 @@ def _bench(argv: list[str]) -> int:
         from .benchmark.command import main as reach
 
         return reach(argv[1:])
+    if argv[:1] == ["mbm"]:  # MotionBenchMaker's problems, with their own options
+        from .benchmark.command import mbm_main
+
+        return mbm_main(argv[1:])
     from .bench import main as bench
 
     return int(bench(argv) or 0)

@@ -14,7 +14,7 @@ The RMP acceleration q̈* = M⁺f may ask more of a joint than it can give. Over
   (and the mirror image at the lower limit). From a viable state the braking acceleration −a always meets
   all three, so the set never empties while the state is inside its limits.
 
-These bounds lᵢ ≤ q̈ᵢ ≤ uᵢ (:func:`step_bounds`) are a box. The limit-aware resolve replaces q̈* by
+These bounds lᵢ ≤ q̈ᵢ ≤ uᵢ (:class:`StepBox`) are a box. The limit-aware resolve replaces q̈* by
 
     q̈ = argmin ½(q̈ − q̈*)ᵀ M (q̈ − q̈*)  subject to  l ≤ q̈ ≤ u
 
@@ -27,6 +27,7 @@ braking acceleration), the rest is solved as above, and the result says which bo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -34,21 +35,24 @@ import numpy as np
 from .errors import LimitError
 from .limits import Limits
 
-# Which bound is the tightest, per joint and side (Bounds.lower_kind, upper_kind).
-ACCELERATION, VELOCITY, POSITION = 0, 1, 2
+# The limits a bound comes from (Bounds.candidates' first axis).
 KINDS = ("acceleration", "velocity", "position")
 
 
 class Bounds(NamedTuple):
-    """The acceleration box of one step: ``lower``, ``upper`` (n,) [rad/s²]; ``lower_kind``, ``upper_kind``
-    (n,) which limit each comes from (indices into ``KINDS``); ``conflict`` (n,) bool, the joints whose box
-    was empty (their bounds now both hold the braking acceleration)."""
+    """The acceleration box of one step: ``lower``, ``upper`` (n,) [rad/s²]; ``conflict`` (n,) bool, the joints
+    whose box was empty (their bounds now both hold the braking acceleration). ``by_limit`` (3, 2, n): for
+    each limit (acceleration, velocity, position: ``KINDS``) the bound it alone gives, upper (row 0) and minus
+    lower (row 1), made on demand by :meth:`kinds`."""
 
     lower: np.ndarray
     upper: np.ndarray
-    lower_kind: np.ndarray
-    upper_kind: np.ndarray
     conflict: np.ndarray
+    parts: tuple  # (acceleration, velocity, position), each (2, n): upper and minus lower
+
+    def kinds(self) -> list[list[int]]:
+        """(2, n) indices into ``KINDS``: which limit gives each joint's upper (row 0) and lower (row 1) bound."""
+        return np.argmin(np.stack(self.parts), axis=0).tolist()
 
 
 class ActiveBound(NamedTuple):
@@ -63,40 +67,101 @@ class ActiveBound(NamedTuple):
     conflict: bool = False
 
 
+class ActiveBounds(Sequence):
+    """The bounds a projected acceleration sits on, as a sequence of :class:`ActiveBound` (joint order), made
+    when first read: a control loop that does not look at them does not pay for them. From DAQP's working
+    set: a multiplier > 0 at an upper bound, < 0 at a lower one; a conflicted joint always."""
+
+    __slots__ = ("_sides", "_bounds", "_names", "_made")
+
+    def __init__(self, sides: np.ndarray, bounds: Bounds, names):
+        self._sides, self._bounds, self._names, self._made = sides, bounds, names, None
+
+    def _items(self) -> tuple[ActiveBound, ...]:
+        if self._made is None:
+            sides, bounds = self._sides.tolist(), self._bounds
+            conflict = bounds.conflict.tolist()
+            sides = [-1.0 if c and not s else s for s, c in zip(sides, conflict)]
+            kinds = bounds.kinds() if any(sides) else None
+            names = self._names or tuple(f"q[{i}]" for i in range(len(sides)))
+            self._made = tuple(
+                ActiveBound(names[i], i, KINDS[kinds[s < 0][i]], "upper" if s > 0 else "lower", conflict[i])
+                for i, s in enumerate(sides)
+                if s
+            )
+        return self._made
+
+    def __getitem__(self, k):
+        return self._items()[k]
+
+    def __len__(self) -> int:
+        return len(self._items())
+
+    def __eq__(self, other) -> bool:
+        return tuple(self) == tuple(other) if isinstance(other, (tuple, list, Sequence)) else NotImplemented
+
+    __hash__ = None
+
+    def __repr__(self) -> str:
+        return repr(self._items())
+
+
 class Projection(NamedTuple):
     """:func:`project`'s result: ``qdd`` the feasible acceleration, ``active`` its active bounds, ``solved``
     whether the QP ran (False: q̈* was feasible as it was)."""
 
     qdd: np.ndarray
-    active: tuple[ActiveBound, ...]
+    active: Sequence[ActiveBound]
     solved: bool
 
 
-def step_bounds(limits: Limits, q: np.ndarray, qd: np.ndarray, h: float, tau: np.ndarray) -> Bounds:
-    """The box of accelerations that keep every joint within its limits over one step of ``h`` s from
-    (q, q̇), with reaction times ``tau`` (n,) [s] (``limits.reaction``; see the module docstring); a joint
-    whose box is empty gets the braking acceleration, clipped to ±a, on both sides, and ``conflict``."""
-    a, v = limits.acceleration, limits.velocity
-    ht = h + tau
-    c = a * ht
+class StepBox:
+    """The acceleration box of a step of ``h`` s for ``limits`` (see the module docstring), with everything
+    that does not depend on the state computed once: both sides are rows of (2, n) arrays (upper, and minus
+    lower, of the mirrored joint), so a box costs about a dozen numpy calls."""
 
-    def viable_speed(x):  # the largest q̇' towards a limit x away that still stops in time (−c if x < −c²/2a)
-        with np.errstate(invalid="ignore"):  # x = inf (an unbounded joint): inf, as it should be
-            return np.sqrt(np.maximum(c * c + 2.0 * a * x, 0.0)) - c
+    def __init__(self, limits: Limits, h: float):
+        self.limits, self.h = limits, float(h)
+        a = limits.acceleration
+        two = np.ones((2, 1))
+        self.sign = np.array([[1.0], [-1.0]])
+        self.edge = np.stack([limits.upper, -limits.lower])  # (2, n): the limits, the lower one mirrored
+        self.a2 = two * a
+        self.two_a = 2.0 * self.a2
+        self.c = two * (a * (self.h + limits.reaction))  # a(h + τ) [rad/s]
+        self.c2 = self.c * self.c
+        self.v2 = two * limits.velocity
+        self.inv_h = np.array(1.0 / self.h)
+        self.zero = np.zeros(())
 
-    upper_candidates = np.stack([a, (v - qd) / h, (viable_speed(limits.upper - q) - qd) / h])
-    lower_candidates = np.stack([-a, (-v - qd) / h, (-viable_speed(q - limits.lower) - qd) / h])
-    upper_kind = np.argmin(upper_candidates, axis=0)
-    lower_kind = np.argmax(lower_candidates, axis=0)
-    upper = np.min(upper_candidates, axis=0)
-    lower = np.max(lower_candidates, axis=0)
-    conflict = lower > upper
-    if conflict.any():
-        # Brake: towards inside if beyond a position limit or too fast to stop, else to rest, within ±a.
-        brake = np.clip(np.where(upper < -a, -a, np.where(lower > a, a, -qd / h)), -a, a)
-        lower = np.where(conflict, brake, lower)
-        upper = np.where(conflict, brake, upper)
-    return Bounds(lower, upper, lower_kind, upper_kind, conflict)
+    def bounds(self, q: np.ndarray, qd: np.ndarray) -> Bounds:
+        """The box at (q, q̇); a joint whose box is empty gets the braking acceleration, clipped to ±a, on both
+        sides, and ``conflict``."""
+        sqd = self.sign * qd  # the speed towards each limit
+        x = self.edge - self.sign * q  # the distance to it (negative past it)
+        x *= self.two_a
+        x += self.c2
+        np.maximum(x, self.zero, out=x)
+        speed = np.sqrt(x, out=x)
+        speed -= self.c  # the largest q̇' towards the limit that still stops in time
+        position = speed - sqd
+        position *= self.inv_h
+        velocity = self.v2 - sqd
+        velocity *= self.inv_h
+        box = np.minimum(np.minimum(position, velocity), self.a2)  # (2, n): upper, minus lower
+        upper, lower = box[0], -box[1]
+        conflict = lower > upper
+        if conflict.any():
+            # Brake: towards inside if beyond a position limit or too fast to stop, else to rest, within ±a.
+            a = self.limits.acceleration
+            brake = np.clip(np.where(upper < -a, -a, np.where(lower > a, a, -qd / self.h)), -a, a)
+            lower, upper = np.where(conflict, brake, lower), np.where(conflict, brake, upper)
+        return Bounds(lower, upper, conflict, (self.a2, velocity, position))
+
+
+def step_bounds(limits: Limits, q: np.ndarray, qd: np.ndarray, h: float) -> Bounds:
+    """The acceleration box of one step of ``h`` s from (q, q̇) (``StepBox(limits, h).bounds(q, qd)``)."""
+    return StepBox(limits, h).bounds(q, qd)
 
 
 def project(M: np.ndarray, qdd: np.ndarray, bounds: Bounds, names=()) -> Projection:
@@ -104,26 +169,39 @@ def project(M: np.ndarray, qdd: np.ndarray, bounds: Bounds, names=()) -> Project
     metric), by DAQP; q̈* itself when it is inside the box. Raises LimitError if the solver fails (never
     returns NaN)."""
     lower, upper = bounds.lower, bounds.upper
-    if (qdd >= lower).all() and (qdd <= upper).all() and not bounds.conflict.any():
+    inside = _ALL(qdd >= lower) and _ALL(qdd <= upper)  # (a conflicted joint's box is a point: rarely inside)
+    if inside and not _ANY(bounds.conflict):
         return Projection(qdd, (), False)
-    import daqp
-
     n = qdd.shape[0]
-    x, _, flag, info = daqp.solve(
-        M, -(M @ qdd), np.zeros((0, n)), upper.copy(), lower.copy(), np.zeros(n, dtype=np.int32)
-    )
-    if flag < 1 or not np.isfinite(x).all():  # 1 optimal, 2 soft optimal; below: infeasible, iterations, ...
+    x, _, flag, info = _daqp().solve(M, -(M @ qdd), _NO_ROWS[n], upper.copy(), lower.copy(), _SENSES[n])
+    if flag < 1:  # 1 optimal, 2 soft optimal; below: infeasible, iteration limit, ... (then x may be NaN)
         raise LimitError(
             f"the limit-aware projection failed (DAQP exit flag {flag}) for bounds {lower} .. {upper}"
         )
-    x = np.clip(x, lower, upper)  # within the solver's tolerance already; exactly inside now
-    names = names or tuple(f"q[{i}]" for i in range(n))
-    lam = info["lam"]
-    active = []
-    for i in range(n):
-        on_upper = x[i] >= upper[i] - 1e-12 * max(1.0, abs(upper[i])) and (lam[i] > 0 or bounds.conflict[i])
-        on_lower = x[i] <= lower[i] + 1e-12 * max(1.0, abs(lower[i])) and (lam[i] < 0 or bounds.conflict[i])
-        if on_upper or on_lower:
-            side, kind = ("upper", bounds.upper_kind[i]) if on_upper else ("lower", bounds.lower_kind[i])
-            active.append(ActiveBound(names[i], i, KINDS[kind], side, bool(bounds.conflict[i])))
-    return Projection(x, tuple(active), True)
+    np.minimum(np.maximum(x, lower, out=x), upper, out=x)  # within the solver's tolerance: now on or inside
+    return Projection(x, ActiveBounds(np.sign(info["lam"]), bounds, names), True)
+
+
+def _daqp():
+    import daqp  # imported at the first projection: most trees never need it
+
+    return daqp
+
+
+_ALL, _ANY = np.logical_and.reduce, np.logical_or.reduce  # ndarray.all/any go through a Python wrapper
+
+
+class _PerSize(dict):
+    """DAQP's empty constraint rows (0, n) and its senses (n,) per size n, made once."""
+
+    def __init__(self, make):
+        super().__init__()
+        self.make = make
+
+    def __missing__(self, n):
+        value = self[n] = self.make(n)
+        return value
+
+
+_NO_ROWS = _PerSize(lambda n: np.zeros((0, n)))
+_SENSES = _PerSize(lambda n: np.zeros(n, dtype=np.int32))

@@ -9,7 +9,10 @@ moves with it.
 from __future__ import annotations
 
 import difflib
+import math
 import operator
+from collections.abc import Mapping
+from numbers import Real
 from pathlib import Path
 
 import numpy as np
@@ -176,7 +179,8 @@ class Robot:
     Attributes: ``dof``, ``q0`` (default configuration), ``ee_frame`` (the frame meant by "end-effector"),
     ``model`` (the pinocchio model; its joints are the root's coordinates, in its order), ``joint_names``,
     ``lower``/``upper`` (position limits, rad or m), ``velocity_limit`` (rad/s or m/s), ``base_pose`` (4x4),
-    ``spheres`` (a :class:`~rmptree.spheres.SphereSet` or None), ``urdf_path``, ``package_dirs``, ``name``.
+    ``spheres`` (a :class:`~rmptree.spheres.SphereSet` or None), ``urdf_path``, ``package_dirs``, ``name``,
+    ``locked_joints`` ({joint name: value}, rad or m, the URDF joints :meth:`from_urdf` fixed; {} for none).
 
     Limits a real controller enforces, beside the URDF's: ``acceleration_limit`` (rad/s² or m/s²) and
     ``jerk_limit`` (rad/s³ or m/s³), one per joint or None where unknown (a URDF has neither: give them to
@@ -245,6 +249,7 @@ class Robot:
         self.spheres = None
         if spheres is not None:
             self.set_spheres(spheres)
+        self.locked_joints: dict[str, float | tuple[float, ...]] = {}  # from_urdf records what it locked
 
     # --- construction -----------------------------------------------------------------------------------
     @classmethod
@@ -267,8 +272,13 @@ class Robot:
         """Build a robot from a URDF file (kinematics, limits, inertias by pinocchio).
 
         ``package_dirs`` are folders ``package://`` mesh URIs resolve against (example-robot-data's share folder
-        is always tried); ``locked_joints`` are joint names fixed at their ``q0`` value (or their neutral
-        value, clipped into the limits) and removed from the configuration; ``base_pose`` places the robot in
+        is always tried); ``locked_joints`` are joints fixed and removed from the configuration: joint names
+        (a list or tuple), each fixed at its neutral value clipped into its limits (0 rad or m for a
+        revolute or prismatic joint whose range holds 0), or {joint name: value} (rad or m; an angle θ for a
+        continuous joint; None for the neutral value), each value checked within the joint's URDF limits
+        (LimitError naming the joint otherwise). The links beyond a locked joint become fixed to the link
+        before it at that value, so their collision spheres and meshes are where the value puts them;
+        ``robot.locked_joints`` records {joint name: value} as locked. ``base_pose`` places the robot in
         the world (4x4, SE3 or translation). Position and velocity limits come from the URDF; a URDF has no
         acceleration or jerk limits: ``acceleration_limit`` and ``jerk_limit`` (a number, one per joint, or
         {joint: value}) give them, else they stay None (the limit-aware resolve then needs them given);
@@ -287,20 +297,11 @@ class Robot:
             full = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # pinocchio raises ValueError/RuntimeError with its parser's message
             raise RobotError(f"cannot parse URDF {path}: {exc}") from exc
-        model = full
+        model, locked = full, {}
         if locked_joints:
-            names = list(full.names)
-            ids = []
-            for joint in locked_joints:
-                if joint not in names:
-                    raise RobotError(
-                        f"{path.name}: cannot lock joint '{joint}': no such joint; joints are "
-                        f"{', '.join(closest(joint, names[1:]))}"
-                    )
-                ids.append(full.getJointId(joint))
-            q_ref = np.clip(pin.neutral(full), full.lowerPositionLimit, full.upperPositionLimit)
+            ids, q_ref, locked = _locked_configuration(pin, full, locked_joints, path.name)
             model = pin.buildReducedModel(full, ids, q_ref)
-        return cls(
+        robot = cls(
             model,
             name=name or path.stem,
             urdf_path=path,
@@ -314,6 +315,8 @@ class Robot:
             jerk_limit=jerk_limit,
             control_rate=control_rate,
         )
+        robot.locked_joints = locked
+        return robot
 
     def _default_q(self, q0) -> np.ndarray:
         if q0 is None:  # mid-range; a joint unbounded on a side: 0 clipped into its limit
@@ -463,6 +466,60 @@ class Robot:
     def __repr__(self) -> str:
         spheres = f", {len(self.spheres)} spheres" if self.spheres is not None else ""
         return f"Robot('{self.name}', dof={self.dof}, ee_frame='{self.ee_frame}'{spheres})"
+
+
+def _locked_configuration(pin, full, locked_joints, where: str) -> tuple[list[int], np.ndarray, dict]:
+    """(joint ids, reference configuration of ``full``, {name: value}) for locking ``locked_joints`` in
+    ``full``: names (each at its neutral value clipped into its limits) or {name: value or None}. Values are
+    rad or m, an angle for a continuous joint (configured by (cos θ, sin θ) in ``full``); a value outside the
+    joint's URDF limits raises LimitError, an unknown name RobotError listing the joints; ``where`` (the
+    URDF's file name) starts the messages."""
+    from .errors import LimitError
+
+    if isinstance(locked_joints, str):  # one name, not its letters
+        locked_joints = (locked_joints,)
+    requested = dict(locked_joints) if isinstance(locked_joints, Mapping) else dict.fromkeys(locked_joints)
+    names = list(full.names)[1:]
+    q_ref = np.clip(pin.neutral(full), full.lowerPositionLimit, full.upperPositionLimit)
+    ids, locked = [], {}
+    for joint, value in requested.items():
+        if not isinstance(joint, str) or joint not in names:
+            raise RobotError(
+                f"{where}: cannot lock joint {joint!r}: no such joint; joints are "
+                f"{', '.join(closest(str(joint), names))}"
+            )
+        j = full.getJointId(joint)
+        iq, nq = full.joints[j].idx_q, full.joints[j].nq
+        continuous = full.joints[j].nv == 1 and nq == 2  # (cos θ, sin θ)
+        if value is not None:
+            if nq != 1 and not continuous:
+                raise RobotError(
+                    f"{where}: cannot lock joint {joint!r} at {value!r}: it has {nq} coordinates "
+                    "(lock it by name, at its neutral configuration)"
+                )
+            if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
+                raise RobotError(
+                    f"{where}: locked joint {joint!r}: the value must be a finite number, got {value!r}"
+                )
+            value = float(value)
+            if continuous:
+                q_ref[iq : iq + 2] = math.cos(value), math.sin(value)
+            else:
+                lower, upper = float(full.lowerPositionLimit[iq]), float(full.upperPositionLimit[iq])
+                if not lower - 1e-12 <= value <= upper + 1e-12:
+                    raise LimitError(
+                        f"{where}: cannot lock joint {joint!r} at {value:g}: outside its limits "
+                        f"[{lower:g}, {upper:g}] (rad or m)"
+                    )
+                q_ref[iq] = min(max(value, lower), upper)
+        if continuous:
+            locked[joint] = math.atan2(q_ref[iq + 1], q_ref[iq])
+        elif nq == 1:
+            locked[joint] = float(q_ref[iq])
+        else:
+            locked[joint] = tuple(float(v) for v in q_ref[iq : iq + nq])
+        ids.append(j)
+    return ids, q_ref, locked
 
 
 def _angle_coordinates(pin, model):

@@ -4,16 +4,21 @@ Each entry is a JSON file in the repository's ``robots/`` folder (or the folder 
 
     {"name": "panda", "description": "...", "urdf": "package://example-robot-data/robots/.../panda.urdf",
      "srdf": "package://..." or null, "locked_joints": [...], "q0": [...], "ee_frame": "panda_hand_tcp",
-     "spheres": "panda.spheres.json"}
+     "spheres": "panda.spheres.json",
+     "gripper": {"joints": ["panda_finger_joint1", "panda_finger_joint2"], "open": 0.04, "closed": 0.0}}
 
 Paths that are not ``package://`` URIs are relative to the catalogue folder; ``package://`` resolves against
-example-robot-data's installed share folder.
+example-robot-data's installed share folder. ``gripper`` (optional) names the joints of the robot's gripper
+and their value (rad or m, each joint) when open and when closed: ``load(name, gripper="open")`` locks them
+there (``gripper=`` a number: at that value); without ``gripper=`` they are locked as ``locked_joints`` says.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
+from numbers import Real
 from pathlib import Path
 
 from .errors import RobotError
@@ -93,14 +98,65 @@ def _check_types(data: dict, path: Path) -> None:
     rate = data.get("control_rate")
     if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float))):
         raise bad("control_rate", "a number (Hz) or null")
+    gripper = data.get("gripper")
+    if gripper is not None:
+        want = 'an object {"joints": [names], "open": number, "closed": number} or null'
+        if not isinstance(gripper, dict) or set(gripper) != {"joints", "open", "closed"}:
+            raise bad("gripper", want)
+        joints = gripper["joints"]
+        if not (isinstance(joints, list) and joints and all(isinstance(j, str) and j for j in joints)):
+            raise bad("gripper", want)
+        if not numbers([gripper["open"], gripper["closed"]]):
+            raise bad("gripper", want)
+
+
+def _gripper_value(data: dict, gripper) -> float:
+    """The value (rad or m) ``load(..., gripper=...)`` locks the gripper joints of entry ``data`` at."""
+    spec = data.get("gripper")
+    if spec is None:
+        raise RobotError(
+            f"{data['name']}: load(..., gripper={gripper!r}): the robot has no gripper in its catalogue entry "
+            f"({data['_path']}: no 'gripper' key); robots with one: "
+            f"{', '.join(n for n in names() if entry(n).get('gripper') is not None) or 'none'}"
+        )
+    if isinstance(gripper, str):
+        if gripper not in ("open", "closed"):
+            raise RobotError(
+                f"{data['name']}: gripper must be 'open', 'closed' or a number (rad or m), got {gripper!r}"
+            )
+        return float(spec[gripper])
+    if isinstance(gripper, bool) or not isinstance(gripper, Real) or not math.isfinite(gripper):
+        raise RobotError(
+            f"{data['name']}: gripper must be 'open', 'closed' or a number (rad or m), got {gripper!r}"
+        )
+    return float(gripper)
+
+
+def _locked_joints(data: dict, gripper) -> tuple[str, ...] | dict[str, float | None]:
+    """``Robot.from_urdf``'s ``locked_joints`` for entry ``data``: its names, with the gripper's joints at
+    the value ``gripper`` asks for (None: the names alone)."""
+    names_only = tuple(data.get("locked_joints", ()))
+    if gripper is None:
+        return names_only
+    value = _gripper_value(data, gripper)
+    locked: dict[str, float | None] = dict.fromkeys(names_only)
+    locked.update(dict.fromkeys(data["gripper"]["joints"], value))
+    return locked
 
 
 def _resolve(value: str, folder: Path) -> Path:
     return resolve_package_uri(value) if value.startswith("package://") else folder / value
 
 
-def load(name: str, base_pose=None, *, spheres: bool = True) -> Robot:
-    """A catalogue robot, standing at ``base_pose`` (4x4, SE3 or translation; default the world origin)."""
+def load(name: str, base_pose=None, *, spheres: bool = True, gripper=None) -> Robot:
+    """A catalogue robot, standing at ``base_pose`` (4x4, SE3 or translation; default the world origin).
+
+    ``gripper``: None (the entry's locked joints as it gives them: the Panda's fingers closed), "open" or
+    "closed" (the entry's ``gripper`` values), or a number (rad or m, every gripper joint at it, within the
+    joints' limits: the Panda's fingers 0 to 0.04 m each). The gripper's joints are locked at that value, and
+    the collision spheres and meshes of its links go with them. A robot whose entry has no ``gripper``
+    raises RobotError.
+    """
     data = entry(name)
     folder = data["_path"].parent
     urdf = _resolve(data["urdf"], folder)
@@ -109,7 +165,7 @@ def load(name: str, base_pose=None, *, spheres: bool = True) -> Robot:
     return Robot.from_urdf(
         urdf,
         package_dirs=share_dirs(),
-        locked_joints=tuple(data.get("locked_joints", ())),
+        locked_joints=_locked_joints(data, gripper),
         base_pose=base_pose,
         q0=data["q0"],
         ee_frame=data["ee_frame"],

@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import LimitError, NonFiniteError, RmpTreeError, ShapeError
 from .evaluation import Evaluation
-from .feasible import project, step_bounds
+from .feasible import StepBox, project
 from .leaves.base import Leaf
 from .limits import Limits
 from .maps.base import Map
@@ -136,7 +136,7 @@ class Tree:
         self.limits: Limits | None = None
         self.limits_dt: float = 1e-3
         self._plan: Plan | None = None
-        self._checked: tuple | None = None  # the last (limits, dt) checked, so a control loop checks once
+        self._box: StepBox | None = None  # the last step's limits box, kept while limits and dt stay
 
     # --- structure --------------------------------------------------------------------------------------
     @property
@@ -224,15 +224,17 @@ class Tree:
         if limits is None:
             return Resolved(q, qd, M, f, qdd, singular, method, evaluation, clamped, qdd)
         h = self.limits_dt if dt is None else dt
-        if self._checked is None or self._checked[0] is not limits or self._checked[1] != h:
-            self._check_limits(limits, h)
-        bounds = step_bounds(limits, q, qd, h, limits.reaction)
+        box = self._box
+        if box is None or box.limits is not limits or box.h != h:
+            box = self._box = self._step_box(limits, h)
+        bounds = box.bounds(q, qd)
         projected = project(M, qdd, bounds, limits.names)
         return Resolved(
             q, qd, M, f, projected.qdd, singular, method, evaluation, clamped, qdd, projected.active, bounds
         )
 
-    def _check_limits(self, limits, h) -> None:
+    def _step_box(self, limits, h) -> StepBox:
+        """The checked box of a step of h s for ``limits`` (kept while a control loop uses the same two)."""
         if not isinstance(limits, Limits):
             raise LimitError(f"resolve: limits must be an rmptree Limits (Limits.of(robot)), got {limits!r}")
         if limits.dof != self.dim:
@@ -248,7 +250,7 @@ class Tree:
             raise LimitError(
                 f"resolve: dt must be a positive number of seconds (one control step), got {h!r}"
             )
-        self._checked = (limits, h)
+        return StepBox(limits, h)
 
     # --- first order ------------------------------------------------------------------------------------
     def natural_gradient(self, q) -> NaturalGradient:

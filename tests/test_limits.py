@@ -100,7 +100,7 @@ def random_problem(rng, n=7):
 def test_the_projection_is_the_metric_nearest_feasible_acceleration_kkt(seed):
     rng = np.random.default_rng(seed)
     M, limits, q, qd = random_problem(rng)
-    bounds = step_bounds(limits, q, qd, 1e-3, limits.reaction)
+    bounds = step_bounds(limits, q, qd, 1e-3)
     star = rng.normal(size=7) * 30
     x, active, solved = project(M, star, bounds)
     lo, hi = bounds.lower, bounds.upper

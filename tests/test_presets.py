@@ -243,7 +243,7 @@ def test_every_part_is_built_by_its_familys_builder_with_its_leaf_type(panda_sph
     built = {"axis_z": "orientation", "axis_x": "orientation"}
     for leaf_name, leaf in tree.leaves_by_name.items():
         assert isinstance(leaf, family.leaf_types[built.get(leaf_name, leaf_name)]), leaf_name
-    assert [p for p in presets.PARTS if p != "orientation"] == [
+    assert [p for p in presets.PARTS if p not in ("orientation", "grasp")] == [
         n for n in tree.leaves_by_name if not n.startswith("axis_")
     ]
     assert tree.leaves_by_name["obstacles"] in tree.nodes_by_name["obstacles"].leaves

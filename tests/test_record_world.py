@@ -52,7 +52,9 @@ def panda_scene():
     """A Panda reaching past a table, a ball flying through (1.5 m/s), an ObstacleDistances node added by hand."""
     robot = rt.robots.load("panda")
     ee = robot.frame_pose(robot.ee_frame, robot.q0)[:3, 3]
-    tree = rt.presets.reach(robot, ee + np.array([0.1, 0.2, -0.05]), limits=False)  # the motion the frames expect
+    tree = rt.presets.reach(
+        robot, ee + np.array([0.1, 0.2, -0.05]), limits=False
+    )  # the motion the frames expect
     world = rt.World(
         [
             Box([0.35, 0.0, 0.22], [0.2, 0.3, 0.2], name="table"),

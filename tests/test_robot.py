@@ -326,3 +326,89 @@ def test_a_missing_mesh_is_named_when_the_geometry_is_loaded(tmp_path):
     with pytest.raises(RobotError, match="package://nowhere/arm.stl"):
         with rt.Recorder(tmp_path / "run.rrd") as rec:
             rec.log_robot(robot)
+
+
+# --- joints locked at a value, and the Panda's gripper ----------------------------------------------------
+
+
+def test_joints_are_locked_at_the_values_given(tmp_path):
+    urdf = write(tmp_path, TINY_URDF)
+    robot = Robot.from_urdf(urdf, locked_joints={"j3": 0.2}, q0=[0.1, 0.2, 0.3], ee_frame="tip")
+    assert robot.dof == 3 and robot.locked_joints == {"j3": 0.2}
+    full = Robot.from_urdf(urdf, q0=[0.1, 0.2, 0.2, 0.3], ee_frame="tip")
+    np.testing.assert_allclose(
+        robot.frame_pose("tip", [0.1, 0.2, 0.3]), full.frame_pose("tip", [0.1, 0.2, 0.2, 0.3])
+    )
+    # Names alone keep their meaning: the neutral value clipped into the limits, recorded as such.
+    by_name = Robot.from_urdf(urdf, locked_joints=["j3"], q0=[0.1, 0.2, 0.3], ee_frame="tip")
+    assert by_name.locked_joints == {"j3": 0.0}
+    assert tiny().locked_joints == {}  # a robot built from a model locked nothing
+    # A continuous joint is locked at an angle.
+    turned = Robot.from_urdf(write(tmp_path, CONTINUOUS), locked_joints={"j4": 0.7}, ee_frame="tip")
+    whole = Robot.from_urdf(write(tmp_path, CONTINUOUS), ee_frame="tip")
+    assert turned.locked_joints == pytest.approx({"j4": 0.7})
+    np.testing.assert_allclose(
+        turned.frame_pose("tip", [0.3, 0.2, 0.1]), whole.frame_pose("tip", [0.3, 0.2, 0.1, 0.7]), atol=1e-12
+    )
+
+
+def test_bad_locked_joints_name_the_joint(tmp_path):
+    urdf = write(tmp_path, TINY_URDF)
+    with pytest.raises(LimitError, match=r"cannot lock joint 'j3' at 0.5: outside its limits \[-0.1, 0.3\]"):
+        Robot.from_urdf(urdf, locked_joints={"j3": 0.5}, ee_frame="tip")
+    with pytest.raises(RobotError, match="cannot lock joint 'j9'.*j1"):
+        Robot.from_urdf(urdf, locked_joints={"j9": 0.0}, ee_frame="tip")
+    for bad in (float("nan"), "0.1", True):
+        with pytest.raises(RobotError, match="locked joint 'j3': the value must be a finite number"):
+            Robot.from_urdf(urdf, locked_joints={"j3": bad}, ee_frame="tip")
+
+
+def test_the_fingers_spheres_and_meshes_follow_the_gripper():
+    closed, opened = rt.robots.load("panda"), rt.robots.load("panda", gripper="open")
+    assert closed.locked_joints == {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+    assert opened.locked_joints == {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}
+    assert rt.robots.load("panda", gripper="closed").locked_joints == closed.locked_joints
+    assert rt.robots.load("panda", gripper=0.02).locked_joints["panda_finger_joint2"] == 0.02
+    q = closed.q0 + 0.1
+    hand = closed.frame_pose("panda_hand", q)
+    np.testing.assert_allclose(opened.frame_pose("panda_hand", q), hand, atol=1e-12)  # the arm is the same
+    finger_axis = hand[:3, 1]  # the fingers slide along the hand's y axis, the left one towards +y
+    centres = {r: rt.maps.LinkSpheres(r).value(q).reshape(-1, 3) for r in (closed, opened)}
+    links = np.array(closed.spheres.links)
+    for link, sign in (("panda_leftfinger", 1.0), ("panda_rightfinger", -1.0)):
+        moved = centres[opened][links == link] - centres[closed][links == link]
+        np.testing.assert_allclose(moved, np.tile(sign * 0.04 * finger_axis, (len(moved), 1)), atol=1e-12)
+    # The contact check sees the meshes where they are: a wall 0.2 m out along +y of the hand, facing it.
+    wall = rt.world.Plane(hand[:3, 3] + 0.2 * finger_axis, -finger_axis, name="wall")
+    gaps = {}
+    for r in (closed, opened):
+        report = rt.ContactChecker(r, rt.World([wall]), margin=1.0).check(q)
+        gaps[r] = {link: report.distance(link, "wall") for link in ("panda_leftfinger", "panda_rightfinger")}
+    left = gaps[closed]["panda_leftfinger"] - gaps[opened]["panda_leftfinger"]  # m, towards the wall
+    right = gaps[opened]["panda_rightfinger"] - gaps[closed]["panda_rightfinger"]  # m, away from it
+    assert left == pytest.approx(0.04, abs=1e-9) and right == pytest.approx(0.04, abs=1e-9)
+
+
+def test_a_gripper_is_asked_of_the_catalogue():
+    with pytest.raises(RobotError, match="ur5.*no gripper in its catalogue entry.*robots with one: panda"):
+        rt.robots.load("ur5", gripper="open")
+    with pytest.raises(RobotError, match="gripper must be 'open', 'closed' or a number"):
+        rt.robots.load("panda", gripper="half")
+    with pytest.raises(LimitError, match="panda_finger_joint1' at 0.05: outside its limits"):
+        rt.robots.load("panda", gripper=0.05)
+    entry = rt.robots.entry("panda")["gripper"]
+    assert entry == {"joints": ["panda_finger_joint1", "panda_finger_joint2"], "open": 0.04, "closed": 0.0}
+
+
+def test_a_malformed_gripper_entry_is_named(tmp_path, monkeypatch):
+    import json
+
+    monkeypatch.setenv("RMPTREE_ROBOTS", str(tmp_path))
+    entry = {"name": "bot", "urdf": "bot.urdf", "q0": [0.0], "ee_frame": "tip"}
+    for gripper in (
+        {"joints": [], "open": 0.04, "closed": 0.0},
+        {"joints": ["f"], "open": "wide", "closed": 0},
+    ):
+        (tmp_path / "bot.json").write_text(json.dumps({**entry, "gripper": gripper}))
+        with pytest.raises(RobotError, match=r"bot.json: 'gripper' must be an object"):
+            rt.robots.entry("bot")

@@ -404,7 +404,7 @@ def test_catalogue_entries(name):
         "acceleration_limit",
         "jerk_limit",
         "control_rate",
-    ]
+    ] + (["gripper"] if name == "panda" else [])
     assert entry["name"] == name and entry["description"] and entry["limits"]  # where the limits come from
 
     def path(value):

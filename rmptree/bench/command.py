@@ -1,5 +1,6 @@
 """``rmptree bench [SUITE] [--json PATH] [--wall]``: run one suite and print its table (``speed``: write its
-JSON and plot too). The reaching benchmark, ``rmptree bench reach``, is :mod:`rmptree.benchmark`'s."""
+JSON and plot too). The motion benchmarks, ``rmptree bench reach`` and ``rmptree bench mbm``, are
+:mod:`rmptree.benchmark`'s."""
 
 from __future__ import annotations
 
@@ -17,7 +18,10 @@ SUITES = {"core": bench_core, "robot": bench_robot, "world": bench_world, "recor
 
 def parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="rmptree bench", description="Median timings of rmptree's hot path."
+        prog="rmptree bench",
+        description="Median timings of rmptree's hot path. The motion benchmarks have their own options: "
+        "`rmptree bench reach --help` (seeded reaching suites among obstacles: reach-3, reach-10, moving, "
+        "shelf, shelf-direct) and `rmptree bench mbm --help` (MotionBenchMaker's Panda problems).",
     )
     parser.add_argument("suite", nargs="?", default="core", choices=sorted([*SUITES, "speed"]))
     parser.add_argument(

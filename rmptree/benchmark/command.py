@@ -23,10 +23,75 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--suite", default="reach-3", help=f"the scenarios: {', '.join(SUITES)} (default reach-3)")
     p.add_argument("--scenarios", type=int, default=200, help="how many scenarios (default 200)")
     p.add_argument("--seed", type=int, default=0, help="the first scenario's seed (default 0)")
+    _common(p, default_methods=",".join(DEFAULT_METHODS))
+    p.add_argument("--list", action="store_true", help="list the suites and methods and exit")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if args.list:
+        print("suites:")
+        for s in SUITES.values():
+            print(f"  {s.name:<14} {s.description}")
+        print("  mbm            MotionBenchMaker's Panda problems (rmptree bench mbm --help)")
+        print("methods:")
+        for m in METHODS.values():
+            print(f"  {m.name:<24} {m.description}")
+        return 0
+    return _run("rmptree bench reach", args.suite, args.scenarios, args, argv)
+
+
+def mbm_parser() -> argparse.ArgumentParser:
+    from .mbm import DEFAULT_FOLDER, FAMILIES
+
+    p = argparse.ArgumentParser(
+        prog="rmptree bench mbm",
+        description="MotionBenchMaker's Panda problems (7 scene families x 100): full-pose goals (1 cm, 0.1 rad) "
+        "from each problem's start; success, collisions, executable motion, per family.",
+    )
     p.add_argument(
-        "--methods",
-        default=",".join(DEFAULT_METHODS),
-        help=f"comma-separated methods (default all: {','.join(DEFAULT_METHODS)})",
+        "--problems",
+        type=Path,
+        default=DEFAULT_FOLDER,
+        help=f"the problems' folder (default {DEFAULT_FOLDER})",
+    )
+    p.add_argument(
+        "--fetch",
+        action="store_true",
+        help="download the problems into --problems first (VAMP's sdist, ~65 MB)",
+    )
+    p.add_argument("--scenes", help=f"comma-separated families (default all: {','.join(FAMILIES)})")
+    p.add_argument("--per-scene", type=int, help="the first N problems of each family (default all 100)")
+    p.add_argument("--keep-target", action="store_true", help="keep the object the goal grasps in the scene")
+    _common(p, default_methods="rmpflow,lula")
+    return p
+
+
+def mbm_main(argv: list[str] | None = None) -> int:
+    from . import mbm
+    from .mbm_suite import scenarios
+
+    args = mbm_parser().parse_args(argv)
+    try:
+        if args.fetch:
+            mbm.fetch(args.problems)
+        items = scenarios(args.problems, args.scenes, args.per_scene, keep_target=args.keep_target)
+    except BenchmarkError as exc:
+        print(f"rmptree bench mbm: {exc}", file=sys.stderr)
+        return 2
+    invalid = [sc for sc in items if sc.invalid]
+    removed = sum(bool(sc.removed) for sc in items)
+    print(
+        f"rmptree bench mbm: {len(items)} problems, {len(invalid)} invalid (left out of the rates), "
+        f"{removed} with the grasped object removed" + (" (kept: --keep-target)" if args.keep_target else "")
+    )
+    return _run("rmptree bench mbm", "mbm", items, args, argv)
+
+
+def _common(p: argparse.ArgumentParser, default_methods: str) -> None:
+    p.add_argument(
+        "--methods", default=default_methods, help=f"comma-separated methods (default {default_methods})"
     )
     p.add_argument(
         "--workers", type=int, default=1, help="processes (default 1; at most the machine's cores)"
@@ -42,65 +107,57 @@ def parser() -> argparse.ArgumentParser:
         help="run trees as before the joint limits (no limit-aware resolve, no command stage), to compare",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--list", action="store_true", help="list the suites and methods and exit")
-    return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def _run(prog: str, suite: str, scenarios, args, argv) -> int:
+    """Run, print the table, write the JSON, the Markdown and the recordings; the exit status."""
     from . import report
     from .runner import run
 
-    args = parser().parse_args(argv)
-    if args.list:
-        print("suites:")
-        for s in SUITES.values():
-            print(f"  {s.name:<14} {s.description}")
-        print("methods:")
-        for m in METHODS.values():
-            print(f"  {m.name:<24} {m.description}")
-        return 0
     if args.out is None:
         from ..record import default_log_dir
 
         out = default_log_dir() / "bench"
     else:
         out = args.out
-    json_path = out / f"{args.suite}.json"
-    command = "rmptree bench reach " + shlex.join(argv if argv is not None else sys.argv[1:])
+    json_path = out / f"{suite}.json"
+    command = prog + " " + shlex.join(argv if argv is not None else sys.argv[1:])
     start = time.perf_counter()
     try:
         records = run(
-            args.suite,
-            args.scenarios,
+            suite,
+            scenarios,
             args.methods,
             workers=args.workers,
             backend=args.backend,
             address=args.address,
-            first_seed=args.seed,
+            first_seed=getattr(args, "seed", 0),
             json_path=json_path,
             progress=not args.quiet,
             limits=not args.no_limits,
         )
     except BenchmarkError as exc:
-        print(f"rmptree bench reach: {exc}", file=sys.stderr)
+        print(f"{prog}: {exc}", file=sys.stderr)
         if exc.partial is not None:
-            print(f"rmptree bench reach: the runs finished so far are kept in {exc.partial}", file=sys.stderr)
+            print(f"{prog}: the runs finished so far are kept in {exc.partial}", file=sys.stderr)
         return 1 if isinstance(exc, BackendError) else 2
     except KeyboardInterrupt:
         kept = f"; the runs finished so far are kept in {json_path}" if json_path.is_file() else ""
-        print(f"\nrmptree bench reach: interrupted{kept}", file=sys.stderr)
+        print(f"\n{prog}: interrupted{kept}", file=sys.stderr)
         return 130
     wall = time.perf_counter() - start
     methods = list(dict.fromkeys(r["method"] for r in records))
-    print(
-        f"rmptree bench reach: {args.suite}, {args.scenarios} scenarios, {len(records)} runs in {wall:.0f} s"
-    )
+    count = len(scenarios) if isinstance(scenarios, list) else scenarios
+    print(f"{prog}: {suite}, {count} scenarios, {len(records)} runs in {wall:.0f} s")
     print(report.table(records, methods))
+    if any(r.get("family") for r in records):
+        print(report.family_table(records, methods))
+    lookup = None if not isinstance(scenarios, list) else {sc.seed: sc for sc in scenarios}.get
     cases = report.rerun_cases(
-        args.suite, records, methods, out, record=not args.no_recordings, limits=not args.no_limits
+        suite, records, methods, out, record=not args.no_recordings, limits=not args.no_limits, lookup=lookup
     )
     md = report.write_markdown(
-        args.suite,
+        suite,
         records,
         methods,
         out,

@@ -50,9 +50,14 @@ class FrameKinematics:
         self._data = robot.model.createData()
 
     def position(self, q) -> np.ndarray:
+        return self.pose(q)[0]
+
+    def pose(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """(p (3,) m, R (3, 3)) of the frame at q, world frame."""
         pin = self._pin
         pin.framesForwardKinematics(self.robot.model, self._data, np.asarray(q, dtype=float))
-        return self._data.oMf[self.frame].translation.copy()
+        placement = self._data.oMf[self.frame]
+        return placement.translation.copy(), placement.rotation.copy()
 
     def jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
         """(p (3,) m, J (3, dof)) at q, J in the world frame."""
@@ -80,10 +85,12 @@ class VelocityPolicy:
             np.isfinite(robot.velocity_limit) & (robot.velocity_limit > 0), robot.velocity_limit, 2.0
         )
         self.ee_speed = float(ee_speed)
-        self.target = np.array(target, dtype=float)
+        self.set_target(target)
 
     def set_target(self, position) -> None:
-        self.target = np.array(position, dtype=float)
+        """The goal position (3,) m (of a 4x4 pose, its translation: these baselines reach positions)."""
+        target = np.array(position, dtype=float)
+        self.target = target[:3, 3].copy() if target.shape == (4, 4) else target
 
     def direction(self, q) -> np.ndarray:
         raise NotImplementedError
@@ -114,8 +121,8 @@ class NaturalGradient(VelocityPolicy):
     with A = Σ JᵢᵀBᵢJᵢ and ∇ψ = Σ Jᵢᵀ∇ψᵢ over the tree's leaves (their first-order metrics and potentials)."""
 
     def __init__(self, tree, ee_speed: float = EE_SPEED):
-        super().__init__(tree.robot, tree.target, ee_speed)
         self.tree = tree
+        super().__init__(tree.robot, tree.target, ee_speed)
         self.max_step = getattr(tree, "max_step", None)
         self.world = getattr(tree, "world", None)
 
@@ -184,11 +191,30 @@ def gradient_no_avoidance(robot, target, world):
 
 @dataclass(frozen=True)
 class Method:
-    """A named factory ``factory(robot, target, world) -> tree or VelocityPolicy``."""
+    """A named factory ``factory(robot, target, world) -> tree or VelocityPolicy``. A factory that also takes
+    keyword arguments ``start``, ``goal_configuration`` (configurations (dof,) rad, or None) or ``grasp``
+    (the name of the obstacle the goal grasps, or None) gets the scenario's: a method that can use a goal
+    configuration (a planner, a posture) may."""
 
     name: str
     factory: Callable = field(repr=False)
     description: str = ""
+
+    def make(self, robot, target, world, scenario=None):
+        """The method's tree or policy for one run (``target`` (3,) m or a 4x4 pose)."""
+        import inspect
+
+        try:
+            takes = inspect.signature(self.factory).parameters
+        except (TypeError, ValueError):
+            takes = {}
+        extra = {}
+        if scenario is not None:
+            for key in ("start", "goal_configuration", "grasp"):
+                value = getattr(scenario, key)
+                if key in takes:
+                    extra[key] = value if value is None or isinstance(value, str) else np.array(value)
+        return self.factory(robot, target, world, **extra)
 
 
 METHODS: dict[str, Method] = {}

@@ -24,6 +24,10 @@ from pathlib import Path
 import numpy as np
 
 PLOTS_HINT = "pip install 'rmptree[plots]'"
+MBM_DESCRIPTION = (
+    "MotionBenchMaker's Panda problems (Chamzas et al. 2022): full-pose goals (1 cm, 0.1 rad), the problem's "
+    "start, the grasped object removed unless --keep-target"
+)
 
 
 def _values(records, key) -> np.ndarray:
@@ -39,7 +43,9 @@ def summary(records: list[dict], methods: list[str] | None = None) -> list[dict]
     names = methods or list(dict.fromkeys(r["method"] for r in records))
     rows = []
     for name in names:
-        mine = [r for r in records if r["method"] == name]
+        mine = [
+            r for r in records if r["method"] == name and not r.get("invalid")
+        ]  # invalid: not in the rates
         if not mine:
             continue
         n = len(mine)
@@ -59,6 +65,7 @@ def summary(records: list[dict], methods: list[str] | None = None) -> list[dict]
                 min_clearance_median=_pct(clear, 50),
                 path_length=_pct(_values(mine, "path_length"), 50),
                 final_error=_pct(_values(mine, "final_error"), 50),
+                final_angle=_pct(_values(mine, "final_angle_error"), 50),
                 cpu=float(sum(r.get("cpu_time", r.get("wall_time")) or 0.0 for r in mine)),
             )
         )
@@ -78,6 +85,7 @@ _COLUMNS = (
     ("min_clearance_median", "(median)", "{:.1f}"),
     ("path_length", "path m (median)", "{:.2f}"),
     ("final_error", "final error mm (median)", "{:.1f}"),
+    ("final_angle", "final angle rad (median)", "{:.3f}"),
     ("errors", "errors", "{:d}"),
     ("cpu", "CPU s", "{:.0f}"),
 )
@@ -109,11 +117,61 @@ def table(records: list[dict], methods: list[str] | None = None, markdown: bool 
     return "\n".join([fmt(head)] + [fmt(r) for r in rows])
 
 
+def family_table(records: list[dict], methods: list[str] | None = None, markdown: bool = False) -> str:
+    """Per family (``record["family"]``, MotionBenchMaker's) and method: the valid problems, success %,
+    executable success %, collisions, time to goal (median), and the invalid problems left out."""
+    names = methods or list(dict.fromkeys(r["method"] for r in records))
+    families = list(dict.fromkeys(r["family"] for r in records if r.get("family")))
+    head = [
+        "family",
+        "method",
+        "problems",
+        "success %",
+        "executable success %",
+        "collision %",
+        "time to goal s",
+        "invalid",
+    ]
+    rows = []
+    for family in families:
+        for name in names:
+            mine = [r for r in records if r.get("family") == family and r["method"] == name]
+            if not mine:
+                continue
+            valid = [r for r in mine if not r.get("invalid")]
+            row = summary(valid, [name])[0] if valid else None
+            rows.append(
+                [
+                    family,
+                    name,
+                    str(len(valid)),
+                    "-" if row is None else f"{row['success']:.1f}",
+                    "-" if row is None else f"{row['executable_success']:.1f}",
+                    "-" if row is None else f"{row['collision']:.1f}",
+                    "-"
+                    if row is None or not math.isfinite(row["time_to_goal_median"])
+                    else f"{row['time_to_goal_median']:.2f}",
+                    str(len(mine) - len(valid)),
+                ]
+            )
+    if markdown:
+        lines = [
+            "| " + " | ".join(head) + " |",
+            "|" + "|".join(["---", "---"] + ["--:"] * (len(head) - 2)) + "|",
+        ]
+        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
+    fmt = lambda cells: "  ".join(  # noqa: E731
+        c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths))
+    )
+    return "\n".join([fmt(head)] + [fmt(r) for r in rows])
+
+
 def worst_and_typical(records: list[dict], method: str) -> tuple[dict | None, dict | None]:
     """A method's worst run (the deepest contact; else the farthest from the goal among failures; else the
     smallest clearance) and a typical one (the success whose time to goal is nearest the median, or without
     successes the run of median final error). Runs whose method raised are left out."""
-    mine = [r for r in records if r["method"] == method and r.get("error") is None]
+    mine = [r for r in records if r["method"] == method and r.get("error") is None and not r.get("invalid")]
     if not mine:
         return None, None
 
@@ -240,15 +298,23 @@ def have_matplotlib() -> bool:
 
 
 def rerun_cases(
-    suite: str, records: list[dict], methods: list[str], out: Path, record: bool = True, limits: bool = True
+    suite: str,
+    records: list[dict],
+    methods: list[str],
+    out: Path,
+    record: bool = True,
+    limits: bool = True,
+    lookup=None,
 ) -> dict:
     """Re-run each method's worst and typical scenario (same seeds, same ``limits``, same figures), saved as
     Rerun recordings ``<suite>_<method>_<worst|typical>_seed<N>.rrd`` in ``out`` when ``record``. Returns
-    {method: {"worst" | "typical": (record, Run, path or None)}}."""
+    {method: {"worst" | "typical": (record, Run, path or None)}}. ``lookup(seed)`` gives a record's scenario
+    (default ``scenario(suite, seed)``, the seeded suites')."""
     from .methods import get_method
     from .runner import run_one
     from .suites import scenario
 
+    find = lookup if lookup is not None else (lambda seed: scenario(suite, seed))
     cases: dict = {}
     for method in methods:
         worst, typical = worst_and_typical(records, method)
@@ -262,11 +328,11 @@ def rerun_cases(
             if path is not None:
                 from ..record import Recorder, display_every
 
-                sc = scenario(suite, rec["seed"])
+                sc = find(rec["seed"])
                 with Recorder(path, app_id=f"rmptree_bench_{suite}", every=display_every(sc.dt)) as recorder:
                     run = run_one(sc, get_method(method), recorder=recorder, limits=limits)
             else:
-                run = run_one(scenario(suite, rec["seed"]), get_method(method), limits=limits)
+                run = run_one(find(rec["seed"]), get_method(method), limits=limits)
             cases.setdefault(method, {})[kind] = (rec, run, path)
     return cases
 
@@ -293,7 +359,8 @@ def write_markdown(
     out.mkdir(parents=True, exist_ok=True)
     rows = summary(records, methods)
     seeds = sorted({r["seed"] for r in records})
-    lines = [f"# rmptree benchmark: {suite}", "", get_suite(suite).description + "."]
+    description = MBM_DESCRIPTION if suite == "mbm" else get_suite(suite).description
+    lines = [f"# rmptree benchmark: {suite}", "", description + "."]
     lines.append("")
     scen = f"{len(seeds)} scenarios (seeds {seeds[0]}-{seeds[-1]})" if seeds else "no scenarios"
     lines.append(
@@ -305,6 +372,20 @@ def write_markdown(
     if json_path is not None:
         lines += ["", f"Every run's figures: `{json_path.name}`."]
     lines += ["", table(records, methods, markdown=True), ""]
+    if any(r.get("family") for r in records):
+        invalid = sorted({(r.get("problem"), r["invalid"]) for r in records if r.get("invalid")})
+        removed = len({r.get("problem") for r in records if r.get("removed")})
+        lines += [
+            "Per family:",
+            "",
+            family_table(records, methods, markdown=True),
+            "",
+            f"{removed} problems had the grasped object removed from the scene; {len(invalid)} problems were "
+            "invalid (a start or goal touching the scene) and are left out of the rates"
+            + (": " + "; ".join(f"{p} ({why})" for p, why in invalid[:10]) if invalid else "")
+            + ".",
+            "",
+        ]
     lines.append(
         "Success: the end-effector within the suite's tolerance of the goal before the horizon, with no contact on "
         "the collision meshes. Collision: any contact (the run stops there). Time to goal over the runs that "

@@ -52,6 +52,7 @@ BACKENDS = ("processes", "ray")
 # A ratio within this of 1 is at the limit, not past it (the finite differences' round-off on limits met
 # exactly).
 EXECUTABLE_TOLERANCE = 1e-6
+STALL_PROGRESS = 1e-3  # m (and 10x in rad): less progress than this over a scenario's ``stall`` time stops it
 SAVE_EVERY = 5.0  # s of wall time between rewrites of the partial JSON
 
 
@@ -90,31 +91,58 @@ def _finite(x):
 
 
 class _Task:
-    """The target sequence and stop rule shared by both integrators."""
+    """The target sequence and stop rule shared by both integrators: the goal is reached within the
+    scenario's tolerance (m) and, for a full-pose goal, its ``angle_tolerance`` (rad); with ``stall`` (s), a
+    run whose errors have not come down by STALL_PROGRESS (m, or 10x that in rad) over that long stops."""
 
     def __init__(self, sc: Scenario, policy, ee):
         self.sc, self.policy, self.ee = sc, policy, ee
         self.goal = np.array(sc.goal)
+        self.rotation = None if sc.orientation is None else np.reshape(sc.orientation, (3, 3))
         self.via = None if sc.approach is None else np.array(sc.approach)
         if self.via is not None and not callable(getattr(policy, "set_target", None)):
             raise BenchmarkError(
                 f"suite {sc.suite} passes an approach point first: the method's tree needs set_target(position)"
             )
         self.reached_at = None
-        self.T, self.P, self.E = [], [], []
+        self.T, self.P, self.E, self.A = [], [], [], []
+        self._best: list[tuple[float, float, float]] = []  # (t, best error, best angle) for the stall rule
+
+    def errors(self, q) -> tuple[np.ndarray, float, float | None]:
+        """(position (3,), its error m, the angle error rad or None) at q."""
+        p, R = self.ee.pose(q)
+        angle = None if self.rotation is None else rotation_angle(self.rotation.T @ R)
+        return p, float(np.linalg.norm(p - self.goal)), angle
 
     def stop(self, t, q):
-        p = self.ee.position(q)
-        err = float(np.linalg.norm(p - self.goal))
-        self.T.append(t), self.P.append(p), self.E.append(err)
+        p, err, angle = self.errors(q)
+        self.T.append(t), self.P.append(p), self.E.append(err), self.A.append(angle)
         if self.via is not None and np.linalg.norm(p - self.via) <= APPROACH_RADIUS:
             self.via = None
-            self.policy.set_target(self.goal)
-        if self.via is None and self.reached_at is None and err <= self.sc.tolerance:
+            self.policy.set_target(self.goal if self.rotation is None else self.sc.goal_pose)
+        at_goal = err <= self.sc.tolerance and (angle is None or angle <= self.sc.angle_tolerance)
+        if self.via is None and self.reached_at is None and at_goal:
             self.reached_at = t
         if self.reached_at is not None and t >= self.sc.hold - 1e-9:
             return "goal"
+        if self.sc.stall is not None and self.reached_at is None and self._stalled(t, err, angle or 0.0):
+            return "stalled"
         return None
+
+    def _stalled(self, t: float, err: float, angle: float) -> bool:
+        best = self._best
+        if best:
+            err, angle = min(err, best[-1][1]), min(angle, best[-1][2])
+        best.append((t, err, angle))
+        old = next((b for b in reversed(best) if b[0] <= t - self.sc.stall), None)
+        if old is None:
+            return False
+        return old[1] - err < STALL_PROGRESS and old[2] - angle < 10.0 * STALL_PROGRESS
+
+
+def rotation_angle(R: np.ndarray) -> float:
+    """The angle (rad) of a rotation matrix, arccos((tr R − 1)/2)."""
+    return float(np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)))
 
 
 def _second_order(sc, tree, q0, checker, task, on_step, limits: bool):
@@ -194,22 +222,30 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: b
 
     start, cpu = time.perf_counter(), time.process_time()
     bot = robot(sc.robot)
-    world = sc.world()
-    target = sc.goal if sc.approach is None else sc.approach
     record = {"method": method.name, "suite": sc.suite, "seed": sc.seed}
+    if sc.problem is not None:
+        record.update(problem=sc.problem, family=sc.problem.split("/")[0], removed=list(sc.removed))
+    if sc.invalid is not None:  # not run: left out of the rates, with the reason
+        record.update(_failed(sc, None, None), invalid=sc.invalid, wall_time=0.0, cpu_time=0.0)
+        empty = np.zeros((0,))
+        return Run(empty, np.zeros((0, bot.dof)), np.zeros((0, 3)), empty, empty, record)
+    world = sc.world()
+    q0 = bot.q0 if sc.start is None else np.array(sc.start)
+    if sc.approach is not None:
+        target = np.array(sc.approach)
+    else:
+        target = np.array(sc.goal) if sc.orientation is None else sc.goal_pose
     try:
-        policy = method.factory(bot, np.array(target), world)
+        policy = method.make(bot, target, world, sc)
         checker = _checker(bot, world)
         task = _Task(sc, policy, FrameKinematics(bot))
         step = on_step
         if recorder is not None:
             step = _recording(recorder, world, policy, bot, task, checker, on_step)
         if isinstance(policy, VelocityPolicy):
-            Q, C, first, stopped, cycles, guard = _first_order(sc, policy, bot.q0, checker, world, task, step)
+            Q, C, first, stopped, cycles, guard = _first_order(sc, policy, q0, checker, world, task, step)
         elif callable(getattr(policy, "resolve", None)):
-            Q, C, first, stopped, cycles, guard = _second_order(
-                sc, policy, bot.q0, checker, task, step, limits
-            )
+            Q, C, first, stopped, cycles, guard = _second_order(sc, policy, q0, checker, task, step, limits)
         else:
             raise BenchmarkError(
                 f"method {method.name!r}: the factory returned {type(policy).__name__}, neither a tree (resolve) "
@@ -220,14 +256,11 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: b
         record.update(wall_time=time.perf_counter() - start, cpu_time=time.process_time() - cpu)
         empty = np.zeros((0,))
         return Run(empty, np.zeros((0, bot.dof)), np.zeros((0, 3)), empty, empty, record)
-    T = np.array(task.T)
     # A step ending in contact stops before the task measured it: measure it here.
-    P = np.array(task.P).reshape(-1, 3)
-    E = np.array(task.E)
-    if len(P) < len(Q):
-        P = np.vstack([P, task.ee.position(Q[-1])])
-        E = np.append(E, np.linalg.norm(P[-1] - task.goal))
-        T = np.append(T, (len(Q) - 1) * sc.dt)
+    if len(task.P) < len(Q):
+        p, err, angle = task.errors(Q[-1])
+        task.T.append((len(Q) - 1) * sc.dt), task.P.append(p), task.E.append(err), task.A.append(angle)
+    T, P, E = np.array(task.T), np.array(task.P).reshape(-1, 3), np.array(task.E)
     collision = first is not None
     reached = task.reached_at is not None
     stopped = {"steps": "horizon", "stop rule": "goal"}.get(stopped, stopped)
@@ -239,6 +272,7 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: b
         min_clearance=_finite(float(np.min(C))) if len(C) else None,
         path_length=float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))),
         final_error=float(E[-1]),
+        final_angle_error=task.A[-1],
         duration=round(float(T[-1]), 9),
         steps=int(len(Q) - 1),
         stopped=stopped,
@@ -271,7 +305,7 @@ def _motion(bot, cycles, guard: int) -> dict:
     )
 
 
-def _failed(sc: Scenario, message: str, trace: str) -> dict:
+def _failed(sc: Scenario, message: str | None, trace: str | None) -> dict:
     return dict(
         success=False,
         collision=False,
@@ -280,9 +314,10 @@ def _failed(sc: Scenario, message: str, trace: str) -> dict:
         min_clearance=None,
         path_length=None,
         final_error=None,
+        final_angle_error=None,
         duration=None,
         steps=0,
-        stopped="error",
+        stopped="error" if message is not None else "invalid",
         first_contact=None,
         max_velocity_ratio=None,
         max_acceleration_ratio=None,
@@ -313,9 +348,9 @@ def _recording(rec, world, policy, bot, task, checker, on_step):
 # --- running many ------------------------------------------------------------------------------------------
 
 
-def _job(suite: str, seed: int, method: Method, limits: bool = True) -> dict:
-    """One run by (suite, seed, method), where it executes (a worker process, a Ray task): its record."""
-    return run_one(scenario(suite, seed), method, limits=limits).record
+def _job(sc: Scenario, method: Method, limits: bool = True) -> dict:
+    """One run of a scenario by a method, where it executes (a worker process, a Ray task): its record."""
+    return run_one(sc, method, limits=limits).record
 
 
 def _init_worker() -> None:
@@ -435,9 +470,10 @@ def run(
     progress: bool = True,
     limits: bool = True,
 ) -> list[dict]:
-    """Run ``scenarios`` scenarios of ``suite`` (seeds ``first_seed`` …) with each method (names, default all
-    the built-in ones) and return the records sorted by method and seed; with ``json_path`` they are also
-    written there as they come in (see :class:`Results`).
+    """Run ``scenarios`` scenarios of ``suite`` (seeds ``first_seed`` …), or the given list of
+    :class:`~rmptree.benchmark.suites.Scenario` (``suite`` then only names them, e.g. "mbm"), with each
+    method (names, default all the built-in ones) and return the records sorted by method and seed; with
+    ``json_path`` they are also written there as they come in (see :class:`Results`).
 
     ``workers``: processes on this machine (1 runs here; at most ``os.cpu_count()``); ``backend="ray"`` sends
     the runs to Ray (``ray.init(address)``; None starts a local instance with ``workers`` CPUs). ``limits``
@@ -446,10 +482,16 @@ def run(
     Raises BenchmarkError for bad input before anything runs, and BackendError when the workers fail; a
     KeyboardInterrupt is passed on. In each case the records computed so far are in the JSON first
     (``complete`` false), and the error's ``partial`` names it."""
-    spec = get_suite(suite)
     methods = resolve_methods(methods)
-    if isinstance(scenarios, bool) or not isinstance(scenarios, (int, np.integer)) or scenarios < 1:
-        raise BenchmarkError(f"the number of scenarios must be an integer >= 1, got {scenarios!r}")
+    if isinstance(scenarios, (list, tuple)):  # given scenarios (e.g. MotionBenchMaker's problems)
+        items = list(scenarios)
+        if not items or not all(isinstance(sc, Scenario) for sc in items):
+            raise BenchmarkError("give at least one scenario (a list of benchmark Scenario)")
+        name = suite
+    else:
+        if isinstance(scenarios, bool) or not isinstance(scenarios, (int, np.integer)) or scenarios < 1:
+            raise BenchmarkError(f"the number of scenarios must be an integer >= 1, got {scenarios!r}")
+        name = get_suite(suite).name
     if backend not in BACKENDS:
         raise BenchmarkError(f"unknown backend {backend!r}; the backends are: {', '.join(BACKENDS)}")
     if backend == "processes":
@@ -458,10 +500,12 @@ def run(
         raise BenchmarkError(f"workers must be an integer >= 1, got {workers!r}")
     if isinstance(first_seed, bool) or not isinstance(first_seed, (int, np.integer)) or first_seed < 0:
         raise BenchmarkError(f"the first seed must be an integer >= 0, got {first_seed!r}")
-    seeds = list(range(int(first_seed), int(first_seed) + int(scenarios)))
-    jobs = [(spec.name, seed, m, bool(limits)) for seed in seeds for m in methods]
+    if not isinstance(scenarios, (list, tuple)):
+        items = [scenario(name, seed) for seed in range(int(first_seed), int(first_seed) + int(scenarios))]
+    seeds = [sc.seed for sc in items]
+    jobs = [(sc, m, bool(limits)) for sc in items for m in methods]
     meta = dict(
-        suite=spec.name,
+        suite=name,
         methods=[m.name for m in methods],
         seeds=[seeds[0], seeds[-1]],
         backend=backend,
@@ -469,7 +513,7 @@ def run(
         limits=bool(limits),
     )
     results = Results(None if json_path is None else Path(json_path), meta, [m.name for m in methods])
-    bar = Progress(spec.name, len(seeds), len(methods)) if progress else None
+    bar = Progress(name, len(seeds), len(methods)) if progress else None
 
     def done(record: dict) -> None:
         results.add(record)
@@ -502,7 +546,7 @@ def _run_processes(jobs, workers: int, done) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    for _, _, m, _ in jobs[: len({job[2].name for job in jobs})]:
+    for _, m, _ in jobs[: len({job[1].name for job in jobs})]:
         try:
             pickle.dumps(m)
         except Exception as exc:

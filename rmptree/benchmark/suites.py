@@ -43,6 +43,7 @@ GOAL_DISTANCE = 0.5  # m: the goal lies at least this far from the initial end-e
 GOAL_MARGIN = 0.05  # m: and at least this far outside every obstacle
 START_CLEARANCE = 0.1  # m: every obstacle at least this far from every collision sphere at the start
 APPROACH_RADIUS = 0.02  # m: the approach point counts as passed within this distance
+ANGLE_TOLERANCE = 0.1  # rad: a full-pose goal's orientation counts as reached within this angle
 
 TORUS_MAJOR, TORUS_MINOR, TORUS_HEIGHT = 0.5, 0.3, 0.5  # m: RMP2's half torus
 _MAX_TRIES = 10_000  # rejection-sampling draws per point before the suite is declared impossible
@@ -105,7 +106,17 @@ class Scenario:
     """One reaching task: the ``goal`` (3,) m for the end-effector, the obstacles, an optional ``approach``
     point (3,) m to pass through first, the step ``dt`` (s), the horizon ``steps``, the ``tolerance`` (m),
     and ``hold`` (s): how long the run goes on at least, also after the goal is reached (0: it ends there).
-    ``world()`` builds a fresh :class:`~rmptree.World` each call, so runs never share obstacles."""
+    ``world()`` builds a fresh :class:`~rmptree.World` each call, so runs never share obstacles.
+
+    A full-pose goal adds ``orientation`` (the goal rotation, 9 numbers row-major): the goal is then reached
+    within ``tolerance`` and ``angle_tolerance`` (rad, the angle of R_goalᵀR). ``start`` is the start
+    configuration (None: the robot's q0), ``goal_configuration`` one that reaches the goal (methods that can
+    use it may). A scenario read from a planning scene (``scene_path``, MotionBenchMaker's) builds its world
+    from the file, without the obstacles in ``removed`` (the object to grasp); ``problem`` names it
+    ("family/NNNN") and ``invalid`` says why it cannot be run fairly (a start or goal touching the scene), or
+    is None. ``stall`` (s): a run that makes no progress for that long stops (None: it runs to the
+    horizon). ``grasp`` names an obstacle the goal grasps (kept in the scene), for methods that approach a
+    grasp."""
 
     suite: str
     seed: int
@@ -118,12 +129,38 @@ class Scenario:
     hold: float = 0.0
     robot: str = "panda"
     names: tuple[str, ...] = field(default=())
+    orientation: tuple[float, ...] | None = None
+    angle_tolerance: float = ANGLE_TOLERANCE
+    start: tuple[float, ...] | None = None
+    goal_configuration: tuple[float, ...] | None = None
+    scene_path: str | None = None
+    removed: tuple[str, ...] = ()
+    problem: str | None = None
+    invalid: str | None = None
+    stall: float | None = None
+    grasp: str | None = None
 
     def world(self):
         from ..world import World
 
+        if self.scene_path is not None:
+            from ..interop.moveit import load_scene
+
+            world = load_scene(self.scene_path)
+            for name in self.removed:
+                world.remove(name)
+            return world
         names = self.names or tuple(f"{o.kind}_{i}" for i, o in enumerate(self.obstacles))
         return World([o.build(n) for o, n in zip(self.obstacles, names)])
+
+    @property
+    def goal_pose(self) -> np.ndarray | None:
+        """T_world_goal (4, 4) for a full-pose goal, else None."""
+        if self.orientation is None:
+            return None
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = np.reshape(self.orientation, (3, 3)), self.goal
+        return T
 
     @property
     def horizon(self) -> float:
@@ -131,7 +168,7 @@ class Scenario:
         return self.steps * self.dt
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "suite": self.suite,
             "seed": self.seed,
             "goal": list(self.goal),
@@ -142,6 +179,15 @@ class Scenario:
             "tolerance": self.tolerance,
             "hold": self.hold,
         }
+        if self.orientation is not None:
+            out.update(orientation=list(self.orientation), angle_tolerance=self.angle_tolerance)
+        for key in ("start", "goal_configuration", "scene_path", "problem", "invalid", "grasp"):
+            if getattr(self, key) is not None:
+                value = getattr(self, key)
+                out[key] = list(value) if isinstance(value, tuple) else value
+        if self.removed:
+            out["removed"] = list(self.removed)
+        return out
 
     def __repr__(self) -> str:
         goal = ", ".join(f"{v:.3f}" for v in self.goal)

@@ -7,6 +7,7 @@
   1-D columns for ``pandas.DataFrame``; and how to drive a simulator (MuJoCo, pybullet) with ``resolve``.
 """
 
+from . import moveit as moveit  # MoveIt planning scenes and motion requests (rmptree.interop.moveit)
 from .export import StepLog, resolved_arrays, resolved_columns, trajectory_arrays, trajectory_columns
 from .isaac import (
     Ignored,

@@ -283,8 +283,12 @@ def load_robot_description(path_or_text, robot: Robot | None = None) -> RobotDes
 
 
 def _locked_joints(robot: Robot) -> dict[str, float]:
-    """{joint: value} of the URDF's movable joints the robot does not move (locked by ``from_urdf``, at their
-    neutral value clipped into the limits), read from the robot's URDF; {} without one."""
+    """{joint: value} of the URDF's movable joints the robot does not move (locked by ``from_urdf``, at the
+    values it records in ``robot.locked_joints``, else at their neutral value clipped into the limits, read
+    from the robot's URDF); {} without one."""
+    recorded = getattr(robot, "locked_joints", None)
+    if recorded:
+        return {name: float(value) for name, value in recorded.items()}
     if robot.urdf_path is None or not Path(robot.urdf_path).is_file():
         return {}
     try:

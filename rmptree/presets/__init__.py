@@ -16,6 +16,7 @@ The tree (``print(tree)`` shows it), one branch per part of :data:`PARTS` that i
     ├── velocity-cap leaf
     ├── damping leaf
     ├── obstacles: ObstacleDistances(robot, world, influence) → avoidance leaf   (with world=)
+    ├── obstacles_grasped, grasp: the arm's and the hand's spheres to the grasped obstacle  (with grasp=)
     └── self_collision: SelfDistances(robot, SELF_INFLUENCE) → avoidance leaf    (with self_collision=True)
 
 ``family="rmpflow"``: GoalAttractor, AxisTarget, PostureTarget, JointLimitAvoidance, VelocityCap (at the
@@ -30,15 +31,20 @@ then, for each part switched on, calls that part's builder on the family object 
 :class:`Branch` es it returns (node maps from the root down, a leaf at the end) to a :class:`ReachTree`
 (``reach_tree.py``). Everything that differs between the families lives in their builders and data.
 
-A family of your own: subclass :class:`Family` (or a built-in family, to change a few parts), write the eight
-builders and set ``name``, ``defaults``, ``leaf_types``, ``max_step`` and ``obstacle_influence``; then pass an
-instance, ``reach(robot, target, family=MyFamily())``, or register it by name, ``FAMILIES["mine"] =
-MyFamily()``, for ``reach(robot, target, family="mine")``.
+With ``grasp="can_1"`` (one of the world's obstacles) the hand may close around that obstacle: its pairs
+with the hand's spheres leave the obstacle avoidance for a short barrier of their own (``grasp.py``).
+
+A family of your own: subclass :class:`Family` (or a built-in family, to change a few parts), write the nine
+builders and set ``name``, ``defaults``, ``leaf_types``, ``max_step``, ``obstacle_influence``,
+``grasp_influence``, ``grasp_margin`` and ``grasp_approach``; then pass an instance, ``reach(robot, target,
+family=MyFamily())``, or register it by name, ``FAMILIES["mine"] = MyFamily()``, for ``reach(robot, target,
+family="mine")``.
 """
 
 from ..errors import NotSupportedError  # noqa: F401  (re-exported, as it always was)
 from .build import FAMILIES, MAX_STEP, OBSTACLE_INFLUENCE, reach
 from .families import LULA_DEFAULTS, LULA_MAX_ACCELERATION, RMPFLOW_DEFAULTS, LulaFamily, RMPflowFamily
+from .grasp import Grasp, hand_links
 from .parts import PARTS, SELF_INFLUENCE, Branch, Family, ReachRequest
 from .reach_tree import ReachTree
 
@@ -52,6 +58,8 @@ __all__ = [
     "LulaFamily",
     "ReachRequest",
     "Branch",
+    "Grasp",
+    "hand_links",
     "RMPFLOW_DEFAULTS",
     "LULA_DEFAULTS",
     "LULA_MAX_ACCELERATION",

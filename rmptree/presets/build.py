@@ -13,6 +13,7 @@ from ..robot import Robot
 from ..world import World
 from .families import LulaFamily, RMPflowFamily
 from .goals import AXES, orientation_targets, split_target
+from .grasp import grasp_request
 from .parts import PARTS, Family, ReachRequest
 from .reach_tree import ReachTree
 
@@ -45,6 +46,9 @@ def reach(
     influence: float | None = None,
     self_collision: bool = False,
     limits="auto",
+    grasp=None,
+    grasp_links=None,
+    grasp_margin: float | None = None,
 ) -> ReachTree:
     """The standard arm tree: reach ``target`` with ``frame`` (default ``robot.ee_frame``).
 
@@ -71,6 +75,20 @@ def reach(
       "target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles",
       "self_collision" (the obstacles' leaf arguments, for the self-collision leaf)
 
+    - ``grasp``: the name of one of the world's obstacles (or the obstacle) the hand is to grasp: the hand's
+      collision spheres may then come within millimetres of it, and overlap it by up to ``grasp_margin``,
+      while the rest of the arm avoids it as before (nodes "obstacles", the world less it;
+      "obstacles_grasped", the arm's other spheres to it; "grasp", the hand's spheres to it with a short
+      barrier, the family's ``grasp_influence``; see :mod:`rmptree.presets.grasp`). Open the gripper
+      (``robots.load(name, gripper="open")``) for a grasp around the object.
+    - ``grasp_links``: the hand's link names (default: :func:`~rmptree.presets.grasp.hand_links`, the
+      end-effector frame's link, or the first above it with spheres, and every link beyond it that moves
+      with it, e.g. the Panda's hand and fingers)
+    - ``grasp_margin``: m, how far a hand sphere may overlap the grasped obstacle at the goal (the grasp
+      barrier moves from sphere distance 0 to −b over the family's last ``grasp_approach``, 5 cm, to the
+      goal; default the family's ``grasp_margin``, 1 cm, under the spheres' 10-15 mm bulge out of the
+      Panda's meshes)
+
     - ``limits``: the joint limits the tree's resolve keeps (``Tree.resolve``, :mod:`rmptree.feasible`):
       "auto" (the default) the robot's own when it has acceleration limits (every catalogue robot does), else
       none; True the robot's, a LimitError if it has no acceleration limits; a :class:`~rmptree.Limits`;
@@ -96,8 +114,14 @@ def reach(
         raise ParameterError(
             "reach: influence and params['obstacles'] configure obstacle avoidance: give world="
         )
+    if grasp is None and (grasp_links is not None or grasp_margin is not None):
+        raise ParameterError("reach: grasp_links and grasp_margin configure a grasp: give grasp=")
     frame = frame or robot.ee_frame
     robot.frame_id(frame)  # an unknown frame raises here, listing the frames that exist
+    grasped = None
+    if grasp is not None:
+        margin = leaf_family.grasp_margin if grasp_margin is None else grasp_margin
+        grasped = grasp_request(robot, world, grasp, frame, links=grasp_links, margin=margin)
     if target is None:
         target = robot.frame_pose(frame, robot.q0)[:3, 3]
     position, orientation = split_target(target, orientation)
@@ -111,6 +135,7 @@ def reach(
         "velocity_cap": bool(velocity_cap),
         "damping": bool(damping),
         "obstacles": world is not None,
+        "grasp": grasped is not None,
         "self_collision": bool(self_collision),
     }
     parts = [part for part in PARTS if switched_on[part]]
@@ -135,6 +160,7 @@ def reach(
         world=world,
         influence=influence,
         params=params,
+        grasp=grasped,
     )
 
     tree = ReachTree(robot, leaf_family, frame, position)
@@ -142,6 +168,7 @@ def reach(
         for branch in leaf_family.build(part, request):
             tree.add_branch(branch)
     tree.world = world
+    tree.grasp = None if grasped is None else grasped.obstacle.name
     tree.limits = _limits(robot, limits)
     if robot.control_rate is not None:
         tree.limits_dt = 1.0 / robot.control_rate

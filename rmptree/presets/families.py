@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import leaves, maps
 from ..robot import Robot
+from .grasp import grasp_distances, obstacle_nodes
 from .parts import SELF_INFLUENCE, Branch, Family, ReachRequest
 
 
@@ -52,6 +53,14 @@ RMPFLOW_DEFAULTS = {
     # obstacle. The length scale trades local minima against early braking: on the benchmark's first 200
     # scenes, 0.07 / 0.085 / 0.1 m reach reach-3 in 99.5 / 99 / 98.5 %, reach-10 in 94 / 95 / 96 %.
     "obstacles": dict(length_scale=0.085, weight=300.0, epsilon=7e-4, gain=5.0, damping=0.0, soften=0.1),
+    # The same form on the hand's spheres and the grasped obstacle (reach(grasp=...), GraspDistances), short
+    # and stiff: it is silent beyond grasp_influence (5 cm) so the object does not hold the hand off a goal
+    # beside it, and with so short a range only a stiff push (at rest ẍ ≈ κℓ/(s + δ): 45 m/s² at contact,
+    # the obstacles' 4 m/s²) holds a hand the target pulls through the object. On six side grasps of a
+    # can (tests/test_grasp.py's scene, 6 positions) ℓ = 1, 2, 3 cm with κ = 5 / 50 / 150 all reach within
+    # 5 mm; the mesh clearance on the way grows from 0.4 mm (1 cm, 5) to ≥ 7 mm (3 cm, 150), the clearance
+    # of the grasp pose itself.
+    "grasp": dict(length_scale=0.03, weight=300.0, epsilon=7e-4, gain=150.0, damping=0.0, soften=0.1),
     # The same form on the robot's own sphere pairs, over a shorter range (SELF_INFLUENCE).
     "self_collision": dict(length_scale=0.03, weight=300.0, epsilon=7e-4, gain=50.0, damping=0.0, soften=0.1),
 }
@@ -72,12 +81,19 @@ class RMPflowFamily(Family):
         "velocity_cap": leaves.VelocityCap,
         "damping": leaves.Damper,
         "obstacles": leaves.ObstacleAvoidance,
+        "grasp": leaves.ObstacleAvoidance,
         "self_collision": leaves.ObstacleAvoidance,
     }
     # s: the longest explicit-Euler sub-step its leaves tolerate on the Panda.
     max_step = 0.01
     # m: how far from an obstacle a collision sphere's pair becomes active (the avoidance leaf's cutoff).
     obstacle_influence = 0.3
+    # m: the grasp barrier's range (its cutoff), how far a hand sphere may overlap the grasped obstacle at the
+    # goal (under the Panda's 10-15 mm bulge), and the distance to the goal within which that margin is let
+    # go (the fingers' half opening and more: see rmptree.presets.grasp).
+    grasp_influence = 0.05
+    grasp_margin = 0.01
+    grasp_approach = 0.05
     # The avoidance leaf's cutoff is the node's influence, set by the builders.
     fixed_arguments = frozenset({"target", "name", "cutoff"})
 
@@ -122,10 +138,17 @@ class RMPflowFamily(Family):
         return (Branch("damping", leaves.Damper(**self.settings("damping", request))),)
 
     def obstacles(self, request):
-        distances = maps.ObstacleDistances(request.robot, request.world, influence=request.influence)
         # Cut off where the node stops listing pairs, so a pair entering or leaving changes nothing abruptly.
-        leaf = leaves.ObstacleAvoidance(cutoff=request.influence, **self.settings("obstacles", request))
-        return (Branch("obstacles", leaf, (("obstacles", distances),)),)
+        kwargs = self.settings("obstacles", request)
+        return tuple(
+            Branch(name, leaves.ObstacleAvoidance(cutoff=request.influence, **kwargs), ((name, distances),))
+            for name, distances in obstacle_nodes(request)
+        )
+
+    def grasp(self, request):
+        distances, goal = grasp_distances(request, self.grasp_influence, self.grasp_approach)
+        leaf = leaves.ObstacleAvoidance(cutoff=self.grasp_influence, **self.settings("grasp", request))
+        return (Branch("grasp", leaf, (("grasp", distances),), goal_maps=(goal,)),)
 
     def self_collision(self, request):
         distances = maps.SelfDistances(request.robot, influence=SELF_INFLUENCE)
@@ -143,14 +166,24 @@ LULA_LEAVES = {
     "velocity_cap": leaves.lula.VelocityCap,
     "damping": leaves.lula.Damping,
     "obstacles": leaves.lula.CollisionAvoidance,
+    "grasp": leaves.lula.CollisionAvoidance,  # with the obstacles' settings, shorter (see its builder)
     "self_collision": leaves.lula.CollisionAvoidance,  # with the obstacles' settings (see its builder)
 }
 
 # The Franka values of Isaac Sim's RMPflow YAML: the lula leaves' own defaults, gathered here so a user sees
 # (and can override, through ``params=``) every value in one place.
 LULA_DEFAULTS = {
-    part: signature_defaults(cls) for part, cls in LULA_LEAVES.items() if part != "self_collision"
+    part: signature_defaults(cls)
+    for part, cls in LULA_LEAVES.items()
+    if part not in ("grasp", "self_collision")
 }
+
+# The Lula grasp leaf: the obstacles' settings with these changed (then the user's params["grasp"]),
+# modulated to zero at grasp_influence. With Isaac's values (metric 10⁴, repulsion σ 1 cm) over that range
+# the hand is still 7-11 cm short of a side grasp of a can after 5 s (held off while it slides round the
+# can); with metric 100 and σ 5 mm it reaches all six of tests/test_grasp.py's scene within 4 mm in 10 s
+# (metric 1000: 5 of 6), mesh clearance ≥ 6 mm. Without grasp= the Lula tree stops 8-12 cm short (5 s).
+LULA_GRASP = dict(repulsion_length=0.005, damping_length=0.01, metric=100.0)
 
 # rad/s²: the Franka YAML's ``max_acceleration_norm`` for the resolved q̈.
 LULA_MAX_ACCELERATION = 50.0
@@ -172,6 +205,11 @@ class LulaFamily(Family):
     obstacle_influence = 0.5
     # Isaac's resolve caps the acceleration norm (its YAML's max_acceleration_norm).
     max_acceleration = LULA_MAX_ACCELERATION
+    # m: the grasp barrier's range (its modulation radius), how far a hand sphere may overlap the object at
+    # the goal, and the distance to the goal within which that margin is let go.
+    grasp_influence = 0.05
+    grasp_margin = 0.01
+    grasp_approach = 0.05
 
     def target(self, request):
         goal = goal_offset(request)
@@ -221,13 +259,23 @@ class LulaFamily(Family):
         return (Branch("damping", leaves.lula.Damping(**self.settings("damping", request))),)
 
     def obstacles(self, request):
-        distances = maps.ObstacleDistances(request.robot, request.world, influence=request.influence)
         kwargs = self.settings("obstacles", request)
         if "modulation_radius" not in request.overrides("obstacles"):
             # The metric reaches zero where the node stops listing pairs: none is cut off while it weighs.
             kwargs["modulation_radius"] = request.influence
+        return tuple(
+            Branch(name, leaves.lula.CollisionAvoidance(**kwargs), ((name, distances),))
+            for name, distances in obstacle_nodes(request)
+        )
+
+    def grasp(self, request):
+        distances, goal = grasp_distances(request, self.grasp_influence, self.grasp_approach)
+        # Lula's collision form with the obstacles' settings, shortened (LULA_GRASP), then the user's grasp
+        # overrides, modulated to zero at the grasp range.
+        kwargs = {**self.settings("obstacles", request), **LULA_GRASP, **request.overrides("grasp")}
+        kwargs["modulation_radius"] = min(kwargs["modulation_radius"], self.grasp_influence)
         leaf = leaves.lula.CollisionAvoidance(**kwargs)
-        return (Branch("obstacles", leaf, (("obstacles", distances),)),)
+        return (Branch("grasp", leaf, (("grasp", distances),), goal_maps=(goal,)),)
 
     def self_collision(self, request):
         distances = maps.SelfDistances(request.robot, influence=SELF_INFLUENCE)

@@ -18,6 +18,7 @@ from ..leaves import Leaf
 from ..maps import Affine, Map
 from ..robot import Robot
 from ..world import World
+from .grasp import Grasp
 
 # The parts in the order reach builds them (and print(tree) lists them); each is a builder of Family.
 PARTS = (
@@ -28,6 +29,7 @@ PARTS = (
     "velocity_cap",
     "damping",
     "obstacles",
+    "grasp",
     "self_collision",
 )
 
@@ -48,6 +50,8 @@ class ReachRequest(NamedTuple):
     - ``influence`` m: the obstacle-avoidance range (the family's default when the user gave none), or None
       without a world
     - ``params``: {part: {leaf argument: value}}, the user's overrides of the family's defaults ({} for none)
+    - ``grasp``: the :class:`~rmptree.presets.grasp.Grasp` of ``reach(grasp=...)`` (the grasped obstacle, the
+      hand's spheres, the worlds each obstacle node sees), or None
     """
 
     robot: Robot
@@ -59,6 +63,7 @@ class ReachRequest(NamedTuple):
     world: World | None
     influence: float | None
     params: dict[str, dict]
+    grasp: Grasp | None = None
 
     def overrides(self, part: str) -> dict:
         """The user's {leaf argument: value} for ``part`` ({} when none)."""
@@ -88,7 +93,7 @@ class Branch(NamedTuple):
 class Family(abc.ABC):
     """A leaf family: the reach tree's parts built with one set of leaf forms, and that family's data.
 
-    A subclass writes the eight builders (one per part of :data:`PARTS`, each returning its branches) and
+    A subclass writes the nine builders (one per part of :data:`PARTS`, each returning its branches) and
     sets the data as class attributes:
 
     - ``name``: the ``reach(family=...)`` name, also ``tree.family``
@@ -96,6 +101,11 @@ class Family(abc.ABC):
     - ``leaf_types``: {part: leaf class}, the class whose keyword arguments ``params[part]`` may set
     - ``max_step`` s: the longest explicit-Euler sub-step the family's leaves tolerate (``tree.max_step``)
     - ``obstacle_influence`` m: the default range of obstacle avoidance (``reach(influence=None)``)
+    - ``grasp_influence`` m: the range of the grasp barrier (the ``grasp`` node's influence)
+    - ``grasp_margin`` m: how far a hand sphere may overlap the grasped obstacle at the goal
+      (``reach(grasp_margin=None)``)
+    - ``grasp_approach`` m: the distance of the end-effector frame to its goal within which that margin is let
+      go (:class:`~rmptree.presets.grasp.GraspDistances`)
     - ``max_acceleration`` rad/s²: the ‖q̈‖ cap of the tree's resolve (``tree.max_acceleration``), None for none
     - ``fixed_arguments``: the leaf arguments the builders set themselves, which ``params`` may not
     """
@@ -105,6 +115,9 @@ class Family(abc.ABC):
     leaf_types: ClassVar[dict[str, type[Leaf]]]
     max_step: ClassVar[float]
     obstacle_influence: ClassVar[float]
+    grasp_influence: ClassVar[float]
+    grasp_margin: ClassVar[float]
+    grasp_approach: ClassVar[float]
     max_acceleration: ClassVar[float | None] = None
     fixed_arguments: ClassVar[frozenset[str]] = frozenset({"target", "name"})
 
@@ -160,7 +173,15 @@ class Family(abc.ABC):
 
     @abc.abstractmethod
     def obstacles(self, request: ReachRequest) -> tuple[Branch, ...]:
-        """Node "obstacles" (sphere-obstacle distances within ``request.influence``) and its leaf."""
+        """Node "obstacles" (sphere-obstacle distances within ``request.influence``) and its leaf; with a
+        grasp, less the grasped obstacle, and node "obstacles_grasped" (the other spheres to it) with the
+        same leaf (the nodes of :func:`~rmptree.presets.grasp.obstacle_nodes`)."""
+
+    @abc.abstractmethod
+    def grasp(self, request: ReachRequest) -> tuple[Branch, ...]:
+        """Node "grasp" (the hand's spheres to the grasped obstacle within ``grasp_influence``, let go by
+        ``grasp_margin`` within ``grasp_approach`` of the goal: a
+        :class:`~rmptree.presets.grasp.GraspDistances`) and its short-range leaf (``reach(grasp=...)``)."""
 
     @abc.abstractmethod
     def self_collision(self, request: ReachRequest) -> tuple[Branch, ...]:

@@ -21,6 +21,7 @@ class ReachTree(Tree):
     """The standard arm tree of :func:`reach`, a :class:`~rmptree.Tree` with the handles a user needs.
 
     - ``robot``, ``family`` (the family's name), ``frame`` (the end-effector frame the target is for)
+    - ``world`` (the World avoided, or None) and ``grasp`` (the name of the obstacle grasped, or None)
     - ``target`` (3,) the goal position (m, world); ``orientation``: None, {frame axis: world axis}
     - ``set_target(position, orientation=None)``: move the goal (position a 3-vector or a 4x4 pose)
     - ``set_posture(q)``: move the posture target
@@ -46,6 +47,7 @@ class ReachTree(Tree):
         self._axis_leaves: dict[str, leaves.Leaf] = {}  # {frame axis: the leaf aligning it}
         self._axes: dict[str, np.ndarray] = {}
         self.world = None  # the World the tree avoids (reach(world=...)), for rollouts' contact checks
+        self.grasp: str | None = None  # the name of the obstacle the hand may close around (reach(grasp=...))
         self._reach: tuple[np.ndarray, float] | None = None
         self._target = vector(position, "reach target", 3)
         self._check_reach(stacklevel=4)  # the warning points at the user's reach(...) call

@@ -1,0 +1,157 @@
+"""Writing a World as a MoveIt planning scene (moveit_msgs/PlanningScene YAML) that :func:`load_scene` reads back
+as the same World (names, kinds, poses and sizes; floats written exactly).
+
+Each obstacle becomes one collision object with its name as ``id``, its shapes' poses given in the header
+frame and no object ``pose``, the form both older and newer MoveIt read alike:
+
+    Sphere    SPHERE [radius]
+    Box       BOX [x, y, z], its orientation
+    Cylinder  CYLINDER [height, radius], its orientation
+    Capsule   CYLINDER [2L, radius] between the ends and a SPHERE [radius] on each end: exactly the capsule's
+              solid, read back as the Capsule (a zero-length capsule, a ball, is written as a SPHERE)
+    Mesh      a shape_msgs/Mesh of its triangles (the convex hull for a mesh that was not watertight, as the
+              World uses) at its pose; any other kind with a ``collision_mesh()`` likewise (read back as a Mesh)
+    Plane     refused (UnsupportedShapeError): a half-space has no MoveIt shape, and a large box would be an
+              approximation
+
+The scene is a snapshot: obstacles' velocities and trajectories are not part of a planning scene.
+``style="ros"`` (the default) spells values as ROS message YAML does (``{x, y, z}``, ``{x, y, z, w}``,
+primitive types as numbers), the form ``rostopic pub`` / ``ros2 topic pub`` and message parsers read;
+``style="mbm"`` as robowflex and MotionBenchMaker do (``[x, y, z]``, ``[x, y, z, w]``, type names).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...world import Box, Capsule, Cylinder, Plane, Sphere, World
+from .errors import MoveItError, UnsupportedShapeError
+from .fields import matrix_to_quaternion
+
+STYLES = ("ros", "mbm")
+_TYPE_NUMBERS = {"box": 1, "sphere": 2, "cylinder": 3}
+
+
+def save_scene(
+    world: World, path, *, name: str = "", frame: str = "world", style: str = "ros", robot_state=None
+) -> Path:
+    """Write ``world`` as a planning scene YAML file at ``path`` (see the module docstring) and return the path.
+
+    ``frame``: the planning frame's name (every header names it; ``fixed_frame_transforms`` holds it at the
+    identity, as MotionBenchMaker's scenes do); ``robot_state`` {joint name: position} fills
+    ``robot_state.joint_state`` (left out when None)."""
+    import yaml
+
+    doc = scene_dict(world, name=name, frame=frame, style=style, robot_state=robot_state)
+    path = Path(path)
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+    text = yaml.dump(doc, Dumper=dumper, sort_keys=False, default_flow_style=None, width=120)
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise MoveItError(f"{path}: cannot write the planning scene: {exc}") from exc
+    return path
+
+
+def scene_dict(
+    world: World, *, name: str = "", frame: str = "world", style: str = "ros", robot_state=None
+) -> dict:
+    """The planning scene of ``world`` as a dict of plain values (what :func:`save_scene` writes)."""
+    if not isinstance(world, World):
+        raise MoveItError(f"save_scene: expected an rmptree World, got {type(world).__name__}")
+    if style not in STYLES:
+        raise MoveItError(f"save_scene: style must be one of {STYLES}, got {style!r}")
+    spell = _Spelling(style)
+    doc: dict = {"name": str(name)}
+    if robot_state is not None:
+        names = list(robot_state)
+        doc["robot_state"] = {
+            "joint_state": {"name": names, "position": [float(robot_state[n]) for n in names]}
+        }
+    doc["fixed_frame_transforms"] = [
+        {
+            "child_frame_id": frame,
+            "transform": {"translation": spell.point(np.zeros(3)), "rotation": spell.quaternion(np.eye(3))},
+        }
+    ]
+    doc["world"] = {"collision_objects": [_object(o, frame, spell) for o in world]}
+    if style == "ros":
+        doc["is_diff"] = False
+    return doc
+
+
+class _Spelling:
+    """How one style spells points, quaternions, poses, primitive types and triangles."""
+
+    def __init__(self, style: str):
+        self.ros = style == "ros"
+
+    def point(self, p) -> dict | list:
+        values = [float(v) for v in p]
+        return dict(zip("xyz", values)) if self.ros else values
+
+    def quaternion(self, R) -> dict | list:
+        q = matrix_to_quaternion(R)
+        return dict(zip("xyzw", q)) if self.ros else q
+
+    def pose(self, p, R) -> dict:
+        return {"position": self.point(p), "orientation": self.quaternion(R)}
+
+    def primitive(self, kind: str, dims) -> dict:
+        return {"type": _TYPE_NUMBERS[kind] if self.ros else kind, "dimensions": [float(d) for d in dims]}
+
+    def triangle(self, face) -> dict | list:
+        indices = [int(i) for i in face]
+        return {"vertex_indices": indices} if self.ros else indices
+
+
+def _object(o, frame: str, spell: _Spelling) -> dict:
+    """One collision object for obstacle ``o``."""
+    primitives, meshes = _shapes(o, spell)
+    message: dict = {"id": o.name, "header": {"frame_id": frame}}
+    if primitives:
+        message["primitives"] = [p for p, _ in primitives]
+        message["primitive_poses"] = [q for _, q in primitives]
+    if meshes:
+        message["meshes"] = [m for m, _ in meshes]
+        message["mesh_poses"] = [q for _, q in meshes]
+    if spell.ros:
+        message["operation"] = 0  # ADD
+    return message
+
+
+def _shapes(o, spell: _Spelling) -> tuple[list, list]:
+    """([(primitive, pose)], [(mesh, pose)]) of one obstacle."""
+    R = o.rotation
+    if isinstance(o, Sphere):
+        return [(spell.primitive("sphere", [o.radius]), spell.pose(o.center, np.eye(3)))], []
+    if isinstance(o, Box):
+        return [(spell.primitive("box", o.size), spell.pose(o.center, R))], []
+    if isinstance(o, Cylinder):
+        return [(spell.primitive("cylinder", [o.height, o.radius]), spell.pose(o.center, R))], []
+    if isinstance(o, Capsule):
+        a, b, r = o.a, o.b, o.radius
+        length = float(np.linalg.norm(b - a))
+        ball = spell.primitive("sphere", [r])
+        if length == 0.0:  # a ball: a cylinder of height 0 is not a shape
+            return [(ball, spell.pose(a, np.eye(3)))], []
+        cylinder = (spell.primitive("cylinder", [length, r]), spell.pose(o.position, R))
+        return [cylinder, (ball, spell.pose(a, np.eye(3))), (ball, spell.pose(b, np.eye(3)))], []
+    if isinstance(o, Plane):
+        raise UnsupportedShapeError(
+            f"save_scene: obstacle {o.name!r} is a Plane (a half-space), which no MoveIt shape represents "
+            "(MoveIt's plane is thin and two-sided; a large box would be an approximation): remove it or "
+            "replace it by a Box"
+        )
+    mesh = o.collision_mesh()
+    if mesh is None:
+        raise UnsupportedShapeError(
+            f"save_scene: obstacle {o.name!r} (kind {o.kind!r}) has no MoveIt shape and no collision_mesh()"
+        )
+    written = {
+        "vertices": [spell.point(v) for v in np.asarray(mesh.vertices, dtype=float)],
+        "triangles": [spell.triangle(f) for f in np.asarray(mesh.faces)],
+    }
+    return [], [(written, spell.pose(o.position, R))]
