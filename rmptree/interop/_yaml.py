@@ -30,8 +30,11 @@ class Ignored(NamedTuple):
 # --- reading YAML ---------------------------------------------------------------------------------------
 
 
-def read_document(source, what: str) -> tuple[dict, str]:
-    """(the file's top-level mapping, a label naming the file for messages) from a path, YAML text or a dict."""
+def read_document(source, what: str, error: type[ConfigError] = ConfigError) -> tuple[dict, str]:
+    """(the file's top-level mapping, a label naming the file for messages) from a path, YAML text or a dict;
+    a problem raises ``error`` (a ConfigError). A string without a newline that names an existing file, or
+    ends in ``.yaml``/``.yml``, is a path; any other string is YAML text. Uses libyaml's parser when PyYAML
+    has it (MotionBenchMaker's 1400 files: ~1.5 s instead of ~15 s)."""
     if isinstance(source, dict):
         return source, f"<{what}>"
     path = None
@@ -48,28 +51,29 @@ def read_document(source, what: str) -> tuple[dict, str]:
         try:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read the {what}: {exc}") from exc
+            raise error(f"{path}: cannot read the {what}: {exc}") from exc
         label = str(path)
     elif isinstance(source, str):
         text, label = source, f"<{what} text>"
     else:
-        raise ConfigError(f"{what}: expected a file path, YAML text or a dict, got {type(source).__name__}")
-    import yaml  # imported here: only the Isaac import needs it
+        raise error(f"{what}: expected a file path, YAML text or a dict, got {type(source).__name__}")
+    import yaml  # imported here: only the YAML readers need it
 
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=loader)  # noqa: S506 (a safe loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError(f"{label}: not valid YAML{where}: {problem}") from None
+        raise error(f"{label}: not valid YAML{where}: {problem}") from None
     except Exception as exc:  # a YAML bomb or a recursion limit: still the library's error
-        raise ConfigError(f"{label}: cannot parse the YAML: {type(exc).__name__}: {exc}") from None
+        raise error(f"{label}: cannot parse the YAML: {type(exc).__name__}: {exc}") from None
     if doc is None:
-        raise ConfigError(f"{label}: the {what} is empty")
+        raise error(f"{label}: the {what} is empty")
     if not isinstance(doc, dict):
         hint = " (nor is it a file that exists)" if path is None and isinstance(doc, str) else ""
-        raise ConfigError(
+        raise error(
             f"{label}: expected a mapping of keys at the top of the {what}, got {describe(doc)}{hint}"
         )
     return doc, label

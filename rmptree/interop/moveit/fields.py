@@ -14,13 +14,11 @@ guessing a rotation would move the obstacle.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from .._yaml import describe
+from .._yaml import describe, read_document
 from .errors import MoveItError
 
 QUATERNION_TOL = 1e-6  # max |‖q‖ − 1| of a quaternion that is normalised rather than refused
@@ -51,49 +49,9 @@ class Where:
 
 
 def read_yaml(source, what: str) -> tuple[dict, str]:
-    """(the top-level mapping, a label naming the file) from a path, YAML text or a dict.
-
-    A string without a newline that names an existing file, or ends in ``.yaml``/``.yml``, is a path; any other
-    string is YAML text. Uses libyaml's parser when PyYAML has it (MotionBenchMaker's 1400 files: ~1.5 s
-    instead of ~15 s)."""
-    if isinstance(source, dict):
-        return source, f"<{what}>"
-    path = None
-    if isinstance(source, os.PathLike):
-        path = Path(source)
-    elif isinstance(source, str) and "\n" not in source:
-        try:
-            is_file = Path(source).is_file()
-        except (OSError, ValueError):  # too long, or a NUL: not a file name
-            is_file = False
-        if is_file or source.strip().endswith((".yaml", ".yml")):
-            path = Path(source)
-    if path is not None:
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise MoveItError(f"{path}: cannot read the {what}: {exc}") from exc
-        label = str(path)
-    elif isinstance(source, str):
-        text, label = source, f"<{what} text>"
-    else:
-        raise MoveItError(f"{what}: expected a file path, YAML text or a dict, got {type(source).__name__}")
-    import yaml
-
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    try:
-        doc = yaml.load(text, Loader=loader)  # noqa: S506 (a safe loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise MoveItError(f"{label}: not valid YAML{at}: {getattr(exc, 'problem', None) or exc}") from None
-    except Exception as exc:  # a recursion limit in a deeply nested file: still the library's error
-        raise MoveItError(f"{label}: cannot parse the YAML: {type(exc).__name__}: {exc}") from None
-    if not isinstance(doc, dict):
-        raise MoveItError(
-            f"{label}: expected a mapping of keys at the top of the {what}, got {describe(doc)}"
-        )
-    return doc, label
+    """(the top-level mapping, a label naming the file) from a path, YAML text or a dict (see
+    ``rmptree.interop._yaml.read_document``), a MoveItError naming the file otherwise."""
+    return read_document(source, what, MoveItError)
 
 
 def get(mapping: dict, key: str, where: Where, default=_MISSING):
