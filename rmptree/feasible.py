@@ -41,18 +41,18 @@ KINDS = ("acceleration", "velocity", "position")
 
 class Bounds(NamedTuple):
     """The acceleration box of one step: ``lower``, ``upper`` (n,) [rad/s²]; ``conflict`` (n,) bool, the joints
-    whose box was empty (their bounds now both hold the braking acceleration). ``by_limit`` (3, 2, n): for
-    each limit (acceleration, velocity, position: ``KINDS``) the bound it alone gives, upper (row 0) and minus
-    lower (row 1), made on demand by :meth:`kinds`."""
+    whose box was empty (their bounds now both hold the braking acceleration); ``box`` (the
+    :class:`StepBox`, q, q̇) it came from, for :meth:`kinds`."""
 
     lower: np.ndarray
     upper: np.ndarray
     conflict: np.ndarray
-    parts: tuple  # (acceleration, velocity, position), each (2, n): upper and minus lower
+    box: tuple
 
     def kinds(self) -> list[list[int]]:
         """(2, n) indices into ``KINDS``: which limit gives each joint's upper (row 0) and lower (row 1) bound."""
-        return np.argmin(np.stack(self.parts), axis=0).tolist()
+        box, q, qd = self.box
+        return np.argmin(np.stack(box.parts(q, qd)), axis=0).tolist()
 
 
 class ActiveBound(NamedTuple):
@@ -134,34 +134,49 @@ class StepBox:
         self.inv_h = np.array(1.0 / self.h)
         self.zero = np.zeros(())
 
-    def bounds(self, q: np.ndarray, qd: np.ndarray) -> Bounds:
-        """The box at (q, q̇); a joint whose box is empty gets the braking acceleration, clipped to ±a, on both
-        sides, and ``conflict``."""
-        sqd = self.sign * qd  # the speed towards each limit
-        x = self.edge - self.sign * q  # the distance to it (negative past it)
+    def raw(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The box at (q, q̇) as (2, n): the upper bound, and minus the lower one, in a dozen numpy calls."""
+        x = self.edge - self.sign * q  # (2, n): the distance to each limit (negative past it)
         x *= self.two_a
         x += self.c2
         np.maximum(x, self.zero, out=x)
-        speed = np.sqrt(x, out=x)
-        speed -= self.c  # the largest q̇' towards the limit that still stops in time
-        position = speed - sqd
-        position *= self.inv_h
-        velocity = self.v2 - sqd
-        velocity *= self.inv_h
-        box = np.minimum(np.minimum(position, velocity), self.a2)  # (2, n): upper, minus lower
-        upper, lower = box[0], -box[1]
+        np.sqrt(x, out=x)
+        x -= self.c  # the largest q̇' towards the limit that still stops in time
+        np.minimum(x, self.v2, out=x)  # and within the velocity limit
+        x -= self.sign * qd
+        x *= self.inv_h
+        return np.minimum(x, self.a2, out=x)
+
+    def contains(self, raw: np.ndarray, qdd: np.ndarray) -> bool:
+        """Whether q̈ lies in the box ``raw`` (an empty box holds none: then there is a conflict)."""
+        return bool(_MIN(raw - self.sign * qdd, axis=None) >= 0.0)
+
+    def bounds(self, raw: np.ndarray, qd: np.ndarray) -> Bounds:
+        """The :class:`Bounds` of the box ``raw`` at velocity q̇; a joint whose box is empty gets the braking
+        acceleration, clipped to ±a, on both sides, and ``conflict``."""
+        upper, lower = raw[0], -raw[1]
         conflict = lower > upper
-        if conflict.any():
+        if _ANY(conflict):
             # Brake: towards inside if beyond a position limit or too fast to stop, else to rest, within ±a.
             a = self.limits.acceleration
             brake = np.clip(np.where(upper < -a, -a, np.where(lower > a, a, -qd / self.h)), -a, a)
             lower, upper = np.where(conflict, brake, lower), np.where(conflict, brake, upper)
-        return Bounds(lower, upper, conflict, (self.a2, velocity, position))
+        return Bounds(lower, upper, conflict, self)
+
+    def parts(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each limit's own bound at (q, q̇), each (2, n) (upper, minus lower): acceleration, velocity and
+        position (viable), the box being their minimum."""
+        sqd = self.sign * qd
+        x = self.edge - self.sign * q
+        speed = np.sqrt(np.maximum(x * self.two_a + self.c2, 0.0)) - self.c
+        return self.a2, (self.v2 - sqd) * self.inv_h, (speed - sqd) * self.inv_h
 
 
 def step_bounds(limits: Limits, q: np.ndarray, qd: np.ndarray, h: float) -> Bounds:
-    """The acceleration box of one step of ``h`` s from (q, q̇) (``StepBox(limits, h).bounds(q, qd)``)."""
-    return StepBox(limits, h).bounds(q, qd)
+    """The acceleration box of one step of ``h`` s from (q, q̇)."""
+    box = StepBox(limits, h)
+    bounds = box.bounds(box.raw(q, qd), qd)
+    return bounds._replace(box=(box, q, qd))
 
 
 def project(M: np.ndarray, qdd: np.ndarray, bounds: Bounds, names=()) -> Projection:
@@ -189,6 +204,7 @@ def _daqp():
 
 
 _ALL, _ANY = np.logical_and.reduce, np.logical_or.reduce  # ndarray.all/any go through a Python wrapper
+_MIN = np.minimum.reduce
 
 
 class _PerSize(dict):

@@ -51,7 +51,8 @@ class Resolved:
     A limit-aware resolve (``Tree.resolve(..., limits=...)``, :mod:`rmptree.feasible`) makes ``qdd`` the
     feasible acceleration closest to M⁺f in M: ``unconstrained_qdd`` is M⁺f, ``active`` the bounds ``qdd``
     sits on (:class:`~rmptree.feasible.ActiveBound`; empty when M⁺f was feasible, and then qdd is M⁺f
-    itself), ``bounds`` the step's box. Without limits, ``unconstrained_qdd`` is ``qdd``. In an executed
+    itself), ``bounds`` the step's box when the projection ran (None when M⁺f was inside it). Without limits,
+    ``unconstrained_qdd`` is ``qdd``. In an executed
     rollout, ``executed_qdd`` is the command stage's acceleration at this state.
     """
 

@@ -251,3 +251,25 @@ def test_benchmark_records_measure_executable_motion():
         <= 1 + 1e-6
     )
     assert before["max_acceleration_ratio"] > 1 and not before["executable"]  # the problem the limits solve
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_fast_feasibility_test_agrees_with_the_box(seed):
+    from rmptree.feasible import StepBox
+
+    rng = np.random.default_rng(seed)
+    _, limits, q, qd = random_problem(rng)
+    q[0] = limits.upper[0] + 0.01  # one joint past its limit, to see conflicts too
+    box = StepBox(limits, 1e-3)
+    raw = box.raw(q, qd)
+    bounds = box.bounds(raw, qd)
+    for scale in (0.1, 1.0, 10.0):
+        x = rng.normal(size=7) * scale
+        inside = bool((x >= bounds.lower).all() and (x <= bounds.upper).all() and not bounds.conflict.any())
+        assert box.contains(raw, x) == inside
+    middle = 0.5 * (bounds.lower + bounds.upper)
+    assert box.contains(raw, middle) == (not bounds.conflict.any())
+    # The box is each limit's own bound's minimum.
+    parts = np.min(np.stack(box.parts(q, qd)), axis=0)
+    np.testing.assert_allclose(parts, raw, rtol=1e-12, atol=1e-9)
