@@ -7,7 +7,7 @@ import numpy as np
 
 from .errors import NonFiniteError
 from .passes import Pullback, Pushforward
-from .plan import Plan
+from .order import Plan
 from .results import LeafTerm
 from .terms import diagonal_matrix
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import NoPotentialError
 from .leaves.base import Silent
-from .plan import Plan
+from .order import Plan
 from .terms import Dense, Diagonal, Term
 
 _EMPTY = np.zeros(0)  # a leaf's metric (as a diagonal) and force on a node with no coordinates

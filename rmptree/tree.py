@@ -7,7 +7,7 @@ and forces, or gradients, up every edge), seed Eq. 10-11:
 
 Every node sums its own leaves' terms and its children's pulled-back terms; each map is evaluated once. This
 module holds the structure (:class:`Tree`, :class:`Node`) and the two solves; the passes are in
-``rmptree.passes``, the metric terms in ``rmptree.terms``, the evaluation order in ``rmptree.plan``.
+``rmptree.passes``, the metric terms in ``rmptree.terms``, the evaluation order in ``rmptree.order``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from .leaves.base import Leaf
 from .limits import Limits
 from .maps.base import Map
 from .passes import pullback, pushforward
-from .plan import Plan
+from .order import Plan
 from .results import NaturalGradient, Resolved
 from .solve import solve_metric
 
@@ -154,7 +154,7 @@ class Tree:
         self._plan = None
 
     def plan(self) -> Plan:
-        """The evaluation order (:class:`~rmptree.plan.Plan`), made at the first evaluation after a change."""
+        """The evaluation order (:class:`~rmptree.order.Plan`), made at the first evaluation after a change."""
         if self._plan is None:
             self._plan = Plan(self)
         return self._plan

@@ -168,6 +168,8 @@ def test_markdown_and_plots(quick, tmp_path, monkeypatch):
     if report.have_matplotlib():
         for name in ("success", "time_to_goal", "clearance"):
             assert (tmp_path / f"reach-3_{name}.png").stat().st_size > 1000
+        end = f"reach-3_pinv-no-avoidance_worst_seed{worst[0]['seed']}.png"  # a failure's end is drawn
+        assert not worst[0]["success"] and (tmp_path / end).stat().st_size > 1000 and end in text
     monkeypatch.setattr(report, "have_matplotlib", lambda: False)
     text = report.write_markdown("reach-3", records, QUICK, tmp_path / "none", cases).read_text()
     assert "Plots skipped: matplotlib is not installed" in text and ".png" not in text
@@ -318,3 +320,26 @@ def test_the_readme_example_registers_its_method(registered):
     exec(compile(code, "README.md", "exec"), {"__name__": "readme_example"})  # not __main__: no run
     (record,) = run("reach-3", 1, ["rmpflow-long-range"], progress=False)
     assert record["success"] and record["method"] == "rmpflow-long-range"
+
+
+def test_picture_of_a_state_draws_every_shape(tmp_path):
+    from rmptree import robots
+    from rmptree.benchmark import picture
+    from rmptree.world import Box, Capsule, Cylinder, Plane, Sphere, World
+
+    bot = robots.load("panda")
+    world = World(
+        [
+            Box([0.5, 0.0, 0.3], [0.1, 0.2, 0.3]),
+            Sphere([0.4, 0.3, 0.5], 0.05),
+            Cylinder([0.4, -0.3, 0.5], 0.05, 0.2),
+            Capsule([0.3, -0.3, 0.8], [0.5, -0.3, 0.8], 0.03),
+            Plane([0, 0, -0.01], [0, 0, 1]),
+        ]
+    )
+    arm, scene = picture._meshes(bot, world, np.zeros(bot.dof))
+    assert len(scene) == 4 and len(arm) >= 8  # the plane is unbounded: not drawn
+    top = max(t[..., 2].max() for t in arm)
+    assert 1.1 < top < 1.4  # the Panda stands upright at q = 0 (flange at 1.03 m): each link is placed
+    path = picture.draw_state(bot, world, bot.q0, tmp_path / "state.png", goal=np.eye(4), title="q0")
+    assert path.stat().st_size > 5000

@@ -154,7 +154,14 @@ def _run(prog: str, suite: str, scenarios, args, argv) -> int:
         print(report.family_table(records, methods))
     lookup = None if not isinstance(scenarios, list) else {sc.seed: sc for sc in scenarios}.get
     cases = report.rerun_cases(
-        suite, records, methods, out, record=not args.no_recordings, limits=not args.no_limits, lookup=lookup
+        suite,
+        records,
+        methods,
+        out,
+        record=not args.no_recordings,
+        limits=not args.no_limits,
+        lookup=lookup,
+        pictures=not args.no_plots,
     )
     md = report.write_markdown(
         suite,

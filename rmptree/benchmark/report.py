@@ -305,11 +305,13 @@ def rerun_cases(
     record: bool = True,
     limits: bool = True,
     lookup=None,
+    pictures: bool = True,
 ) -> dict:
     """Re-run each method's worst and typical scenario (same seeds, same ``limits``, same figures), saved as
     Rerun recordings ``<suite>_<method>_<worst|typical>_seed<N>.rrd`` in ``out`` when ``record``. Returns
-    {method: {"worst" | "typical": (record, Run, path or None)}}. ``lookup(seed)`` gives a record's scenario
-    (default ``scenario(suite, seed)``, the seeded suites')."""
+    {method: {"worst" | "typical": (record, Run, path or None)}}; when ``pictures`` (and matplotlib is
+    installed) a failed worst run's end is drawn beside them (:func:`draw_end`). ``lookup(seed)`` gives a
+    record's scenario (default ``scenario(suite, seed)``, the seeded suites')."""
     from .methods import get_method
     from .runner import run_one
     from .suites import scenario
@@ -334,7 +336,29 @@ def rerun_cases(
             else:
                 run = run_one(find(rec["seed"]), get_method(method), limits=limits)
             cases.setdefault(method, {})[kind] = (rec, run, path)
+            if kind == "worst" and pictures and not rec["success"] and len(run.q) and have_matplotlib():
+                draw_end(find(rec["seed"]), run, rec, _end_picture(out, suite, method, rec))
     return cases
+
+
+def _end_picture(out: Path, suite: str, method: str, rec: dict) -> Path:
+    return out / f"{suite}_{method}_worst_seed{rec['seed']}.png"
+
+
+def draw_end(sc, run, rec: dict, path: Path) -> Path:
+    """A picture of where a run ended (:func:`~rmptree.benchmark.picture.draw_state`): the robot's last
+    configuration among the scenario's obstacles at that time, the goal, and why the run ended."""
+    from .picture import draw_state
+    from .suites import robot
+
+    world = sc.world()
+    if hasattr(world, "update"):
+        world.update(float(run.t[-1]))
+    goal = np.array(sc.goal) if sc.orientation is None else sc.goal_pose
+    name = rec.get("problem") or f"{rec['suite']} seed {rec['seed']}"
+    why = "contact" if rec["collision"] else rec.get("stopped") or "horizon"
+    title = f"{rec['method']}, {name}: ended ({why}) {1000 * rec['final_error']:.0f} mm from the goal"
+    return draw_state(robot(sc.robot), world, run.q[-1], path, goal=goal, title=title)
 
 
 # --- the Markdown ------------------------------------------------------------------------------------------
@@ -417,6 +441,16 @@ def write_markdown(
             "",
             f"![clearance of the worst scenarios]({clear.name})",
         ]
+        for method in methods:
+            worst = cases.get(method, {}).get("worst")
+            picture = _end_picture(out, suite, method, worst[0]) if worst else None
+            if picture is not None and picture.is_file():
+                lines += [
+                    "",
+                    f"Where {method}'s worst run ended:",
+                    "",
+                    f"![{method}'s worst run]({picture.name})",
+                ]
     else:
         why = "matplotlib is not installed" if not have_matplotlib() else "plots were turned off"
         lines.append(f"Plots skipped: {why} ({PLOTS_HINT}).")
