@@ -198,14 +198,14 @@ class Tree:
         return arr
 
     # --- second order -----------------------------------------------------------------------------------
-    def resolve(self, q, qd, *, limits: Limits | None = None, dt: float | None = None) -> Resolved:
+    def resolve(self, q, qd, *, limits: Limits | bool | None = None, dt: float | None = None) -> Resolved:
         """RMPflow's resolve at (q, q̇): M = Σ JᵀMᵢJ, f = Σ Jᵀ(fᵢ − MᵢJ̇ᵢq̇), q̈ = M⁺f.
 
         With joint limits (``limits``, else the tree's ``limits``; they need acceleration limits), q̈ is then
         the feasible acceleration closest to M⁺f in the metric M, keeping every joint's acceleration,
         velocity and (viable) position limits over a step of ``dt`` s (else the tree's ``limits_dt``), see
         :mod:`rmptree.feasible`; the result keeps M⁺f as ``unconstrained_qdd`` and lists the ``active``
-        bounds."""
+        bounds. ``limits=False`` resolves without them for this call (M⁺f, as a tree without limits)."""
         q, qd = self._state(q, "q"), self._state(qd, "qd")
         if not math.isfinite(_sum(q) + _sum(qd)):  # one cheap test; the exact one only on failure
             _check_finite(q, "q"), _check_finite(qd, "qd")
@@ -221,7 +221,7 @@ class Tree:
             if norm > self.max_acceleration:
                 qdd, clamped = qdd * (self.max_acceleration / norm), True
         limits = self.limits if limits is None else limits
-        if limits is None:
+        if limits is None or limits is False:
             return Resolved(q, qd, M, f, qdd, singular, method, evaluation, clamped, qdd)
         h = self.limits_dt if dt is None else dt
         box = self._box

@@ -133,6 +133,18 @@ def test_with_inactive_bounds_the_result_is_exactly_the_rmp_acceleration(panda):
     assert near.active == () and np.array_equal(near.qdd, near.unconstrained_qdd)
 
 
+def test_limits_false_resolves_one_call_without_them(panda):
+    tree = rt.presets.reach(panda, [0.5, 0.2, 0.4])
+    q, qd = panda.q0, np.zeros(7)
+    limited = tree.resolve(q, qd)
+    assert limited.active  # far from the goal the attractor asks more than the Panda's accelerations
+    free = tree.resolve(q, qd, limits=False)
+    assert free.active == () and np.array_equal(free.qdd, limited.unconstrained_qdd)
+    assert tree.resolve(q, qd).active == limited.active  # the tree's own limits are untouched
+    with pytest.raises(LimitError, match="must be an rmptree Limits"):
+        tree.resolve(q, qd, limits=True)
+
+
 def test_an_acceleration_over_the_limit_is_bent_least_where_the_metric_weighs_most(panda):
     tree = rt.presets.reach(panda, [0.5, 0.2, 0.4])
     res = tree.resolve(panda.q0, np.zeros(7))  # at rest far from the goal: joint 2 asks more than 7.5 rad/s²
