@@ -55,6 +55,14 @@ class UnknownFrameError(RobotError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class UnknownNameError(RmpTreeError, KeyError):
+    """A node or leaf name a tree does not have (``tree.leaves_by_name["goal"]``); the message lists the names
+    it has, closest first."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
 class SphereFileError(RobotError):
     """A collision-sphere file that does not parse or does not match its robot."""
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import NonFiniteError
-from .passes import Pullback, Pushforward
 from .order import Plan
+from .passes import Pullback, Pushforward
 from .results import LeafTerm
 from .terms import diagonal_matrix
 

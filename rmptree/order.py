@@ -42,6 +42,7 @@ class Plan:
     - ``groups``: (parent index, :class:`~rmptree.fusion.BatchNode`); ``batch_slots``: their record slots
     - ``varying``: the nodes whose dimension varies per evaluation (active pairs)
     - ``robots``: the robot of each kinematic slot
+    - ``has_potential``: whether some leaf has a potential (a first-order solve needs one)
     """
 
     def __init__(self, tree):
@@ -86,6 +87,9 @@ class Plan:
             [f"{self.paths[id(self.nodes[i])]}/{leaf.label()}" for i, leaf in self.leaves]
         )
         self._path_index: dict[str, int] | None = None
+        self.has_potential = any(
+            leaf.has_potential for _, leaf in self.leaves
+        )  # a first-order solve needs one
 
     def path_index(self) -> dict[str, int]:
         """Node index by path (built at the first use)."""

@@ -440,6 +440,14 @@ class Robot:
         pin.framesForwardKinematics(self.model, self.data, q)
         return np.array(self.data.oMf[self.frame_id(frame)].homogeneous)
 
+    def fk(self, q, frame: str | None = None) -> np.ndarray:
+        """Forward kinematics: the world pose (4x4, m) of ``frame`` (default the robot's ``ee_frame``) at q."""
+        return self.frame_pose(self.ee_frame if frame is None else frame, q)
+
+    def ee_position(self, q) -> np.ndarray:
+        """The end-effector frame's world position (3,) m at q."""
+        return self.fk(q)[:3, 3].copy()
+
     def mass_matrix(self, q) -> np.ndarray:
         """The joint-space mass matrix M(q) (CRBA), kg·m² for revolute joints: the kinetic-energy metric
         ½q̇ᵀM(q)q̇ of the seed's Section 6.2, symmetric positive definite."""

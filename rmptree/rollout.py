@@ -122,6 +122,16 @@ def _check_method(method: str) -> str:
     return method
 
 
+def _count(value, name: str) -> int:
+    """``value`` as an int if it is a whole number (2 or 2.0), else ParameterError: rollout(steps=2.5) must not
+    run 2 steps."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"rollout: {name} must be a whole number, got {value!r}")
+    if not float(value).is_integer():
+        raise ParameterError(f"rollout: {name} must be a whole number, got {value!r}")
+    return int(value)
+
+
 def rollout(
     tree,
     q0,
@@ -186,7 +196,8 @@ def rollout(
         substeps = round(dt / stage.period)
     elif substeps is None:
         substeps = tree.substeps_for(dt) if hasattr(tree, "substeps_for") else 1
-    if int(steps) < 0 or int(substeps) < 1:
+    steps, substeps = _count(steps, "steps"), _count(substeps, "substeps")
+    if steps < 0 or substeps < 1:
         raise ParameterError(
             f"rollout needs steps >= 0 and substeps >= 1, got steps={steps}, substeps={substeps}"
         )

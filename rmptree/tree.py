@@ -16,14 +16,14 @@ import math
 
 import numpy as np
 
-from .errors import LimitError, NonFiniteError, RmpTreeError, ShapeError
+from .errors import LimitError, NonFiniteError, NoPotentialError, RmpTreeError, ShapeError
 from .evaluation import Evaluation
 from .feasible import StepBox, project
 from .leaves.base import Leaf
 from .limits import Limits
 from .maps.base import Map
-from .passes import pullback, pushforward
 from .order import Plan
+from .passes import pullback, pushforward
 from .results import NaturalGradient, Resolved
 from .solve import solve_metric
 
@@ -261,6 +261,13 @@ class Tree:
         q = self._state(q, "q")
         if not math.isfinite(_sum(q)):
             _check_finite(q, "q")
+        plan = self._plan if self._plan is not None else self.plan()
+        if plan.leaves and not plan.has_potential:
+            raise NoPotentialError(
+                f"natural_gradient: no leaf of this tree has a potential ({', '.join(plan.leaf_paths)}); a "
+                "first-order solve descends "
+                "the leaves' potentials: add one (e.g. a GoalAttractor), or resolve to second order"
+            )
         evaluation = self.evaluate(q, np.zeros(self.dim), order=1)
         root = evaluation.pull.root
         A, g = root.matrix(), root.force

@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 
 import rmptree as rt
 from rmptree import leaves, maps
-from rmptree.errors import RmpTreeError
+from rmptree.errors import NoPotentialError, RmpTreeError
 from rmptree.leaves import lula
 
 PROPERTY = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -256,6 +256,10 @@ def test_natural_gradient_is_finite_and_its_metric_symmetric_psd(data):
     tree = data.draw(a_tree(GDS))
     note(str(tree))
     q, _ = data.draw(states(tree.dim))
+    if not tree.plan().has_potential:  # dampers only: nothing to descend, said as such
+        with pytest.raises(NoPotentialError):
+            tree.natural_gradient(q)
+        return
     ng = tree.natural_gradient(q)
     assert np.isfinite(ng.gradient).all() and np.isfinite(ng.direction).all()
     assert np.isfinite(ng.potential)

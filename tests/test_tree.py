@@ -98,12 +98,19 @@ def test_pullback_equals_the_flattened_sum(seed, twins):
     rng = np.random.default_rng(seed + 1)
     q, qd = rng.normal(size=tree.dim), rng.normal(size=tree.dim)
     M, f, A, g = flattened(tree, q, qd)
-    res, ng = tree.resolve(q, qd), tree.natural_gradient(q)
+    res = tree.resolve(q, qd)
+    first = tree.evaluate(q, np.zeros(tree.dim), order=1).pull.root
+    if tree.plan().has_potential:
+        ng = tree.natural_gradient(q)
+        assert np.array_equal(ng.metric, first.matrix()) and np.array_equal(ng.gradient, first.force)
+    else:  # only velocity leaves: nothing to descend
+        with pytest.raises(rt.errors.NoPotentialError, match="no leaf of this tree has a potential"):
+            tree.natural_gradient(q)
     scale = max(1.0, np.abs(M).max())
     np.testing.assert_allclose(res.metric, M, rtol=1e-9, atol=1e-9 * scale)
     np.testing.assert_allclose(res.force, f, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(f).max()))
-    np.testing.assert_allclose(ng.metric, A, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(A).max()))
-    np.testing.assert_allclose(ng.gradient, g, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(g).max()))
+    np.testing.assert_allclose(first.matrix(), A, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(A).max()))
+    np.testing.assert_allclose(first.force, g, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(g).max()))
     # Symmetric PSD, and each leaf's root terms add up to the total.
     np.testing.assert_allclose(res.metric, res.metric.T, atol=1e-9 * scale)
     assert np.linalg.eigvalsh(res.metric)[0] >= -1e-8 * scale

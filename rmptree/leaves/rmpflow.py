@@ -242,6 +242,8 @@ class Damper(Leaf):
     """Damps velocity: metric M = w·I, force f = −η·w·ẋ. No potential (∇ψ = 0), so in the first-order solver
     it only adds w·I to the metric (a regulariser)."""
 
+    has_potential = False  # ψ = 0: beside leaves with a potential it regularises; alone, nothing to descend
+
     def __init__(self, w=1.0, eta=1.0, name=None):
         self.w = positive(w, "Damper.w", allow_zero=True)
         self.eta = positive(eta, "Damper.eta", allow_zero=True)

@@ -37,11 +37,36 @@ def split_target(target, orientation):
     return vector(target, "reach target", 3), orientation
 
 
+# Named world directions an orientation goal may give for the frame's axis (reach(..., orientation="down")).
+DIRECTIONS = {
+    "down": (0.0, 0.0, -1.0),
+    "up": (0.0, 0.0, 1.0),
+    "forward": (1.0, 0.0, 0.0),
+    "backward": (-1.0, 0.0, 0.0),
+    "left": (0.0, 1.0, 0.0),
+    "right": (0.0, -1.0, 0.0),
+    "+x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0),
+    "-y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0),
+    "-z": (0.0, 0.0, -1.0),
+}
+
+
 def orientation_targets(orientation, axis: str) -> dict[str, np.ndarray] | None:
-    """{frame axis name: unit world target axis} for a 3-vector (the frame's ``axis``) or a rotation (its z and
-    x axes: two axes fix a rotation); None for None."""
+    """{frame axis name: unit world target axis} for a 3-vector (the frame's ``axis``), a named world
+    direction (:data:`DIRECTIONS`: "down" is −z, "forward" +x, "left" +y, ...) or a rotation (its z and x
+    axes: two axes fix a rotation); None for None."""
     if orientation is None:
         return None
+    if isinstance(orientation, str):
+        if orientation.lower() not in DIRECTIONS:
+            raise ShapeError(
+                f"orientation: unknown direction {orientation!r}; give one of {', '.join(DIRECTIONS)}, a world "
+                "axis (3,) for the frame's axis, or a rotation (3, 3)"
+            )
+        return {axis: np.array(DIRECTIONS[orientation.lower()])}
     arr = np.asarray(orientation, dtype=float)
     if arr.ndim == 1:
         v = vector(arr, "orientation", 3)

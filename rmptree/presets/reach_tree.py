@@ -10,11 +10,24 @@ import numpy as np
 
 from .. import leaves, maps
 from .._validate import positive, vector
-from ..errors import ParameterError, UnreachableTargetWarning
-from ..robot import Robot
+from ..errors import ParameterError, UnknownNameError, UnreachableTargetWarning
+from ..robot import Robot, closest
 from ..tree import Node, Tree
 from .goals import orientation_targets, rotation, split_target
 from .parts import Branch, Family
+
+
+class Names(dict):
+    """A dict of a tree's nodes or leaves by name whose missing key raises
+    :class:`~rmptree.errors.UnknownNameError` listing the names it has, closest first."""
+
+    def __init__(self, what: str, plural: str, items=()):
+        super().__init__(items)
+        self.what, self.plural = what, plural
+
+    def __missing__(self, name):
+        have = ", ".join(closest(str(name), self))
+        raise UnknownNameError(f"this tree has no {self.what} named {name!r}; its {self.plural}: {have}")
 
 
 class ReachTree(Tree):
@@ -41,8 +54,8 @@ class ReachTree(Tree):
         self.robot, self.family, self.frame = robot, family.name, frame
         self.max_step = family.max_step
         self.max_acceleration = family.max_acceleration
-        self.nodes_by_name: dict[str, Node] = {"root": self.root}
-        self.leaves_by_name: dict[str, leaves.Leaf] = {}
+        self.nodes_by_name: dict[str, Node] = Names("node", "nodes", {"root": self.root})
+        self.leaves_by_name: dict[str, leaves.Leaf] = Names("leaf", "leaves")
         self._goal_maps: list[maps.Affine] = []  # every Affine(I, −p_goal) that must follow the position
         self._axis_leaves: dict[str, leaves.Leaf] = {}  # {frame axis: the leaf aligning it}
         self._axes: dict[str, np.ndarray] = {}

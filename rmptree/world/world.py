@@ -37,6 +37,10 @@ class World:
     """
 
     def __init__(self, obstacles=()):
+        if isinstance(obstacles, Obstacle):  # World(Sphere(...)): one obstacle is a world of one
+            obstacles = (obstacles,)
+        elif not hasattr(obstacles, "__iter__"):
+            raise WorldError(f"World: expected an obstacle or a list of obstacles, got {obstacles!r}")
         self._obstacles: list[Obstacle] = []
         self._packing: Packing | None = None  # built at the first query after a change of membership
         self.version = 0

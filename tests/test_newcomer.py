@@ -1,0 +1,65 @@
+"""What a new user trips over: errors that say what to do, and the helpers a user expects."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rmptree as rt
+from rmptree import leaves, presets
+from rmptree.errors import NoPotentialError, ParameterError, ShapeError, UnknownNameError
+from rmptree.world import Sphere, World, WorldError
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return rt.robots.load("panda")
+
+
+def test_orientation_by_name(panda):
+    tree = presets.reach(panda, [0.5, 0.0, 0.3], orientation="down")
+    axis = next(iter(tree.orientation.values()))
+    assert np.allclose(axis, [0, 0, -1])
+    with pytest.raises(ShapeError, match="unknown direction 'sideways'.*down, up"):
+        presets.reach(panda, [0.5, 0.0, 0.3], orientation="sideways")
+
+
+def test_a_world_of_one_obstacle():
+    ball = Sphere([0.5, 0.0, 0.4], 0.05)
+    assert list(World(ball)) == [ball]
+    with pytest.raises(WorldError, match="an obstacle or a list of obstacles, got 5"):
+        World(5)
+
+
+def test_an_unknown_part_name_lists_the_names_closest_first(panda):
+    tree = presets.reach(panda, [0.5, 0.0, 0.3])
+    with pytest.raises(UnknownNameError, match=r"no leaf named 'targt'; its leaves: target, ") as info:
+        tree.leaves_by_name["targt"]
+    assert isinstance(info.value, KeyError)
+    with pytest.raises(KeyError, match="its nodes: "):
+        tree.nodes_by_name["elbow"]
+    assert tree.leaves_by_name.get("targt") is None  # .get and `in` keep a dict's meaning
+
+
+def test_rollout_refuses_a_fractional_step_count(panda):
+    tree = presets.reach(panda, [0.5, 0.0, 0.3])
+    with pytest.raises(ParameterError, match="steps must be a whole number, got 2.5"):
+        rt.rollout(tree, panda.q0, None, 0.01, 2.5)
+    assert len(rt.rollout(tree, panda.q0, None, 0.01, 2.0).t) == 3
+
+
+def test_a_first_order_solve_without_a_potential_says_so():
+    tree = rt.Tree(2)
+    tree.root.add(leaves.Damper())
+    with pytest.raises(NoPotentialError, match="no leaf of this tree has a potential"):
+        tree.natural_gradient(np.zeros(2))
+    tree.root.add(rt.maps.Affine(np.eye(2), -np.ones(2))).add(leaves.GoalAttractor())
+    assert tree.natural_gradient(np.zeros(2)).direction @ np.ones(2) > 0  # towards the goal at (1, 1)
+
+
+def test_forward_kinematics(panda):
+    q = panda.q0 + 0.1
+    T = panda.fk(q)
+    assert T.shape == (4, 4) and np.allclose(T, panda.frame_pose(panda.ee_frame, q))
+    assert np.allclose(panda.fk(q, "panda_link4"), panda.frame_pose("panda_link4", q))
+    assert np.allclose(panda.ee_position(q), T[:3, 3])
