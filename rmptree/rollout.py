@@ -44,6 +44,10 @@ class Trajectory:
     ``executed_qdd`` (T, n) is the command stage's.
     ``cycles`` holds the positions at every sub-step or control cycle (for :meth:`ratios`), ``guard_steps``
     the sub-steps at which the clamp to the limits acted: with a limit-aware tree it never should (a defect).
+
+    Goals: ``reached_at`` (s) the first row within the goal's tolerance (a tree with ``errors(q)``, as
+    ``presets.reach`` trees have; see :class:`Reached`), None if none was or the tree has no goal;
+    ``reached`` says whether it was.
     """
 
     t: np.ndarray
@@ -63,6 +67,12 @@ class Trajectory:
     executed_qdd: np.ndarray | None = None
     cycles: Cycles | None = field(default=None, repr=False)
     guard_steps: int = 0
+    reached_at: float | None = None
+
+    @property
+    def reached(self) -> bool:
+        """Whether the run reached its goal (``reached_at`` is the first row's time; see :class:`Reached`)."""
+        return self.reached_at is not None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -122,6 +132,34 @@ def _check_method(method: str) -> str:
     return method
 
 
+class Reached:
+    """The stop rule "the goal is reached": a tree's ``errors(q)`` (position error m, angle error rad or None)
+    within ``position`` m and ``angle`` rad (1 cm and 0.1 rad, the benchmark's tolerances), and the joint
+    speed ‖q̇‖ below ``speed`` rad/s (None: any speed). ``rollout(..., stop="reached")`` uses the defaults;
+    pass ``stop=Reached(tree, ...)`` for others. Returns "reached" (the rollout's ``stopped``) or None."""
+
+    def __init__(self, tree, position: float = 0.01, angle: float = 0.1, speed: float | None = None):
+        if not callable(getattr(tree, "errors", None)):
+            raise ParameterError(
+                f"rollout: stop='reached' needs a tree with a goal (errors(q), as presets.reach trees have); "
+                f"{type(tree).__name__} has none"
+            )
+        self.tree = tree
+        self.position = positive(position, "Reached.position")
+        self.angle = positive(angle, "Reached.angle")
+        self.speed = None if speed is None else positive(speed, "Reached.speed")
+
+    def within(self, q) -> bool:
+        """Whether q is within the goal's tolerances (the speed aside)."""
+        error, angle = self.tree.errors(q)
+        return error <= self.position and (angle is None or angle <= self.angle)
+
+    def __call__(self, t, q, qd, result=None):
+        if self.speed is not None and float(np.linalg.norm(qd)) > self.speed:
+            return None
+        return "reached" if self.within(q) else None
+
+
 def _count(value, name: str) -> int:
     """``value`` as an int if it is a whole number (2 or 2.0), else ParameterError: rollout(steps=2.5) must not
     run 2 steps."""
@@ -155,11 +193,12 @@ def rollout(
     Each step is split into ``substeps`` integration sub-steps of h = dt/substeps (Lula integrates at
     ≥ 200 Hz; by default, the tree's ``substeps_for(dt)`` when it has one, as ``presets.reach`` trees do,
     else 1); the trajectory keeps one row per step. ``stop(t, q, qd, result)`` may return a truthy value
-    (a reason string, or True) to end early; ``on_step(k, t, q, qd, result)`` runs after every recorded step
-    (e.g. a Rerun recorder); ``clearance(q) -> float`` is recorded per step.
+    (a reason string, or True) to end early, or be "reached" (:class:`Reached`: stop at the goal);
+    ``on_step(k, t, q, qd, result)`` runs after every recorded step (e.g. a Rerun recorder);
+    ``clearance(q) -> float`` is recorded per step.
 
-    ``limits``: "auto" (the tree's ``robot``, if it has one), a Robot, a :class:`Limits`, or None. With
-    acceleration limits (every catalogue robot's), each resolve is the limit-aware one over the sub-step
+    ``limits``: "auto" (the tree's ``robot``, or the one robot its maps are on), a Robot, a :class:`Limits`,
+    or None. With acceleration limits (every catalogue robot's), each resolve is the limit-aware one over the sub-step
     (``Tree.resolve(q, qd, limits=..., dt=h)``, the tree's own ``limits`` if it has them): positions,
     velocities and accelerations stay within the limits by braking in time, not by clamping. After every
     sub-step, positions are still clamped into their limits (the velocity into the limit is zeroed) and
@@ -213,6 +252,18 @@ def rollout(
             f"rollout: the contact checker's robot has {checker.robot.dof} joints, the tree's root {q.size}"
         )
     worlds = _worlds(tree, checker)
+    if isinstance(stop, str):
+        if stop != "reached":
+            raise ParameterError(f"rollout: stop must be a function or 'reached', got {stop!r}")
+        stop = Reached(tree)
+    goal = (
+        stop
+        if isinstance(stop, Reached)
+        else Reached(tree)
+        if callable(getattr(tree, "errors", None))
+        else None
+    )
+    reached_at: float | None = None
     if box is not None:
         _check_start(box, q)
     h = dt / int(substeps)
@@ -252,6 +303,7 @@ def rollout(
             np.array(EQ).reshape(-1, n) if stage is not None else None,
             Cycles(h, np.array(fine).reshape(-1, n)),
             guard,
+            reached_at,
         )
 
     try:
@@ -265,6 +317,8 @@ def rollout(
             PL.append(hit_p), VL.append(hit_v)
             CL.append(clearance(q) if clearance is not None else math.nan)
             singular += bool(res.singular)
+            if goal is not None and reached_at is None and goal.within(q):
+                reached_at = t
             touched = False
             if checker is not None:
                 report = checker.check(q)
@@ -363,12 +417,28 @@ def _limits(tree, limits, n: int) -> Limits | None:
         if limits != "auto":
             raise ParameterError(f"limits must be 'auto', a Robot, a Limits or None, got {limits!r}")
         robot = getattr(tree, "robot", None)
+        if robot is None:
+            robot = _robot_of_maps(tree, n)
         return Limits.of(robot) if robot is not None else None
     box = limits if isinstance(limits, Limits) else Limits.of(limits)
     for name in ("lower", "upper", "velocity"):
         if np.shape(getattr(box, name)) != (n,):
             raise ParameterError(f"limits.{name} has shape {np.shape(getattr(box, name))}, expected ({n},)")
     return box
+
+
+def _robot_of_maps(tree, n: int):
+    """The robot a tree's maps are on (a raw Tree of FramePosition, LinkSpheres, ... nodes), when they name one
+    robot whose joints are the tree's root; None otherwise."""
+    plan = getattr(tree, "plan", None)
+    if not callable(plan):
+        return None
+    robots = {id(r): r for r in plan().robots}
+    if len(robots) == 1:
+        (robot,) = robots.values()
+        if robot.dof == n:
+            return robot
+    return None
 
 
 def _checker(tree, contact) -> ContactChecker | None:

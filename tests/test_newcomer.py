@@ -63,3 +63,34 @@ def test_forward_kinematics(panda):
     assert T.shape == (4, 4) and np.allclose(T, panda.frame_pose(panda.ee_frame, q))
     assert np.allclose(panda.fk(q, "panda_link4"), panda.frame_pose("panda_link4", q))
     assert np.allclose(panda.ee_position(q), T[:3, 3])
+
+
+def test_rollout_stops_when_reached_and_says_when(panda):
+    target = panda.ee_position(panda.q0) + [0.0, 0.1, -0.05]
+    tree = presets.reach(panda, target)
+    free = rt.rollout(tree, panda.q0, None, 0.02, 150)
+    assert free.stopped == "steps" and free.reached and 0 < free.reached_at < 3.0
+    k = int(np.searchsorted(free.t, free.reached_at))
+    assert tree.errors(free.q[k])[0] <= 0.01 < tree.errors(free.q[k - 1])[0]  # the first row within 1 cm
+    stopped = rt.rollout(tree, panda.q0, None, 0.02, 150, stop="reached")
+    assert stopped.stopped == "reached" and stopped.t[-1] == free.reached_at
+    with pytest.raises(ParameterError, match="stop must be a function or 'reached'"):
+        rt.rollout(tree, panda.q0, None, 0.02, 5, stop="done")
+    plain = rt.Tree(2)
+    plain.root.add(leaves.Damper())
+    assert rt.rollout(plain, np.zeros(2), None, 0.01, 3).reached_at is None  # no goal: nothing to reach
+    with pytest.raises(ParameterError, match="needs a tree with a goal"):
+        rt.rollout(plain, np.zeros(2), None, 0.01, 3, stop="reached")
+
+
+def test_a_raw_tree_on_a_robot_gets_its_limits_in_rollout(panda):
+    tree = rt.Tree(panda.dof)
+    goal = panda.ee_position(panda.q0) + [0.3, 0.0, 0.0]
+    tree.root.add(rt.maps.FramePosition(panda)).add(rt.maps.Affine(np.eye(3), -goal)).add(
+        leaves.GoalAttractor(gain=200.0)
+    )
+    tree.root.add(leaves.Damper(w=0.1))
+    traj = rt.rollout(tree, panda.q0, None, 0.01, 40)
+    assert traj.limits is not None and np.array_equal(traj.limits.acceleration, panda.acceleration_limit)
+    ratios = traj.ratios()
+    assert ratios["acceleration"] <= 1.0 + 1e-6 and ratios["velocity"] <= 1.0 + 1e-6
