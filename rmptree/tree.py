@@ -99,6 +99,34 @@ class Node:
             f"node '{self.path}': can add a rmptree Map or Leaf, got {type(item).__name__} {item!r}"
         )
 
+    def remove(self, item) -> None:
+        """Remove a child node (with everything under it) or a leaf of this node."""
+        if isinstance(item, Node) and any(c is item for c in self.children):
+            self.children = [c for c in self.children if c is not item]
+        elif isinstance(item, Leaf) and any(leaf is item for leaf in self.leaves):
+            self.leaves = [leaf for leaf in self.leaves if leaf is not item]
+        else:
+            raise TreeError(f"node '{self.path}' has no child node or leaf {item!r} to remove")
+        self.declared = [d for d in self.declared if d is not item]
+        self.tree.changed()
+
+    def replace(self, old: Leaf, new: Leaf) -> Leaf:
+        """Put leaf ``new`` where leaf ``old`` is (same place in the order, checked like ``add``); returns it."""
+        if not isinstance(new, Leaf):
+            raise TreeError(
+                f"node '{self.path}': replace needs a rmptree Leaf, got {type(new).__name__} {new!r}"
+            )
+        if not any(leaf is old for leaf in self.leaves):
+            raise TreeError(f"node '{self.path}' has no leaf {old!r} to replace")
+        try:
+            new.check_dim(self.dim)
+        except ShapeError as exc:
+            raise ShapeError(f"cannot put {new!r} on node '{self.path}' (R^{self.dim}): {exc}") from exc
+        self.leaves = [new if leaf is old else leaf for leaf in self.leaves]
+        self.declared = [new if d is old else d for d in self.declared]
+        self.tree.changed()
+        return new
+
     @property
     def path(self) -> str:
         return self.tree.plan().paths.get(id(self), self.name)

@@ -94,3 +94,22 @@ def test_a_raw_tree_on_a_robot_gets_its_limits_in_rollout(panda):
     assert traj.limits is not None and np.array_equal(traj.limits.acceleration, panda.acceleration_limit)
     ratios = traj.ratios()
     assert ratios["acceleration"] <= 1.0 + 1e-6 and ratios["velocity"] <= 1.0 + 1e-6
+
+
+def test_a_preset_part_can_be_removed_replaced_or_added(panda):
+    tree = presets.reach(panda, [0.5, 0.0, 0.3])
+    q, qd = panda.q0, np.zeros(panda.dof)
+    before, count = tree.resolve(q, qd), len(tree.leaves())
+    tree.remove("posture")
+    assert "posture" not in tree.leaves_by_name and len(tree.leaves()) == count - 1
+    assert not np.allclose(tree.resolve(q, qd).metric, before.metric)  # the posture's metric is gone
+    stronger = tree.replace("target", leaves.GoalAttractor(gain=40.0))
+    assert tree.leaves_by_name["target"] is stronger and stronger.name == "target"
+    assert stronger in tree.nodes_by_name["target"].leaves
+    tree.remove("joint_limits")  # a node: its leaf goes with it
+    assert "joint_limits" not in tree.nodes_by_name and "joint_limits" not in tree.leaves_by_name
+    elbow = tree.root.add(rt.maps.FramePosition(panda, "panda_link4"), name="elbow")  # adding: any node
+    elbow.add(leaves.Damper(w=0.1))
+    assert np.isfinite(tree.resolve(q, qd).qdd).all()
+    with pytest.raises(UnknownNameError):
+        tree.remove("nothing")

@@ -52,3 +52,13 @@ def test_readme_avoidance_example_runs_without_contact():
     assert traj.first_contact is None and traj.min_clearance > 0.0
     assert tree.errors(traj.q[-1])[0] < 0.01  # 2 s is enough to get behind the crate
     assert "no contact" in out.getvalue()
+
+
+def test_readme_preset_extension_example_runs_and_reaches():
+    block = next(b for b in re.findall(r"```py\n(.*?)```", README, re.S) if "elbow" in b)
+    code = "import numpy as np\nimport rmptree as rt\nrobot = rt.robots.load('panda')\n"
+    code += "\n".join(line.strip() for line in block.splitlines())
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    traj = scope["traj"]
+    assert traj.stopped == "reached" and traj.reached_at == traj.t[-1]

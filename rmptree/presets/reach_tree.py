@@ -17,6 +17,16 @@ from .goals import orientation_targets, rotation, split_target
 from .parts import Branch, Family
 
 
+def _subtree(node: Node) -> list[Node]:
+    """``node`` and every node under it."""
+    out, stack = [], [node]
+    while stack:
+        n = stack.pop()
+        out.append(n)
+        stack.extend(n.children)
+    return out
+
+
 class Names(dict):
     """A dict of a tree's nodes or leaves by name whose missing key raises
     :class:`~rmptree.errors.UnknownNameError` listing the names it has, closest first."""
@@ -38,6 +48,7 @@ class ReachTree(Tree):
     - ``target`` (3,) the goal position (m, world); ``orientation``: None, {frame axis: world axis}
     - ``set_target(position, orientation=None)``: move the goal (position a 3-vector or a 4x4 pose)
     - ``set_posture(q)``: move the posture target
+    - ``remove(name)`` and ``replace(name, leaf)``: take a part out, or put another leaf in its place
     - ``nodes_by_name`` ("root", "ee", "target", "axis_z", "axis_x", "joint_limits") and ``leaves_by_name``
       ("target", "axis_z", "axis_x", "posture", "joint_limits", "velocity_cap", "damping"), for the parts built
     - ``errors(q)``: (position error m, orientation error rad or None), the distances to the goal
@@ -64,6 +75,39 @@ class ReachTree(Tree):
         self._reach: tuple[np.ndarray, float] | None = None
         self._target = vector(position, "reach target", 3)
         self._check_reach(stacklevel=4)  # the warning points at the user's reach(...) call
+
+    def remove(self, name: str) -> None:
+        """Remove the part ``name``: the node of ``nodes_by_name`` with everything under it (its leaves too),
+        else the leaf of ``leaves_by_name``, e.g. ``tree.remove("posture")``. UnknownNameError lists the
+        leaves' names when neither has it."""
+        if name not in self.nodes_by_name:
+            leaf = self.leaves_by_name[name]
+            self._node_of(leaf).remove(leaf)
+            del self.leaves_by_name[name]
+            return
+        node = self.nodes_by_name[name]
+        if node is self.root:
+            raise ParameterError("ReachTree.remove: the root cannot be removed")
+        below = _subtree(node)
+        nodes, gone = {id(n) for n in below}, {id(leaf) for n in below for leaf in n.leaves}
+        node.parent.remove(node)
+        for key in [k for k, n in self.nodes_by_name.items() if id(n) in nodes]:
+            del self.nodes_by_name[key]
+        for key in [k for k, leaf in self.leaves_by_name.items() if id(leaf) in gone]:
+            del self.leaves_by_name[key]
+
+    def replace(self, name: str, leaf: leaves.Leaf) -> leaves.Leaf:
+        """Put ``leaf`` in place of the leaf ``name`` (same node, same name), e.g.
+        ``tree.replace("target", leaves.GoalAttractor(gain=20))``; returns it."""
+        old = self.leaves_by_name[name]
+        self._node_of(old).replace(old, leaf)
+        leaf.name = old.name
+        self.leaves_by_name[name] = leaf
+        self._axis_leaves = {k: (leaf if v is old else v) for k, v in self._axis_leaves.items()}
+        return leaf
+
+    def _node_of(self, leaf) -> Node:
+        return next(n for n in _subtree(self.root) if any(x is leaf for x in n.leaves))
 
     def add_branch(self, branch: Branch) -> Node:
         """Add a builder's branch: its nodes from the root down, its leaf on the last; returns that node."""
