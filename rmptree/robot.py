@@ -19,6 +19,7 @@ import numpy as np
 
 from ._pinocchio import pinocchio
 from ._validate import positive, vector
+from .ee_frame import default_ee_frame
 from .errors import RobotError, ShapeError, UnknownFrameError
 from .limits import Limits, per_joint
 from .packages import resolve_uri as resolve_package_uri  # noqa: F401  (the name users were given)
@@ -238,7 +239,11 @@ class Robot:
         )
         self.control_rate = None if control_rate is None else positive(control_rate, f"{name}: control_rate")
         self.q0 = self._default_q(q0)
-        self.ee_frame = ee_frame if ee_frame is not None else model.frames[model.nframes - 1].name
+        if ee_frame is None:
+            ee_frame, self.ee_frame_reason = default_ee_frame(model)
+        else:
+            self.ee_frame_reason = "given"
+        self.ee_frame = ee_frame
         self.frame_id(self.ee_frame)  # fail now, naming the frames, rather than at the first map
         # support[j, k]: joint k (a column of the Jacobian) moves joint j.
         self.support = np.zeros((model.njoints, self.dof))

@@ -113,3 +113,44 @@ def test_a_preset_part_can_be_removed_replaced_or_added(panda):
     assert np.isfinite(tree.resolve(q, qd).qdd).all()
     with pytest.raises(UnknownNameError):
         tree.remove("nothing")
+
+
+def _written_arm(tmp_path, fingers: int) -> str:
+    """A URDF: 4 revolute links in a chain, a flange and a tcp frame, then ``fingers`` one-joint fingers."""
+    inertia = '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+    link = '<link name="{0}"><inertial><mass value="1"/>' + inertia + "</inertial></link>"
+    joint = (
+        '<joint name="{0}" type="{1}"><parent link="{2}"/><child link="{3}"/><origin xyz="0 0 0.2"/>'
+        '<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" velocity="2"/></joint>'
+    )
+    parts = [link.format("base")]
+    for i in range(4):
+        parts += [
+            link.format(f"l{i}"),
+            joint.format(f"j{i}", "revolute", "base" if i == 0 else f"l{i - 1}", f"l{i}"),
+        ]
+    parts += [link.format("flange"), joint.format("flange_joint", "fixed", "l3", "flange")]
+    parts += [link.format("tcp"), joint.format("tcp_joint", "fixed", "flange", "tcp")]
+    for k in range(fingers):
+        parts += [
+            link.format(f"finger_{k}"),
+            joint.format(f"finger_joint_{k}", "prismatic", "l3", f"finger_{k}"),
+        ]
+    path = tmp_path / f"arm{fingers}.urdf"
+    path.write_text('<robot name="arm">' + "".join(parts) + "</robot>")
+    return str(path)
+
+
+@pytest.mark.parametrize("fingers", [0, 2])
+def test_the_default_end_effector_is_the_tool_frame_at_the_end_of_the_arm(tmp_path, fingers):
+    robot = rt.Robot.from_urdf(_written_arm(tmp_path, fingers))
+    assert robot.ee_frame == "tcp" and "j3" in robot.ee_frame_reason  # not a finger, the file's last frame
+    assert robot.dof == 4 + fingers
+
+
+def test_the_kinova_end_effector_is_not_a_finger_tip():
+    from rmptree.packages import share_dirs
+
+    urdf = next(d for d in share_dirs() if (d / "example-robot-data").is_dir()) / "example-robot-data"
+    robot = rt.Robot.from_urdf(str(urdf / "robots/kinova_description/robots/kinova.urdf"))
+    assert robot.ee_frame == "j2s6s200_end_effector", robot.ee_frame_reason
