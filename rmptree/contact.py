@@ -234,6 +234,7 @@ class ContactChecker:
         self.links = tuple(names)
         self.geometry: dict[str, str] = {}
         self._parts: list[_Part] = []
+        hulled: list[str] = []  # links with a non-convex piece
         for li, name in enumerate(self.links):
             frame = robot.frame_id(name)
             pieces = _pieces(trimesh, meshes[name].vertices, meshes[name].triangles)
@@ -255,12 +256,15 @@ class ContactChecker:
             if flat:
                 self.geometry[name] += f" ({flat} of a flat piece, {FLAT * 1e3:g} mm thick)"
             if loose:
-                self.geometry[name] += f" ({len(loose)} over a non-convex piece)"
-                warnings.warn(
-                    f"ContactChecker: {robot.name} link {name!r} has {len(loose)} non-convex collision piece(s); "
-                    f"their convex hulls are used (mean excess thickness: {', '.join(loose)})",
-                    stacklevel=2,
-                )
+                self.geometry[name] += f" ({len(loose)} over a non-convex piece: {', '.join(loose)})"
+                hulled.append(name)
+        if hulled:  # one line for the robot, the details per link in ``geometry``
+            warnings.warn(
+                f"ContactChecker: {robot.name}: {len(hulled)} link(s) have non-convex collision pieces, checked by "
+                f"their convex hulls (a contact is never missed, one may be reported early): {', '.join(hulled)}; "
+                "checker.geometry gives the excess thickness per link",
+                stacklevel=2,
+            )
         self._data = robot.model.createData()  # its own: the robot's shared kinematic state stays valid
         self._frames = sorted({p.frame for p in self._parts})
         self._part_frame = np.array([self._frames.index(p.frame) for p in self._parts], dtype=np.intp)

@@ -154,3 +154,18 @@ def test_the_kinova_end_effector_is_not_a_finger_tip():
     urdf = next(d for d in share_dirs() if (d / "example-robot-data").is_dir()) / "example-robot-data"
     robot = rt.Robot.from_urdf(str(urdf / "robots/kinova_description/robots/kinova.urdf"))
     assert robot.ee_frame == "j2s6s200_end_effector", robot.ee_frame_reason
+
+
+def test_non_convex_links_warn_once_per_robot():
+    import warnings
+
+    from rmptree.packages import share_dirs
+
+    urdf = next(d for d in share_dirs() if (d / "example-robot-data").is_dir()) / "example-robot-data"
+    robot = rt.Robot.from_urdf(str(urdf / "robots/kinova_description/robots/kinova.urdf"))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        checker = rt.ContactChecker(robot, World())
+    lines = [str(w.message) for w in caught if "non-convex" in str(w.message)]
+    assert len(lines) == 1 and "j2s6s200_link_1" in lines[0]
+    assert "non-convex piece" in checker.geometry["j2s6s200_link_1"]
