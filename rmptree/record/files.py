@@ -20,19 +20,23 @@ def viewer_command(path: str | Path) -> str:
     """The shell command that opens a recording: the ``rerun`` next to this Python (the venv's), with both
     paths relative to the current folder when they lie below it (``.venv/bin/rerun logs/run.rrd``)."""
 
-    def shown(p: Path) -> str:
-        try:
-            return str(p.relative_to(Path.cwd()))
-        except ValueError:
-            return str(p)
-
     rerun = Path(sys.executable).parent / "rerun"
-    return f"{shlex.quote(shown(rerun)) if rerun.exists() else 'rerun'} {shlex.quote(shown(Path(path).absolute()))}"
+    return f"{shlex.quote(_shown(rerun)) if rerun.exists() else 'rerun'} {shlex.quote(_shown(Path(path).absolute()))}"
+
+
+def _shown(p: Path) -> str:
+    """``p`` relative to the current folder when it lies below it."""
+    try:
+        return str(p.relative_to(Path.cwd()))
+    except ValueError:
+        return str(p)
 
 
 def announce(path: str | Path) -> None:
     """Print where a recording is and the command that opens it (what every demo ends with)."""
     command = viewer_command(path)
-    print(
-        f"recorded to {Path(path)}\nopen it with: rmptree replay {command.split(' ', 1)[1]}  (or: {command})"
+    script = Path(sys.executable).parent / "rmptree"  # the venv's: works without activating it
+    replay = (
+        f"{shlex.quote(_shown(script)) if script.exists() else 'rmptree'} replay {command.split(' ', 1)[1]}"
     )
+    print(f"recorded to {Path(path)}\nopen it with: {replay}  (or: {command})")
