@@ -6,7 +6,7 @@ and the first-order natural-gradient step (``Tree.natural_gradient``) or the sec
 acceleration (``Tree.resolve``).
 """
 
-from . import errors, interop, leaves, linalg, maps, presets, robots, surfaces, world
+from . import errors, interop, leaves, linalg, maps, plan, presets, robots, surfaces, world
 from ._version import __version__ as __version__
 from .check import MapCheck, check_map
 from .command import Command, CommandStage
@@ -33,6 +33,7 @@ __all__ = [
     "surfaces",
     "robots",
     "presets",
+    "plan",
     "world",
     "World",
     "interop",

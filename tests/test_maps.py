@@ -12,7 +12,7 @@ from rmptree.maps import registered_maps
 
 def test_every_builtin_map_is_registered():
     names = {cls.__name__ for cls in registered_maps()}
-    assert {"Identity", "Affine", "Select", "Compose", "Stack", "Distance", "Function"} <= names
+    assert {"Identity", "Affine", "Select", "Compose", "Stack", "Distance", "Function", "PathError"} <= names
 
 
 @pytest.mark.parametrize("cls", registered_maps(), ids=lambda c: f"{c.__module__}.{c.__name__}")

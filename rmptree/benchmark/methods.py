@@ -19,6 +19,13 @@ Either needs ``set_target(position)`` for scenarios with an approach point (the 
   Jacobian (the steepest descent of ψ = ½k‖p − p_goal‖² under the metric JᵀJ); no obstacle avoidance.
 - ``gradient-no-avoidance``: Section 5's plain parametric gradient of the same ψ, q̇ = k·Jᵀ(p_goal − p) (the
   steepest descent under the Euclidean metric on q); no avoidance.
+- ``rmpflow-guided``, ``lula-guided``: the rmpflow and lula trees with global guidance,
+  ``presets.reach(..., plan=True)`` (OMPL's path from the scenario's start to its goal configuration, or to one
+  found by IK, followed as one more leaf; see :mod:`rmptree.presets.guided`); the record adds the planning
+  time (``planning_time``, s) and what the guidance did (``guidance``, ``plans``, ``replans``). Not in the
+  default methods: they need OMPL (``pip install 'rmptree[plan]'``). Their records are the exception to the
+  runner's "same figures whatever the workers": planning stops at a wall-clock time limit, and OMPL seeds its
+  sampler once per process, so a plan depends on the machine's load and on the plans made before it.
 
 The speed limit of the first-order methods (so their times to goal compare with the second-order ones): q̇ is
 scaled down, direction kept, until every joint is within the robot's ``velocity_limit`` and the end-effector
@@ -181,6 +188,29 @@ def rmpflow_first_order(robot, target, world):
     return NaturalGradient(presets.reach(robot, target, world=world))
 
 
+def rmpflow_guided(robot, target, world, start=None, goal_configuration=None, grasp=None):
+    from .. import presets
+
+    return presets.reach(
+        robot, target, world=world, grasp=grasp, plan=True, start=start, goal_configuration=goal_configuration
+    )
+
+
+def lula_guided(robot, target, world, start=None, goal_configuration=None, grasp=None):
+    from .. import presets
+
+    return presets.reach(
+        robot,
+        target,
+        world=world,
+        family="lula",
+        grasp=grasp,
+        plan=True,
+        start=start,
+        goal_configuration=goal_configuration,
+    )
+
+
 def pinv_no_avoidance(robot, target, world):
     return PseudoinverseStep(robot, target)
 
@@ -252,6 +282,10 @@ BUILT_IN = (
     ("pinv-no-avoidance", pinv_no_avoidance, "Eq. 8 pseudoinverse step to the goal, no avoidance"),
     ("gradient-no-avoidance", gradient_no_avoidance, "plain parametric gradient step, no avoidance"),
 )
-for _name, _factory, _text in BUILT_IN:
+GUIDED = (
+    ("rmpflow-guided", rmpflow_guided, "the rmpflow tree following an OMPL path (presets.reach(plan=True))"),
+    ("lula-guided", lula_guided, "the lula tree following an OMPL path (presets.reach(plan=True))"),
+)
+for _name, _factory, _text in BUILT_IN + GUIDED:
     register_method(_name, _factory, _text)
 DEFAULT_METHODS = tuple(name for name, _, _ in BUILT_IN)

@@ -119,9 +119,11 @@ def table(records: list[dict], methods: list[str] | None = None, markdown: bool 
 
 def family_table(records: list[dict], methods: list[str] | None = None, markdown: bool = False) -> str:
     """Per family (``record["family"]``, MotionBenchMaker's) and method: the valid problems, success %,
-    executable success %, collisions, time to goal (median), and the invalid problems left out."""
+    executable success %, collisions, time to goal (median), and the invalid problems left out; with guided
+    methods' records (``planning_time``), the planning time's median and 95th percentile (s)."""
     names = methods or list(dict.fromkeys(r["method"] for r in records))
     families = list(dict.fromkeys(r["family"] for r in records if r.get("family")))
+    planned = any(r.get("planning_time") is not None for r in records)
     head = [
         "family",
         "method",
@@ -131,7 +133,7 @@ def family_table(records: list[dict], methods: list[str] | None = None, markdown
         "collision %",
         "time to goal s",
         "invalid",
-    ]
+    ] + (["planning s, median (p95)"] if planned else [])
     rows = []
     for family in families:
         for name in names:
@@ -153,6 +155,7 @@ def family_table(records: list[dict], methods: list[str] | None = None, markdown
                     else f"{row['time_to_goal_median']:.2f}",
                     str(len(mine) - len(valid)),
                 ]
+                + ([_planning(valid)] if planned else [])
             )
     if markdown:
         lines = [
@@ -165,6 +168,12 @@ def family_table(records: list[dict], methods: list[str] | None = None, markdown
         c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths))
     )
     return "\n".join([fmt(head)] + [fmt(r) for r in rows])
+
+
+def _planning(records: list[dict]) -> str:
+    """'median (p95)' of the records' planning times (s), or '-' when none has one."""
+    times = np.array([r["planning_time"] for r in records if r.get("planning_time") is not None], dtype=float)
+    return "-" if not len(times) else f"{np.median(times):.2f} ({np.percentile(times, 95):.2f})"
 
 
 def worst_and_typical(records: list[dict], method: str) -> tuple[dict | None, dict | None]:

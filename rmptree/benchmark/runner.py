@@ -106,7 +106,10 @@ class _Task:
             )
         self.reached_at = None
         self.T, self.P, self.E, self.A = [], [], [], []
-        self._best: list[tuple[float, float, float]] = []  # (t, best error, best angle) for the stall rule
+        # (t, best error, best angle, travelled) for the stall rule; travelled (rad) is a guided tree's progress
+        # along its paths (``policy.guidance.travelled``): a run that follows a path around an obstacle gets on
+        # while its errors do not come down
+        self._best: list[tuple[float, float, float, float]] = []
 
     def errors(self, q) -> tuple[np.ndarray, float, float | None]:
         """(position (3,), its error m, the angle error rad or None) at q."""
@@ -133,11 +136,17 @@ class _Task:
         best = self._best
         if best:
             err, angle = min(err, best[-1][1]), min(angle, best[-1][2])
-        best.append((t, err, angle))
+        guidance = getattr(self.policy, "guidance", None)
+        travelled = float(getattr(guidance, "travelled", 0.0))
+        best.append((t, err, angle, travelled))
         old = next((b for b in reversed(best) if b[0] <= t - self.sc.stall), None)
         if old is None:
             return False
-        return old[1] - err < STALL_PROGRESS and old[2] - angle < 10.0 * STALL_PROGRESS
+        return (
+            old[1] - err < STALL_PROGRESS
+            and old[2] - angle < 10.0 * STALL_PROGRESS
+            and travelled - old[3] < 10.0 * STALL_PROGRESS
+        )
 
 
 def rotation_angle(R: np.ndarray) -> float:
@@ -280,11 +289,28 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: b
         if first is None
         else {"time": first.time, "link": first.link, "obstacle": first.obstacle, "depth": first.depth},
         **_motion(bot, cycles, guard),
+        **_guidance(policy),
         error=None,
         wall_time=time.perf_counter() - start,
         cpu_time=time.process_time() - cpu,
     )
     return Run(T, Q, P, E, C, record)
+
+
+def _guidance(policy) -> dict:
+    """A guided tree's fields (``presets.reach(plan=True)``): ``planning_time`` (s, IK and planning),
+    ``guidance`` (its status: "following", or "reactive" when planning failed), ``guidance_reason``, ``plans``
+    and ``replans``; none for other methods."""
+    guidance = getattr(policy, "guidance", None)
+    if guidance is None:
+        return {}
+    return dict(
+        planning_time=float(guidance.planning_time),
+        guidance=guidance.status,
+        guidance_reason=guidance.reason,
+        plans=len(guidance.plans),
+        replans=int(guidance.replans),
+    )
 
 
 def _control_cycles(bot, dt: float) -> int:

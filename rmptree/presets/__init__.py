@@ -34,6 +34,10 @@ then, for each part switched on, calls that part's builder on the family object 
 With ``grasp="can_1"`` (one of the world's obstacles) the hand may close around that obstacle: its pairs
 with the hand's spheres leave the obstacle avoidance for a short barrier of their own (``grasp.py``).
 
+With ``plan=True`` the tree is a :class:`GuidedReachTree` (``guided.py``; its settings and record in
+``guidance.py``): it plans a path with OMPL (:mod:`rmptree.plan`) and follows it as one more branch, ``path:
+PathError → PathAttractor``, the pose target and posture leaves gated until the path's end.
+
 A family of your own: subclass :class:`Family` (or a built-in family, to change a few parts), write the nine
 builders and set ``name``, ``defaults``, ``leaf_types``, ``max_step``, ``obstacle_influence``,
 ``grasp_influence``, ``grasp_margin`` and ``grasp_approach``; then pass an instance, ``reach(robot, target,
@@ -45,12 +49,17 @@ from ..errors import NotSupportedError  # noqa: F401  (re-exported, as it always
 from .build import FAMILIES, MAX_STEP, OBSTACLE_INFLUENCE, reach
 from .families import LULA_DEFAULTS, LULA_MAX_ACCELERATION, RMPFLOW_DEFAULTS, LulaFamily, RMPflowFamily
 from .grasp import Grasp, hand_links
+from .guidance import Guidance, GuidanceSettings
+from .guided import GuidedReachTree
 from .parts import PARTS, SELF_INFLUENCE, Branch, Family, ReachRequest
 from .reach_tree import ReachTree
 
 __all__ = [
     "reach",
     "ReachTree",
+    "GuidedReachTree",
+    "Guidance",
+    "GuidanceSettings",
     "FAMILIES",
     "PARTS",
     "Family",

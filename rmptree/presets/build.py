@@ -14,6 +14,8 @@ from ..world import World
 from .families import LulaFamily, RMPflowFamily
 from .goals import AXES, orientation_targets, split_target
 from .grasp import grasp_request
+from .guidance import is_planning_option
+from .guided import GuidedReachTree
 from .parts import PARTS, Family, ReachRequest
 from .reach_tree import ReachTree
 
@@ -49,6 +51,10 @@ def reach(
     grasp=None,
     grasp_links=None,
     grasp_margin: float | None = None,
+    plan=False,
+    plan_options: dict | None = None,
+    start=None,
+    goal_configuration=None,
 ) -> ReachTree:
     """The standard arm tree: reach ``target`` with ``frame`` (default ``robot.ee_frame``).
 
@@ -94,7 +100,16 @@ def reach(
       none; True the robot's, a LimitError if it has no acceleration limits; a :class:`~rmptree.Limits`;
       False none. Steps of 1/``robot.control_rate`` (1 ms when it is unknown) unless ``rollout`` says.
 
-    Returns a :class:`ReachTree`.
+    - ``plan``: True adds global guidance (:mod:`rmptree.presets.guided`, needs OMPL: ``pip install
+      'rmptree[plan]'``): the tree plans a collision-free path with OMPL, always, from ``start`` (dof,) rad at
+      construction when it is given, else from the q of its first resolve, to ``goal_configuration`` (dof,)
+      rad when given, else to a configuration its own IK finds; it follows the path with a ``path`` branch,
+      hands over to the pose target over the path's end, replans (at most 3 times) when pushed off the path
+      or when a moving obstacle blocks it, and falls back to the reactive tree when planning fails
+      (``tree.guidance`` says what happened). ``plan_options``: {setting: value} of
+      :class:`~rmptree.presets.guidance.GuidanceSettings` (planner, time_limit, margin, replans, ...)
+
+    Returns a :class:`ReachTree` (a :class:`~rmptree.presets.guided.GuidedReachTree` with ``plan=True``).
     """
     if not isinstance(robot, Robot):
         raise ParameterError(f"reach needs an rmptree Robot, got {type(robot).__name__}")
@@ -116,6 +131,11 @@ def reach(
         )
     if grasp is None and (grasp_links is not None or grasp_margin is not None):
         raise ParameterError("reach: grasp_links and grasp_margin configure a grasp: give grasp=")
+    guided = is_planning_option(plan)
+    if not guided and (plan_options is not None or start is not None or goal_configuration is not None):
+        raise ParameterError(
+            "reach: plan_options, start and goal_configuration configure planning: give plan=True"
+        )
     frame = frame or robot.ee_frame
     robot.frame_id(frame)  # an unknown frame raises here, listing the frames that exist
     grasped = None
@@ -163,7 +183,7 @@ def reach(
         grasp=grasped,
     )
 
-    tree = ReachTree(robot, leaf_family, frame, position)
+    tree = (GuidedReachTree if guided else ReachTree)(robot, leaf_family, frame, position)
     for part in parts:  # the family's builder for each part switched on, in the order of PARTS
         for branch in leaf_family.build(part, request):
             tree.add_branch(branch)
@@ -172,6 +192,8 @@ def reach(
     tree.limits = _limits(robot, limits)
     if robot.control_rate is not None:
         tree.limits_dt = 1.0 / robot.control_rate
+    if guided:
+        tree.guide(start=start, goal_configuration=goal_configuration, options=plan_options)
     return tree
 
 

@@ -40,14 +40,15 @@ close, when the columns are sent and the file written.
 The package: :mod:`.recorder` (the Recorder: stream, timelines, steps, scalars), :mod:`.columns` (buffers sent
 as columns), :mod:`.drawing` (points, lines, ellipses, leaf geometry, layout), :mod:`.robot` (robots and
 targets), :mod:`.task` (a robot's tree in task space), :mod:`.world` (obstacles, clearance, avoidance forces),
-:mod:`.meshes` (URDF link meshes), :mod:`.geometry` (helpers without rerun), :mod:`.files` (where recordings go,
-how to open them), :mod:`.errors`.
+:mod:`.guidance` (a guided tree's plan), :mod:`.meshes` (URDF link meshes), :mod:`.geometry` (helpers without
+rerun), :mod:`.files` (where recordings go, how to open them), :mod:`.errors`.
 """
 
 from .drawing import DrawingMixin
 from .errors import RecorderError
 from .files import announce, default_log_dir, viewer_command
 from .geometry import PALETTE, compress, ellipse_points, lift3
+from .guidance import GuidanceMixin
 from .meshes import LinkMesh, link_meshes
 from .recorder import DISPLAY_FPS, Recorder, display_every
 from .robot import RobotMixin
@@ -61,6 +62,7 @@ __all__ = [
     "DISPLAY_FPS",
     "PALETTE",
     "DrawingMixin",
+    "GuidanceMixin",
     "LinkMesh",
     "Recorder",
     "RecorderError",

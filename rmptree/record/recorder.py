@@ -17,6 +17,7 @@ from .drawing import DrawingMixin, entity_path
 from .errors import RecorderError
 from .files import default_log_dir
 from .geometry import PALETTE
+from .guidance import GuidanceMixin
 from .robot import RobotMixin, RobotView
 from .task import TaskGeometryMixin
 from .world import WorldMixin
@@ -111,7 +112,7 @@ def display_every(dt: float, fps: float = DISPLAY_FPS) -> int:
     return max(1, round(1.0 / (fps * dt)))
 
 
-class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
+class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin, GuidanceMixin):
     """Record a run to a Rerun ``.rrd`` file.
 
     ``path``: the file (default ``default_log_dir() / f"{app_id}.rrd"``); its folder is created.
@@ -172,6 +173,7 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin):
         self._obstacle_plan: tuple | None = None  # the tree's ObstacleDistances nodes (WorldMixin)
         self._covering: dict = {}  # which of them give a robot's clearance (WorldMixin)
         self._task_plan: tuple | None = None
+        self._guidance: dict[str, tuple[int, int]] = {}  # path → (plans drawn, events logged) (GuidanceMixin)
         self._closed = False
         self.steps_logged = 0
         # Buffered scalars live in Python until sent: make sure a script that never closes keeps them.

@@ -494,7 +494,8 @@ class WorldMixin:
         for the clearance colours), then on every recorded step (:meth:`step_logger`) runs :meth:`log_step` (the
         leaves' weights, the avoidance leaves' included), :meth:`log_robot_state`, :meth:`log_clearance`
         (``clearance``: its colour scale in m, None for none), :meth:`log_task_geometry` (keyword arguments
-        ``geometry`` go to it), :meth:`log_avoidance`, :meth:`log_world_state` and ``extra(k, t, q, qd, result)``.
+        ``geometry`` go to it), :meth:`log_avoidance`, :meth:`log_world_state`, :meth:`log_guidance` (a guided
+        tree's plan, under ``<path>/plan``) and ``extra(k, t, q, qd, result)``.
 
         The world is drawn as it is when the step is logged, which is the world the step's resolve saw as long
         as obstacles move only ahead of a resolve (``world.update(t)`` before the resolve at t: after this
@@ -544,6 +545,8 @@ class WorldMixin:
                 self.log_task_geometry(result, **geometry)
                 self.log_avoidance(result, force_scale=force_scale, threshold=force_threshold)
             self.log_world_state(world, path=path)
+            if self._tree is not None:  # a guided tree's plan (presets.reach(plan=True)); nothing for others
+                self.log_guidance(self._tree, path=f"{path}/plan")
             if extra is not None:
                 extra(k, t, q, qd, result)
 

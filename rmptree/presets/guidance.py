@@ -1,0 +1,147 @@
+"""What the guided tree is told and what it did: :class:`GuidanceSettings` (``reach(..., plan=True,
+plan_options={...})``, checked where they enter) and :class:`Guidance` (``tree.guidance``: every plan, replan
+and event, the planning time, the progress along the path). The tree itself is
+:class:`~rmptree.presets.guided.GuidedReachTree`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from .._validate import positive
+from ..errors import ParameterError
+from ..plan import ConfigurationPath, PlanResult
+from ..plan.ompl import check_planner, check_time_limit
+
+
+@dataclass(frozen=True)
+class GuidanceSettings:
+    """The guided tree's settings (``reach(..., plan=True, plan_options={...})`` sets any of them).
+
+    - ``planner``: OMPL's planner by name (``rmptree.plan.planner_names()``); ``time_limit`` s per attempt
+    - ``margin`` m: the clearance the planned states keep with the collision spheres
+    - ``approach`` m: the pre-grasp retreat of the second attempt (0: no second attempt)
+    - ``ik_seeds``: seeds of the IK when no goal configuration is given
+    - ``replans``: at most this many replans per goal; ``corridor`` rad: the distance from the path that makes
+      one; ``horizon`` rad: how much of the path ahead must stay free in a moving world, checked every
+      ``check_every`` s; ``stall`` s: no progress for this long makes one
+    - ``blend`` rad: the path's last stretch over which the pose target (and the posture) takes over;
+      ``end_weight``: the share of the path leaf's weight left at the end
+    - the path leaf's ``lookahead`` L rad, ``weight`` w, ``gain`` k [1/s²], ``damping`` d [1/s], ``threshold``
+      θ rad (:class:`~rmptree.plan.PathAttractor`); w None: the family's (``PATH_WEIGHTS``). The arm runs
+      along the path at about k·θ/d = 2 rad/s (the velocity cap and limits permitting); on MotionBenchMaker's
+      first 3 box, table_under_pick and bookshelf_thin problems k = 50 reaches in a median 5.2 s, k = 30
+      (1.2 rad/s) in 6.1 s, no contact either
+    - defaults: two attempts of 1.4 s (the second to the pre-grasp) keep a failed plan under 3 s
+    - ``seed``: OMPL's random seed (once per process)
+    """
+
+    planner: str = "RRTConnect"
+    time_limit: float = 1.4
+    margin: float = 0.01
+    approach: float = 0.12
+    ik_seeds: int = 8
+    replans: int = 3
+    corridor: float = 0.5
+    horizon: float = 1.0
+    check_every: float = 0.1
+    stall: float = 2.0
+    blend: float = 0.3
+    end_weight: float = 0.1
+    lookahead: float = 0.3
+    weight: float | None = None
+    gain: float = 50.0
+    damping: float = 5.0
+    threshold: float = 0.2
+    seed: int | None = 0
+
+    @classmethod
+    def of(cls, options) -> GuidanceSettings:
+        """The settings with ``options`` ({name: value}, or None) over the defaults, checked."""
+        options = {} if options is None else dict(options)
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(options) - set(names))
+        if unknown:
+            raise ParameterError(
+                f"reach(plan_options=...): unknown option(s) {unknown}; the options are {names}"
+            )
+        settings = cls(**options)
+        check_time_limit(settings.time_limit)
+        check_planner(settings.planner)  # OmplMissingError here when OMPL is not installed
+        for name in (
+            "margin",
+            "approach",
+            "corridor",
+            "horizon",
+            "check_every",
+            "stall",
+            "blend",
+            "lookahead",
+        ):
+            positive(getattr(settings, name), f"reach plan_options {name}", allow_zero=True)
+        if settings.weight is not None:
+            positive(settings.weight, "reach plan_options weight")
+        if not 0.0 <= settings.end_weight <= 1.0:
+            raise ParameterError(
+                f"reach plan_options end_weight must lie in [0, 1], got {settings.end_weight!r}"
+            )
+        for name in ("ik_seeds", "replans"):
+            value = getattr(settings, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise ParameterError(f"reach plan_options {name} must be an integer >= 0, got {value!r}")
+        return settings
+
+
+@dataclass
+class Guidance:
+    """What the guided tree planned and did (``tree.guidance``).
+
+    - ``status``: "waiting" (no plan yet), "following" (a path is followed), "reactive" (planning failed: the
+      reactive tree alone); ``reason``: why it is reactive (the error or the planner's status), else None
+    - ``goal_configuration`` (dof,) rad: the configuration planned to, and ``goal_source`` ("given", "ik")
+    - ``plans``: every :class:`~rmptree.plan.PlanResult`, the first plan and the replans, in order;
+      ``replans``: replans for the current goal; ``events``: (time s or None, text) in order
+    - ``planning_time`` s: the wall time of IK and planning together; ``ik_time`` s of it the IK's
+    - ``progress`` rad: s on the current path; ``remaining`` rad: S − s; ``travelled`` rad: the progress summed
+      over every path followed (it only grows: a run's measure of getting on)
+    """
+
+    status: str = "waiting"
+    reason: str | None = None
+    goal_configuration: np.ndarray | None = None
+    goal_source: str | None = None
+    plans: list[PlanResult] = field(default_factory=list)
+    replans: int = 0
+    events: list[tuple[float | None, str]] = field(default_factory=list)
+    planning_time: float = 0.0
+    ik_time: float = 0.0
+    progress: float = 0.0
+    remaining: float = 0.0
+    travelled: float = 0.0
+
+    @property
+    def path(self) -> ConfigurationPath | None:
+        """The path being followed (the last successful plan's), or None."""
+        for result in reversed(self.plans):
+            if result.success:
+                return result.path
+        return None
+
+    def summary(self) -> str:
+        """One line: the status, the plans and their time."""
+        why = f" ({self.reason})" if self.reason else ""
+        return (
+            f"{self.status}{why}: {len(self.plans)} plan(s), {self.replans} replan(s), "
+            f"{self.planning_time:.3f} s planning, progress {self.progress:.2f} of "
+            f"{self.progress + self.remaining:.2f} rad"
+        )
+
+
+def is_planning_option(value) -> bool:
+    """Whether ``reach(plan=value)`` asks for guidance (True; False and None do not)."""
+    if value is None or value is False:
+        return False
+    if value is True:
+        return True
+    raise ParameterError(f"reach: plan must be True or False, got {value!r}")

@@ -1,0 +1,377 @@
+"""GuidedReachTree: the reach tree with global guidance, ``reach(robot, target, world=world, plan=True)``.
+
+A reactive tree stalls where an obstacle blocks the straight way to the goal (a local minimum of its
+potential). The guided tree keeps every leaf of :func:`~rmptree.presets.reach` and adds one branch that
+follows a collision-free path planned by OMPL (:mod:`rmptree.plan`):
+
+    root (q)
+    ├── ... the reach tree's parts; its pose target and posture leaves ("target", "axis_z", "axis_x",
+    │       "posture") each Gated by g
+    └── path: PathError(γ, s, L) → path: PathAttractor (weight w)
+
+**When it plans.** Once, from the configuration it first meets: at construction when ``start`` is given
+(``reach(..., plan=True, start=q0)``; the benchmark does this), else at the first ``resolve`` (or
+``natural_gradient``), from that q. ``plan=True`` always plans: the planner itself answers with the straight
+segment when that is free (``PlanResult.status`` "direct", found in milliseconds without OMPL), and the tree
+follows that segment like any other path. The goal configuration is ``goal_configuration`` when given (a
+scenario's, e.g. MotionBenchMaker's), else the tree's own collision-free IK (:func:`~rmptree.plan.
+goal_configurations`, the RMPflow reach tree's first-order descent from ``ik_seeds`` seeds: the current q,
+``robot.q0``, random ones). A plan that fails in ``time_limit`` is tried once more planning to the pre-grasp
+``approach`` m back along the frame's axis (:mod:`rmptree.plan.approach`).
+
+**Following.** Before each resolve the progress s moves to q's projection on the path (never back,
+:meth:`~rmptree.plan.PathError.advance`; only once q has moved ``MOVE`` since the last time), the gate of the
+pose and posture leaves is g = h((B − (S − s))/B) (off while more than B = ``blend`` rad of path remain, on at
+the end, :func:`~rmptree.plan.blend`) and the path leaf's weight is w·(1 − g·(1 − ``end_weight``)): the pose
+target takes over over the path's last B (the path stands in for the posture until then: its end is a goal
+configuration). Avoidance, joint limits, the velocity cap and the limit-aware resolve act all the way, as in
+the reactive tree. The path leaf's weight w is the family's (``PATH_WEIGHTS``: the Lula leaves weigh 10²-10⁴
+times the RMPflow ones).
+
+**Replanning**, from the current q to the same goal configuration, at most ``replans`` times (then the tree
+keeps following the last path): when q is more than ``corridor`` rad from the path's point at s (pushed off
+the path), when the world changed (``world.version``) and the next ``horizon`` rad of the path are no longer
+free (a moving obstacle; checked every ``check_every`` s of the world's time), and when the progress has not
+moved for ``stall`` s before the end. ``set_target`` moves the goal: the next resolve finds a new goal
+configuration by IK and plans again (the replan count starts afresh).
+
+**Failure** to plan (no path in time, the start or goal in collision, no IK solution) is no exception: the tree
+falls back to the reactive tree (path leaf silent, gates 1) and ``guidance.status`` is "reactive" with the
+reason in ``guidance.reason``; a failed replan keeps the last path. ``tree.guidance``
+(:class:`~rmptree.presets.guidance.Guidance`) records every plan, replan and event.
+
+A plan is made inside the resolve that needs it and takes its wall time (IK ~0.1-1 s, planning up to two
+``time_limit``): simulated time stands still meanwhile. On a real arm plan before the loop starts (``start=``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from .._validate import vector
+from ..contact import ContactChecker
+from ..errors import ParameterError, UnreachableTargetWarning
+from ..plan import (
+    ConfigurationPath,
+    Gated,
+    PathAttractor,
+    PathError,
+    PlanningError,
+    PlanResult,
+    StateValidity,
+    blend,
+    goal_configurations,
+    plan,
+    seeds_for,
+)
+from ..world import World
+from .families import RMPflowFamily
+from .guidance import Guidance, GuidanceSettings
+from .parts import Branch, ReachRequest
+from .reach_tree import ReachTree
+
+# The path leaf's weight w by family (GuidanceSettings.weight None): the RMPflow leaves' metrics are ~0.1-30,
+# the Lula ones' 50-10⁴ (the posture's 50 with the damping's inertia 100, the obstacles' up to 10⁴ within
+# 0.5 m), so on MotionBenchMaker's box/0001 w = 100 and 300 leave the Lula tree 0.8 m short after 7 s and
+# w = 3000 follows the path in (4.2 s, no contact). Another family gets 1.
+PATH_WEIGHTS = {"rmpflow": 1.0, "lula": 3000.0}
+# The leaves the gate holds off until the path's end: the path stands in for the pose target and the posture.
+GATED_LEAVES = ("target", "axis_z", "axis_x", "axis_y", "posture")
+STILL = 0.01  # rad of progress: less than this over ``stall`` s is no progress
+# rad: the guidance advances when q has moved this far since it last did (a projection costs ~60 µs; at 1 kHz
+# and 1 rad/s every fifth resolve), a lag of the progress far below the look-ahead
+MOVE = 0.005
+
+
+class GuidedReachTree(ReachTree):
+    """A :class:`~rmptree.presets.ReachTree` that plans a path with OMPL and follows it as one more leaf (see
+    the module docstring). ``guidance`` (:class:`Guidance`) records what it did, ``settings``
+    (:class:`GuidanceSettings`) how; ``path_error`` and ``path_leaf`` are the path branch's map and leaf;
+    ``gated`` the pose target's and the posture's leaves, each a :class:`~rmptree.plan.Gated`; ``plan_world``
+    the World planned in (the tree's, less a grasped obstacle). Built by ``reach(...,
+    plan=True)``, which calls :meth:`guide` once the reach tree's parts are in."""
+
+    def guide(self, *, start=None, goal_configuration=None, checker=None, options=None) -> None:
+        """Gate the pose leaves, add the path branch and, with ``start`` (dof,) rad, plan now.
+
+        ``goal_configuration`` (dof,) rad: the configuration to plan to (None: IK at planning time);
+        ``checker``: a :class:`~rmptree.ContactChecker` of the robot and the world to reuse (one is built
+        otherwise); ``options``: {setting: value} (:class:`GuidanceSettings`)."""
+        self.settings = GuidanceSettings.of(options)
+        self.guidance = Guidance()
+        robot = self.robot
+        if goal_configuration is not None:  # clipped into the limits (MotionBenchMaker's may be 0.03 rad out)
+            goal_configuration = vector(goal_configuration, "reach goal_configuration", robot.dof)
+            goal_configuration = np.clip(goal_configuration, robot.lower, robot.upper)
+        self._given_goal = goal_configuration
+        world = self.world if self.world is not None else World()
+        # The world planned in: the tree's, less the obstacle the hand grasps (its approach is the grasp).
+        self.plan_world = world if self.grasp is None else World([o for o in world if o.name != self.grasp])
+        if checker is not None and not isinstance(checker, ContactChecker):
+            raise ParameterError(f"reach(plan=True): checker must be a ContactChecker, got {checker!r}")
+        self._checker = checker
+        self._blocked = StateValidity(robot, self.plan_world, margin=0.0)
+        self.gated: list[Gated] = []
+        for name in GATED_LEAVES:
+            if name in self.leaves_by_name:
+                self.gated.append(self._gate_leaf(name))
+        s = self.settings
+        self.path_weight = PATH_WEIGHTS.get(self.family, 1.0) if s.weight is None else float(s.weight)
+        self.path_error = PathError(ConfigurationPath(np.asarray(robot.q0, dtype=float)[None]), s.lookahead)
+        self.path_leaf = PathAttractor(0.0, s.gain, s.damping, s.threshold)
+        self.add_branch(Branch("path", self.path_leaf, (("path", self.path_error),)))
+        self._pending = True  # plan at the next resolve
+        self._watch: tuple[int, float] | None = None  # (world version, time) of the last blocked-path check
+        self._moved: tuple[float, float] | None = None  # (time, progress) when the progress last moved
+        self._done = 0.0  # the progress of the paths followed before this one (rad)
+        self._advanced_at: np.ndarray | None = None  # the q of the last advance
+        if start is not None:
+            self.plan_from(vector(start, "reach start", robot.dof))
+
+    def _gate_leaf(self, name: str) -> Gated:
+        """Replace the leaf ``name`` on its node by a Gated wrapper of it, and return the wrapper."""
+        leaf = self.leaves_by_name[name]
+        gated = Gated(leaf, 1.0)
+        for node in self.nodes():
+            for i, item in enumerate(node.leaves):
+                if item is leaf:
+                    node.leaves[i] = gated
+                    node.declared[node.declared.index(leaf)] = gated
+        self.changed()
+        self.leaves_by_name[name] = gated
+        for axis, aligned in list(self._axis_leaves.items()):
+            if aligned is leaf:
+                self._axis_leaves[axis] = gated
+        return gated
+
+    # --- the solves ---------------------------------------------------------------------------------------
+    def resolve(self, q, qd, *, limits=None, dt=None):
+        """The reach tree's resolve, after the guidance has planned (the first time) and advanced the
+        progress to q (see the module docstring)."""
+        self.update_guidance(q)
+        return super().resolve(q, qd, limits=limits, dt=dt)
+
+    def natural_gradient(self, q):
+        """The reach tree's natural gradient, after the guidance has advanced to q."""
+        self.update_guidance(q)
+        return super().natural_gradient(q)
+
+    def set_target(self, position, orientation=None) -> None:
+        """Move the goal (as :meth:`ReachTree.set_target`); the next resolve plans to it afresh (IK for its
+        goal configuration: a given one was for the old goal)."""
+        super().set_target(position, orientation)
+        if hasattr(self, "guidance"):  # the old path leads to the old goal: reactive until the new plan
+            self._given_goal = None
+            self._pending = True
+            guidance = self.guidance
+            guidance.replans, guidance.status, guidance.goal_configuration = 0, "waiting", None
+            self.path_leaf.weight = 0.0
+            for gated in self.gated:
+                gated.gate = 1.0
+
+    # --- planning -----------------------------------------------------------------------------------------
+    def _now(self) -> float | None:
+        world = self.world
+        return None if world is None else world.time
+
+    def _event(self, text: str) -> None:
+        self.guidance.events.append((self._now(), text))
+
+    def checker(self) -> ContactChecker:
+        """The contact checker of the robot and the planning world (built at the first use)."""
+        if self._checker is None:
+            self._checker = ContactChecker(self.robot, self.plan_world)
+        elif self._checker.world is not self.plan_world:
+            self._checker.world = self.plan_world
+        return self._checker
+
+    def goal_for(self, q) -> np.ndarray:
+        """The goal configuration: the given one, else collision-free IK from q and more seeds (raises
+        NoIKSolutionError when there is none)."""
+        if self._given_goal is not None:
+            self.guidance.goal_source = "given"
+            return self._given_goal
+        began = time.perf_counter()
+        try:
+            tree = self._ik_tree()
+            seeds = seeds_for(self.robot, [q], count=max(1, self.settings.ik_seeds), rng=0)
+            solution = goal_configurations(tree, seeds, self.checker(), count=1)[0]
+        finally:
+            self.guidance.ik_time += time.perf_counter() - began
+        self.guidance.goal_source = "ik"
+        return solution.q
+
+    def _ik_tree(self) -> ReachTree:
+        """The RMPflow reach tree of this goal (target, orientation, posture, joint limits, obstacles) whose
+        first-order descent is the IK."""
+        family = RMPflowFamily()
+        request = ReachRequest(
+            robot=self.robot,
+            frame=self.frame,
+            position=self.target,
+            axes=self.orientation or {},
+            posture=np.asarray(self.robot.q0, dtype=float),
+            joint_limit_buffer=None,
+            world=self.plan_world if len(self.plan_world) else None,
+            influence=family.obstacle_influence if len(self.plan_world) else None,
+            params={},
+        )
+        parts = ["target", "orientation", "posture", "joint_limits"] + (
+            ["obstacles"] if request.world else []
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UnreachableTargetWarning)  # said once, for this tree
+            tree = ReachTree(self.robot, family, self.frame, self.target)
+        for part in parts:
+            for branch in family.build(part, request):
+                tree.add_branch(branch)
+        return tree
+
+    def plan_from(self, q) -> bool:
+        """Plan from q (dof,) to the goal configuration and follow the path; on failure fall back to the
+        reactive tree. Returns whether a path is followed."""
+        began = time.perf_counter()
+        guidance, s = self.guidance, self.settings
+        self._pending = False
+        q = np.clip(vector(q, "plan start", self.robot.dof), self.robot.lower, self.robot.upper)
+        try:
+            goal = guidance.goal_configuration
+            if goal is None:
+                goal = guidance.goal_configuration = self.goal_for(q)
+            options = dict(planner=s.planner, time_limit=s.time_limit, margin=s.margin, seed=s.seed)
+            result = plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
+            if not result.success and s.approach > 0:
+                guidance.plans.append(result)
+                self._event(
+                    f"no path ({result.status}) in {result.planning_time:.2f} s: planning to the pre-grasp"
+                )
+                result = plan(
+                    self.robot,
+                    self.plan_world,
+                    q,
+                    goal,
+                    checker=self.checker(),
+                    approach=s.approach,
+                    **options,
+                )
+        except PlanningError as exc:
+            guidance.planning_time += time.perf_counter() - began
+            return self._fail(str(exc))
+        guidance.planning_time += time.perf_counter() - began
+        guidance.plans.append(result)
+        if not result.success:
+            return self._fail(f"no path found ({result.status}, {result.planning_time:.2f} s)")
+        self._follow(result)
+        return True
+
+    def _follow(self, result: PlanResult) -> None:
+        guidance = self.guidance
+        guidance.travelled = self._done = self._done + guidance.progress
+        self.path_error.path = result.path
+        self.path_leaf.weight = self.path_weight
+        guidance.status, guidance.reason = "following", None
+        guidance.progress, guidance.remaining = 0.0, result.path.length
+        self._moved = self._advanced_at = None
+        self._event(result.summary())
+        self._set_gates()
+
+    def _fail(self, reason: str) -> bool:
+        """Planning failed: keep following the old path if there is one (a failed replan), else go reactive."""
+        guidance = self.guidance
+        self._event(f"planning failed: {reason}")
+        if guidance.status == "following":
+            return False
+        guidance.status, guidance.reason = "reactive", reason
+        self.path_leaf.weight = 0.0
+        for gated in self.gated:
+            gated.gate = 1.0
+        return False
+
+    def _replan(self, q, why: str) -> None:
+        guidance = self.guidance
+        if guidance.replans >= self.settings.replans:
+            if not any(text.startswith("replan cap") for _, text in guidance.events):
+                self._event(f"replan cap ({self.settings.replans}) reached; {why}: following the last path")
+            return
+        guidance.replans += 1
+        self._event(f"replan {guidance.replans}: {why}")
+        self.plan_from(q)
+
+    # --- following ----------------------------------------------------------------------------------------
+    def update_guidance(self, q) -> None:
+        """Plan if no plan was made yet, then advance the progress to q, replan when needed (see the module
+        docstring) and set the gates."""
+        q = np.asarray(q, dtype=float)
+        if self._pending:
+            self.plan_from(q)
+        guidance = self.guidance
+        if guidance.status != "following":
+            return
+        settings = self.settings
+        last = self._advanced_at
+        step = None if last is None else q - last
+        if step is None or float(step @ step) >= MOVE**2:  # else a resolve at (almost) the same q: 1 kHz
+            self._advanced_at = np.array(q, dtype=float)
+            s, d = self.path_error.advance(q)
+            guidance.progress, guidance.remaining = s, self.path_error.remaining
+            guidance.travelled = self._done + s
+            self._set_gates()
+            if d > settings.corridor:
+                self._replan(q, f"{d:.2f} rad from the path, beyond its corridor of {settings.corridor:g}")
+                return
+        if self._path_blocked(guidance.progress):
+            self._replan(q, "an obstacle moved onto the path")
+        elif self._stalled(guidance.progress):
+            self._replan(q, f"no progress along the path for {settings.stall:g} s")
+
+    def _set_gates(self) -> None:
+        settings = self.settings
+        g = blend(self.path_error.remaining, settings.blend)
+        if not self.gated or self.gated[0].gate != g:
+            for gated in self.gated:
+                gated.gate = g
+            self.path_leaf.weight = self.path_weight * (1.0 - g * (1.0 - settings.end_weight))
+
+    def _path_blocked(self, s: float) -> bool:
+        """Whether the world changed since the last check (at most every ``check_every`` s) and the path's
+        next ``horizon`` rad (short of its last ``blend``, where the pose target takes over) are no longer free
+        for the spheres."""
+        world = self.plan_world
+        now = self._now()
+        if now is None or not len(world):
+            return False
+        if self._watch is None:
+            self._watch = (world.version, now)
+            return False
+        version, then = self._watch
+        if version == world.version or now - then < self.settings.check_every:
+            return False
+        self._watch = (world.version, now)
+        path = self.path_error.path  # its last ``blend`` left out: the goal may sit closer than the spheres
+        ahead = min(path.length - self.settings.blend, s + self.settings.horizon)
+        if ahead <= s:
+            return False
+        arc = np.append(path.arc[(path.arc > s) & (path.arc < ahead)], ahead)
+        return not self._blocked.path_valid(np.vstack([path.point(s), path.points(arc)]))
+
+    def _stalled(self, s: float) -> bool:
+        """Whether the progress has not moved by STILL for ``stall`` s of the world's time, before the end."""
+        now = self._now()
+        if now is None or self.path_error.remaining <= self.settings.blend:
+            return False
+        if self._moved is None or s - self._moved[1] >= STILL:
+            self._moved = (now, s)
+            return False
+        if now - self._moved[0] >= self.settings.stall:
+            self._moved = (now, s)
+            return True
+        return False
+
+    # --- printing -----------------------------------------------------------------------------------------
+    def _summary(self) -> str:
+        base = super()._summary()
+        guidance = getattr(self, "guidance", None)
+        return base if guidance is None else f"{base[:-1]}, plan={guidance.status})"
