@@ -72,6 +72,9 @@ class Contact:
     depth: float
 
 
+SUPPORT = 1e-3  # m: a link fixed to the world this close to a static obstacle stands on it (ContactChecker)
+
+
 @dataclass(frozen=True, eq=False)
 class ContactReport:
     """One check. ``clearance`` [m]: the smallest signed distance over all (link, obstacle) pairs (negative when
@@ -199,9 +202,24 @@ class ContactChecker:
     ``links``: the link names to check (default: every link with collision geometry); ``margin`` [m]: pairs
     whose broad-phase bound is below it are computed exactly even when farther than the closest pair (so that
     ``ContactReport.distances`` holds them); ``convex_tolerance`` [m]: see the module docstring.
+
+    Pairs not judged (``excluded``, {(link, obstacle): why}): those in ``allowed`` ((link, obstacle name)
+    pairs), and with ``supports`` the support a robot stands on: a link fixed to the world (moved by no joint,
+    the base) within :data:`SUPPORT` of a static obstacle when that obstacle is first seen (a table top, a floor
+    plane). Their distances are NaN in the reports; a moving obstacle is never a support.
     """
 
-    def __init__(self, robot, world, links=None, *, margin: float = 0.0, convex_tolerance: float = 2e-4):
+    def __init__(
+        self,
+        robot,
+        world,
+        links=None,
+        *,
+        margin: float = 0.0,
+        convex_tolerance: float = 2e-4,
+        allowed=(),
+        supports: bool = True,
+    ):
         import fcl  # imported here: the checker is optional, and trimesh costs 0.9 s to import
         import trimesh
 
@@ -212,6 +230,9 @@ class ContactChecker:
             raise ParameterError(f"ContactChecker needs an rmptree World, got {type(world).__name__}")
         self.robot, self.world = robot, world
         self.margin = positive(margin, "ContactChecker margin", allow_zero=True)
+        self.allowed = {(str(link), str(obstacle)) for link, obstacle in allowed}
+        self.supports = bool(supports)
+        self.excluded: dict[tuple[str, str], str] = {}
         tol = positive(convex_tolerance, "ContactChecker convex_tolerance", allow_zero=True)
         self._fcl, self._trimesh, self._pin = fcl, trimesh, pinocchio()
         self._request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
@@ -276,6 +297,11 @@ class ContactChecker:
         self._vertex_starts = np.searchsorted(self._vertex_part, np.arange(len(self._parts)))
         self._ids: tuple[int, ...] | None = None
         self._keys: list = []
+        self._part_link = np.array([p.link for p in self._parts], dtype=np.intp)
+        self._fixed = [li for li, name in enumerate(self.links) if robot.frame_on_joint(name)[0] == 0]
+        self._skip: np.ndarray | None = None  # (links, obstacles) bool: pairs not judged
+        self._judged_ids: tuple[int, ...] | None = None
+        self._sync()  # the obstacles' pieces, and the pairs not judged (``excluded``), known from the start
 
     # -- obstacles -------------------------------------------------------------------------------------------
 
@@ -346,7 +372,37 @@ class ContactChecker:
                 if piece.obj is not None:
                     piece.obj.setRotation(R)
                     piece.obj.setTranslation(p)
+        if ids != self._judged_ids:
+            self._judged_ids = ids
+            self._skip = self._excluded_pairs(obstacles)
         return [piece for pieces in self._by_obstacle for piece in pieces]
+
+    def _excluded_pairs(self, obstacles) -> np.ndarray:
+        """(links, obstacles) bool of the pairs not judged, and ``excluded`` with why (see the class)."""
+        skip = np.zeros((len(self.links), len(obstacles)), dtype=bool)
+        names = [o.name for o in obstacles]
+        excluded = {}
+        for li, link in enumerate(self.links):
+            for k, name in enumerate(names):
+                if (link, name) in self.allowed:
+                    skip[li, k], excluded[(link, name)] = True, "allowed"
+        static = [k for k, o in enumerate(obstacles) if getattr(o, "trajectory", None) is None]
+        if self.supports and self._fixed and static:
+            pin, model, data = self._pin, self.robot.model, self._data
+            pin.framesForwardKinematics(model, data, self.robot.q0)  # fixed links: any q
+            for li in self._fixed:
+                parts = [p for p in self._parts if p.link == li]
+                T = np.array(data.oMf[parts[0].frame].homogeneous)
+                V = np.concatenate([p.vertices for p in parts]) @ T[:3, :3].T + T[:3, 3]
+                d = self.world.signed_distance(V).distance.min(axis=0)
+                for k in static:
+                    if d[k] <= SUPPORT and not skip[li, k]:
+                        skip[li, k] = True
+                        excluded[(self.links[li], names[k])] = (
+                            f"support: the fixed {self.links[li]} stands on it"
+                        )
+        self.excluded = excluded
+        return skip
 
     # -- the check -------------------------------------------------------------------------------------------
 
@@ -363,6 +419,7 @@ class ContactChecker:
         table = np.full((P, K), np.nan)
         best = math.inf
         hit = np.zeros((P, K), dtype=bool)
+        skip_parts = self._skip[self._part_link]  # (parts, obstacles)
         planes = [j for j, piece in enumerate(pieces) if piece.how == "plane"]
         if planes:
             vp = self._vertex_part
@@ -370,7 +427,8 @@ class ContactChecker:
             for j in planes:
                 o = obstacles[pieces[j].obstacle]
                 table[:, j] = np.minimum.reduceat((Vw - o.position) @ o.normal, self._vertex_starts)
-            best = float(table[:, planes].min())
+                table[skip_parts[:, pieces[j].obstacle], j] = np.nan
+            best = float(np.nanmin(table[:, planes])) if np.isfinite(table[:, planes]).any() else math.inf
         others = [j for j, piece in enumerate(pieces) if piece.how != "plane"]
         pairs = 0
         if others:
@@ -378,10 +436,11 @@ class ContactChecker:
             sd = self.world.signed_distance(C).distance  # (P, obstacles): exact, every kind at once
             cols = np.array([pieces[j].obstacle for j in others], dtype=np.intp)
             bound = sd[:, cols] - self._radii[:, None]
+            bound[skip_parts[:, cols]] = np.inf  # not judged: never computed
             placed: set[int] = set()
             for flat in np.argsort(bound, axis=None, kind="stable"):
                 i, jj = divmod(int(flat), len(others))
-                if bound[i, jj] >= max(best, 0.0, self.margin):
+                if bound[i, jj] >= max(best, 0.0, self.margin) or not math.isfinite(bound[i, jj]):
                     break
                 j = others[jj]
                 if i not in placed:

@@ -38,7 +38,8 @@ class Trajectory:
     With a contact check (``rollout(..., contact=...)``): ``contact_clearance`` (T,) [m] the collision meshes'
     clearance at each row (negative when penetrating), ``min_clearance`` [m] its minimum over the run,
     ``first_contact`` the first row in contact as a :class:`~rmptree.contact.Contact` (or None), and
-    ``start_in_collision`` whether row 0 was already in contact. Without one, all four are None.
+    ``start_in_collision`` whether row 0 was already in contact, ``contact_excluded`` the pairs the checker
+    does not judge (the base on its table, :class:`~rmptree.contact.ContactChecker`). Without one, all are None.
 
     Executed (``rollout(..., execute=True)``): ``qdd`` stays the tree's acceleration at each row and
     ``executed_qdd`` (T, n) is the command stage's.
@@ -68,6 +69,7 @@ class Trajectory:
     cycles: Cycles | None = field(default=None, repr=False)
     guard_steps: int = 0
     reached_at: float | None = None
+    contact_excluded: dict | None = field(default=None, repr=False)
 
     @property
     def reached(self) -> bool:
@@ -92,6 +94,12 @@ class Trajectory:
         if self.min_clearance is None:
             return "  no contact check (rollout(..., contact=...))"
         line = f"  mesh clearance: min {100 * self.min_clearance:.1f} cm; "
+        if self.contact_excluded:
+            pairs = ", ".join(
+                f"{link} / {obstacle} ({why.split(':')[0]})"
+                for (link, obstacle), why in self.contact_excluded.items()
+            )
+            line = line[:-2] + f" (not judged: {pairs}); "
         c = self.first_contact
         if c is None:
             return line + "no contact"
@@ -304,6 +312,7 @@ def rollout(
             Cycles(h, np.array(fine).reshape(-1, n)),
             guard,
             reached_at,
+            dict(checker.excluded) if checker is not None else None,
         )
 
     try:

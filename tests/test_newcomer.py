@@ -169,3 +169,26 @@ def test_non_convex_links_warn_once_per_robot():
     lines = [str(w.message) for w in caught if "non-convex" in str(w.message)]
     assert len(lines) == 1 and "j2s6s200_link_1" in lines[0]
     assert "non-convex piece" in checker.geometry["j2s6s200_link_1"]
+
+
+def test_a_robot_on_a_table_is_not_in_contact_with_it(panda):
+    from rmptree.world import Box, Plane
+
+    table = Box([0.3, 0.0, -0.02], [1.2, 1.2, 0.04], name="table")  # its top at z = 0, under the base
+    floor = Plane([0, 0, -0.0005], [0, 0, 1], name="floor")  # 0.5 mm under the base
+    ball = Sphere([0.45, 0.0, 0.35], 0.05, name="ball")
+    checker = rt.ContactChecker(panda, World([table, floor, ball]))
+    report = checker.check(panda.q0)
+    assert not report.in_contact and report.obstacle in ("ball", "table", "floor")
+    assert set(checker.excluded) == {("panda_link0", "table"), ("panda_link0", "floor")}
+    assert np.isnan(report.distance("panda_link0", "table"))
+    strict = rt.ContactChecker(panda, World([table, floor, ball]), supports=False)
+    assert strict.check(panda.q0).in_contact and strict.check(panda.q0).link == "panda_link0"
+    # A hand pushed into the table is still contact: only the fixed base is excused.
+    low = panda.q0.copy()
+    low[1], low[3] = 1.4, -0.6  # the shoulder bent forward and down
+    assert checker.check(low).in_contact and checker.check(low).link != "panda_link0"
+    allowed = rt.ContactChecker(panda, World([table, floor, ball]), allowed=[("panda_hand", "ball")])
+    assert allowed.excluded[("panda_hand", "ball")] == "allowed"
+    traj = rt.rollout(presets.reach(panda, [0.5, 0.2, 0.4]), panda.q0, None, 0.02, 3, contact=checker)
+    assert "not judged: panda_link0 / table (support)" in traj.contact_summary()
