@@ -468,3 +468,44 @@ def test_a_benchmark_scenario_in_mujoco(panda):
     assert record["max_velocity_ratio"] <= 1.0 and record["max_jerk_ratio"] <= 1.0
     assert record["max_acceleration_ratio"] <= 1.001
     assert "1/1 succeeded" in table([record])
+
+
+@needs_mujoco
+def test_the_benchmark_in_mujoco_from_the_command_line(tmp_path, capsys, monkeypatch):
+    """``rmptree bench reach --sim mujoco``: the default methods' trees run in MuJoCo (the first-order ones
+    skipped, said so), the records gain MuJoCo's fields and the table its columns; a first-order method
+    asked for, or MuJoCo missing, is refused before anything runs."""
+    import json
+
+    from rmptree import cli
+    from rmptree.benchmark import report
+
+    argv = ["bench", "reach", "--suite", "reach-3", "--scenarios", "2", "--sim", "mujoco", "--quiet"]
+    argv += ["--out", str(tmp_path), "--no-recordings", "--no-plots"]
+    assert cli.main(argv) == 0
+    captured = capsys.readouterr()
+    assert "skipping rmpflow-first-order, pinv-no-avoidance, gradient-no-avoidance" in captured.err
+    assert "in MuJoCo" in captured.out and "MuJoCo contacts %" in captured.out
+    assert "max torque ratio" in captured.out
+    doc = json.loads((tmp_path / "reach-3-mujoco.json").read_text())
+    assert doc["sim"] == "mujoco" and doc["methods"] == ["rmpflow", "lula"] and doc["complete"]
+    records = doc["scenarios"]
+    assert [(r["method"], r["seed"]) for r in records] == [
+        (m, s) for m in ("rmpflow", "lula") for s in (0, 1)
+    ]
+    for r in records:
+        assert r["sim"] == "mujoco" and r["error"] is None
+        assert r["success"] and r["stopped"] == "goal" and not r["collision"] and r["executable"]
+        assert r["sim_contacts"] == 0 and not r["sim_collision"] and r["first_sim_contact"] is None
+        assert 0 < r["max_torque_ratio"] < 1 and r["clipped_cycles"] == 0
+        assert 0 <= r["rms_qdd_error"] < 1e-6  # one physics step per control cycle: q̈ tracked to round-off
+        assert r["max_acceleration_ratio"] <= 1.001 and r["max_jerk_ratio"] <= 1.0
+    assert (tmp_path / "reach-3-mujoco.md").is_file() and not (tmp_path / "reach-3.json").exists()
+    # the kinematic table has no MuJoCo columns
+    assert "MuJoCo" not in report.table([{k: v for k, v in r.items() if k != "sim"} for r in records])
+
+    assert cli.main(argv[:-2] + ["--methods", "rmpflow,pinv-no-avoidance"]) == 2
+    assert "pinv-no-avoidance is first order" in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # as if MuJoCo were not installed
+    assert cli.main(argv[:-2] + ["--methods", "rmpflow"]) == 2
+    assert "pip install 'rmptree[sim]'" in capsys.readouterr().err

@@ -1,5 +1,6 @@
 """``rmptree bench reach``: run a suite with the methods, print the table, write the JSON, the Markdown with
-its plots and the recordings (``--help`` lists the options)."""
+its plots and the recordings (``--help`` lists the options). With ``--sim mujoco`` each tree runs in MuJoCo
+(:func:`rmptree.sim.simulate`) and the files are named ``<suite>-mujoco.*``, beside the kinematic ones."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import time
 from pathlib import Path
 
 from .errors import BackendError, BenchmarkError
-from .methods import DEFAULT_METHODS, METHODS
+from .methods import DEFAULT_METHODS, METHODS, get_method
 from .suites import SUITES
 
 
@@ -91,8 +92,11 @@ def mbm_main(argv: list[str] | None = None) -> int:
 
 def _common(p: argparse.ArgumentParser, default_methods: str) -> None:
     p.add_argument(
-        "--methods", default=default_methods, help=f"comma-separated methods (default {default_methods})"
+        "--methods",
+        default=None,
+        help=f"comma-separated methods (default {default_methods}; with --sim mujoco its second-order ones)",
     )
+    p.set_defaults(default_methods=default_methods)
     p.add_argument(
         "--workers", type=int, default=1, help="processes (default 1; at most the machine's cores)"
     )
@@ -105,6 +109,14 @@ def _common(p: argparse.ArgumentParser, default_methods: str) -> None:
         "--no-limits",
         action="store_true",
         help="run trees as before the joint limits (no limit-aware resolve, no command stage), to compare",
+    )
+    p.add_argument(
+        "--sim",
+        default="none",
+        choices=("none", "mujoco"),
+        help="mujoco: run each tree in MuJoCo (computed torque at the control rate, MuJoCo's contacts, torques "
+        "against the effort limits; pip install 'rmptree[sim]'); first-order methods cannot run there "
+        "(default none: the kinematic rollout)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -120,14 +132,29 @@ def _run(prog: str, suite: str, scenarios, args, argv) -> int:
         out = default_log_dir() / "bench"
     else:
         out = args.out
-    json_path = out / f"{suite}.json"
+    sim = None if args.sim == "none" else args.sim
+    stem = suite if sim is None else f"{suite}-{sim}"
+    json_path = out / f"{stem}.json"
     command = prog + " " + shlex.join(argv if argv is not None else sys.argv[1:])
+    methods = args.methods
+    if methods is None:
+        methods = args.default_methods
+        if sim is not None:  # the defaults' first-order methods cannot run in a simulator: left out, said so
+            names = [m.strip() for m in methods.split(",") if m.strip()]
+            skipped = [n for n in names if get_method(n).order == 1]
+            methods = ",".join(n for n in names if n not in skipped)
+            if skipped:
+                print(
+                    f"{prog}: --sim {sim} runs second-order methods only (MuJoCo's torques come from a tree's "
+                    f"q̈); skipping {', '.join(skipped)}",
+                    file=sys.stderr,
+                )
     start = time.perf_counter()
     try:
         records = run(
             suite,
             scenarios,
-            args.methods,
+            methods,
             workers=args.workers,
             backend=args.backend,
             address=args.address,
@@ -135,6 +162,7 @@ def _run(prog: str, suite: str, scenarios, args, argv) -> int:
             json_path=json_path,
             progress=not args.quiet,
             limits=not args.no_limits,
+            sim=sim,
         )
     except BenchmarkError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
@@ -148,7 +176,8 @@ def _run(prog: str, suite: str, scenarios, args, argv) -> int:
     wall = time.perf_counter() - start
     methods = list(dict.fromkeys(r["method"] for r in records))
     count = len(scenarios) if isinstance(scenarios, list) else scenarios
-    print(f"{prog}: {suite}, {count} scenarios, {len(records)} runs in {wall:.0f} s")
+    where = "" if sim is None else " in MuJoCo"
+    print(f"{prog}: {suite}{where}, {count} scenarios, {len(records)} runs in {wall:.0f} s")
     print(report.table(records, methods))
     if any(r.get("family") for r in records):
         print(report.family_table(records, methods))
@@ -162,6 +191,8 @@ def _run(prog: str, suite: str, scenarios, args, argv) -> int:
         limits=not args.no_limits,
         lookup=lookup,
         pictures=not args.no_plots,
+        sim=sim,
+        stem=stem,
     )
     md = report.write_markdown(
         suite,
@@ -173,6 +204,7 @@ def _run(prog: str, suite: str, scenarios, args, argv) -> int:
         json_path=json_path,
         wall_time=wall,
         plots=not args.no_plots,
+        stem=stem,
     )
     print(f"wrote {json_path}, {md}" + ("" if args.no_recordings else f" and the recordings in {out}"))
     return 0

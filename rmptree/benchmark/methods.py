@@ -8,7 +8,9 @@ first target (3,) m and a fresh World. It returns either
   ``substeps_for(dt)``; or
 - a :class:`VelocityPolicy` (``velocity(q) -> q̇``): the runner steps q ← q + h·q̇ (first order).
 
-Either needs ``set_target(position)`` for scenarios with an approach point (the shelf). Built in:
+Either needs ``set_target(position)`` for scenarios with an approach point (the shelf). In MuJoCo
+(``--sim mujoco``) only trees run: a method's ``order`` (2 a tree, 1 a VelocityPolicy) lets the runner refuse
+the first-order ones before anything runs. Built in:
 
 - ``rmpflow``: ``presets.reach(robot, target, world=world)``, the RMPflow leaves (second order).
 - ``lula``: the same tree with ``family="lula"`` (Isaac Sim's Franka values; its leaves need sub-steps of
@@ -224,11 +226,14 @@ class Method:
     """A named factory ``factory(robot, target, world) -> tree or VelocityPolicy``. A factory that also takes
     keyword arguments ``start``, ``goal_configuration`` (configurations (dof,) rad, or None) or ``grasp``
     (the name of the obstacle the goal grasps, or None) gets the scenario's: a method that can use a goal
-    configuration (a planner, a posture) may."""
+    configuration (a planner, a posture) may. ``order``: 2 when the factory returns a tree, 1 a
+    :class:`VelocityPolicy`, None when not said (known when it runs); ``run(..., sim="mujoco")`` refuses
+    first-order methods before anything runs."""
 
     name: str
     factory: Callable = field(repr=False)
     description: str = ""
+    order: int | None = None
 
     def make(self, robot, target, world, scenario=None):
         """The method's tree or policy for one run (``target`` (3,) m or a 4x4 pose)."""
@@ -250,11 +255,14 @@ class Method:
 METHODS: dict[str, Method] = {}
 
 
-def register_method(name: str, factory: Callable, description: str = "", *, replace: bool = False) -> Method:
+def register_method(
+    name: str, factory: Callable, description: str = "", *, replace: bool = False, order: int | None = None
+) -> Method:
     """Add a method to the benchmark: ``factory(robot, target, world)`` returns a tree (integrated to second
     order) or a :class:`VelocityPolicy`; it then runs like the built-in ones (``run(..., methods=[name])``,
     ``rmptree bench reach --methods name``). For ``--workers`` > 1 the factory must be a module-level
-    function (worker processes import it by name). ``replace`` allows re-registering a name."""
+    function (worker processes import it by name). ``replace`` allows re-registering a name; ``order`` (2 a
+    tree, 1 a VelocityPolicy, None unsaid) lets ``--sim mujoco`` refuse a first-order method up front."""
     if not isinstance(name, str) or not name or "," in name or name != name.strip():
         raise BenchmarkError(
             f"a method name must be a non-empty string without commas or edge spaces, got {name!r}"
@@ -263,7 +271,9 @@ def register_method(name: str, factory: Callable, description: str = "", *, repl
         raise BenchmarkError(f"register_method({name!r}): the factory must be callable, got {factory!r}")
     if name in METHODS and not replace:
         raise BenchmarkError(f"a method {name!r} is registered already (register_method(..., replace=True))")
-    method = Method(name, factory, description)
+    if order not in (None, 1, 2):
+        raise BenchmarkError(f"register_method({name!r}): order must be 1, 2 or None, got {order!r}")
+    method = Method(name, factory, description, order)
     METHODS[name] = method
     return method
 
@@ -276,16 +286,21 @@ def get_method(name: str) -> Method:
 
 
 BUILT_IN = (
-    ("rmpflow", rmpflow, "second-order tree, RMPflow leaves (presets.reach)"),
-    ("lula", lula, "second-order tree, Lula-style leaves (Isaac Sim's Franka values)"),
-    ("rmpflow-first-order", rmpflow_first_order, "first-order natural gradient of the rmpflow tree"),
-    ("pinv-no-avoidance", pinv_no_avoidance, "Eq. 8 pseudoinverse step to the goal, no avoidance"),
-    ("gradient-no-avoidance", gradient_no_avoidance, "plain parametric gradient step, no avoidance"),
+    ("rmpflow", rmpflow, "second-order tree, RMPflow leaves (presets.reach)", 2),
+    ("lula", lula, "second-order tree, Lula-style leaves (Isaac Sim's Franka values)", 2),
+    ("rmpflow-first-order", rmpflow_first_order, "first-order natural gradient of the rmpflow tree", 1),
+    ("pinv-no-avoidance", pinv_no_avoidance, "Eq. 8 pseudoinverse step to the goal, no avoidance", 1),
+    ("gradient-no-avoidance", gradient_no_avoidance, "plain parametric gradient step, no avoidance", 1),
 )
 GUIDED = (
-    ("rmpflow-guided", rmpflow_guided, "the rmpflow tree following an OMPL path (presets.reach(plan=True))"),
-    ("lula-guided", lula_guided, "the lula tree following an OMPL path (presets.reach(plan=True))"),
+    (
+        "rmpflow-guided",
+        rmpflow_guided,
+        "the rmpflow tree following an OMPL path (presets.reach(plan=True))",
+        2,
+    ),
+    ("lula-guided", lula_guided, "the lula tree following an OMPL path (presets.reach(plan=True))", 2),
 )
-for _name, _factory, _text in BUILT_IN + GUIDED:
-    register_method(_name, _factory, _text)
-DEFAULT_METHODS = tuple(name for name, _, _ in BUILT_IN)
+for _name, _factory, _text, _order in BUILT_IN + GUIDED:
+    register_method(_name, _factory, _text, order=_order)
+DEFAULT_METHODS = tuple(name for name, _, _, _ in BUILT_IN)

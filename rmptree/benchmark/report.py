@@ -8,7 +8,9 @@ negative: penetration), the end-effector's path length (m, median), the final er
 whose method raised, and the CPU time of all the method's runs (s; where the time goes). Executable motion:
 ``executable`` % (the run's motion within the robot's velocity, acceleration and jerk limits, by finite
 differences at every control cycle) and ``executable success`` % (success, and executable): what a real arm
-would run.
+would run. Runs in MuJoCo (``--sim mujoco``) add ``MuJoCo contacts`` % (the runs in which MuJoCo reported a
+robot–obstacle contact) and ``max torque ratio`` (the largest demanded |τ|/effort limit over the runs; > 1:
+clipped).
 
 Plots (matplotlib, the optional extra ``plots``; without it the Markdown says they were skipped): success and
 collision per method, the time-to-goal distribution, the velocity, acceleration and jerk ratios (|value|/limit,
@@ -69,6 +71,12 @@ def summary(records: list[dict], methods: list[str] | None = None) -> list[dict]
                 cpu=float(sum(r.get("cpu_time", r.get("wall_time")) or 0.0 for r in mine)),
             )
         )
+        if any(r.get("sim") for r in mine):
+            torque = _values(mine, "max_torque_ratio")
+            rows[-1].update(
+                sim_contact=100.0 * sum(bool(r.get("sim_collision")) for r in mine) / n,
+                max_torque_ratio=float(torque.max()) if len(torque) else math.nan,
+            )
     return rows
 
 
@@ -79,6 +87,8 @@ _COLUMNS = (
     ("executable_success", "executable success %", "{:.1f}"),
     ("executable", "executable %", "{:.1f}"),
     ("collision", "collision %", "{:.1f}"),
+    ("sim_contact", "MuJoCo contacts %", "{:.1f}"),
+    ("max_torque_ratio", "max torque ratio", "{:.2f}"),
     ("time_to_goal_median", "time to goal s (median)", "{:.2f}"),
     ("time_to_goal_p90", "(p90)", "{:.2f}"),
     ("min_clearance", "min clearance mm (worst)", "{:.1f}"),
@@ -90,12 +100,18 @@ _COLUMNS = (
     ("cpu", "CPU s", "{:.0f}"),
 )
 _MM = {"min_clearance", "min_clearance_median", "final_error"}
+_SIM_COLUMNS = {"sim_contact", "max_torque_ratio"}  # shown when some run was in MuJoCo
 
 
-def _cells(row: dict) -> list[str]:
+def _columns(rows: list[dict]) -> list[tuple]:
+    sim = any("sim_contact" in r for r in rows)
+    return [c for c in _COLUMNS if sim or c[0] not in _SIM_COLUMNS]
+
+
+def _cells(row: dict, columns=_COLUMNS) -> list[str]:
     out = []
-    for key, _, fmt in _COLUMNS:
-        v = row[key]
+    for key, _, fmt in columns:
+        v = row.get(key, math.nan)
         if isinstance(v, float) and not math.isfinite(v):
             out.append("-")
         else:
@@ -104,9 +120,11 @@ def _cells(row: dict) -> list[str]:
 
 
 def table(records: list[dict], methods: list[str] | None = None, markdown: bool = False) -> str:
-    """The summary as a text table (or a Markdown one)."""
-    rows = [_cells(r) for r in summary(records, methods)]
-    head = [h for _, h, _ in _COLUMNS]
+    """The summary as a text table (or a Markdown one); the MuJoCo columns when some run was simulated."""
+    summed = summary(records, methods)
+    columns = _columns(summed)
+    rows = [_cells(r, columns) for r in summed]
+    head = [h for _, h, _ in columns]
     if markdown:
         lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] + ["--:"] * (len(head) - 1)) + "|"]
         return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
@@ -120,10 +138,12 @@ def table(records: list[dict], methods: list[str] | None = None, markdown: bool 
 def family_table(records: list[dict], methods: list[str] | None = None, markdown: bool = False) -> str:
     """Per family (``record["family"]``, MotionBenchMaker's) and method: the valid problems, success %,
     executable success %, collisions, time to goal (median), and the invalid problems left out; with guided
-    methods' records (``planning_time``), the planning time's median and 95th percentile (s)."""
+    methods' records (``planning_time``), the planning time's median and 95th percentile (s); with runs in
+    MuJoCo, the runs with a MuJoCo contact (%) after the collisions."""
     names = methods or list(dict.fromkeys(r["method"] for r in records))
     families = list(dict.fromkeys(r["family"] for r in records if r.get("family")))
     planned = any(r.get("planning_time") is not None for r in records)
+    sim = any(r.get("sim") for r in records)
     head = [
         "family",
         "method",
@@ -131,6 +151,7 @@ def family_table(records: list[dict], methods: list[str] | None = None, markdown
         "success %",
         "executable success %",
         "collision %",
+        *(["MuJoCo contacts %"] if sim else []),
         "time to goal s",
         "invalid",
     ] + (["planning s, median (p95)"] if planned else [])
@@ -150,6 +171,11 @@ def family_table(records: list[dict], methods: list[str] | None = None, markdown
                     "-" if row is None else f"{row['success']:.1f}",
                     "-" if row is None else f"{row['executable_success']:.1f}",
                     "-" if row is None else f"{row['collision']:.1f}",
+                    *(
+                        ["-" if row is None or "sim_contact" not in row else f"{row['sim_contact']:.1f}"]
+                        if sim
+                        else []
+                    ),
                     "-"
                     if row is None or not math.isfinite(row["time_to_goal_median"])
                     else f"{row['time_to_goal_median']:.2f}",
@@ -186,7 +212,7 @@ def worst_and_typical(records: list[dict], method: str) -> tuple[dict | None, di
 
     def badness(r):
         clear = r["min_clearance"] if r["min_clearance"] is not None else math.inf
-        if r["collision"]:
+        if r["collision"] or r.get("sim_collision"):
             return (0, clear, r["seed"])
         if not r["success"]:
             return (1, -(r["final_error"] or 0.0), r["seed"])
@@ -315,17 +341,21 @@ def rerun_cases(
     limits: bool = True,
     lookup=None,
     pictures: bool = True,
+    sim: str | None = None,
+    stem: str | None = None,
 ) -> dict:
-    """Re-run each method's worst and typical scenario (same seeds, same ``limits``, same figures), saved as
-    Rerun recordings ``<suite>_<method>_<worst|typical>_seed<N>.rrd`` in ``out`` when ``record``. Returns
-    {method: {"worst" | "typical": (record, Run, path or None)}}; when ``pictures`` (and matplotlib is
-    installed) a failed worst run's end is drawn beside them (:func:`draw_end`). ``lookup(seed)`` gives a
-    record's scenario (default ``scenario(suite, seed)``, the seeded suites')."""
+    """Re-run each method's worst and typical scenario (same seeds, same ``limits`` and ``sim``, same figures),
+    saved as Rerun recordings ``<stem>_<method>_<worst|typical>_seed<N>.rrd`` in ``out`` when ``record``
+    (``stem`` default the suite's name). Returns {method: {"worst" | "typical": (record, Run, path or None)}};
+    when ``pictures`` (and matplotlib is installed) a failed worst run's end is drawn beside them
+    (:func:`draw_end`). ``lookup(seed)`` gives a record's scenario (default ``scenario(suite, seed)``, the
+    seeded suites')."""
     from .methods import get_method
     from .runner import run_one
     from .suites import scenario
 
     find = lookup if lookup is not None else (lambda seed: scenario(suite, seed))
+    stem = stem or suite
     cases: dict = {}
     for method in methods:
         worst, typical = worst_and_typical(records, method)
@@ -335,18 +365,18 @@ def rerun_cases(
             if kind == "typical" and worst is not None and rec["seed"] == worst["seed"]:
                 cases.setdefault(method, {})[kind] = cases[method]["worst"]
                 continue
-            path = out / f"{suite}_{method}_{kind}_seed{rec['seed']}.rrd" if record else None
+            path = out / f"{stem}_{method}_{kind}_seed{rec['seed']}.rrd" if record else None
             if path is not None:
                 from ..record import Recorder, display_every
 
                 sc = find(rec["seed"])
                 with Recorder(path, app_id=f"rmptree_bench_{suite}", every=display_every(sc.dt)) as recorder:
-                    run = run_one(sc, get_method(method), recorder=recorder, limits=limits)
+                    run = run_one(sc, get_method(method), recorder=recorder, limits=limits, sim=sim)
             else:
-                run = run_one(find(rec["seed"]), get_method(method), limits=limits)
+                run = run_one(find(rec["seed"]), get_method(method), limits=limits, sim=sim)
             cases.setdefault(method, {})[kind] = (rec, run, path)
             if kind == "worst" and pictures and not rec["success"] and len(run.q) and have_matplotlib():
-                draw_end(find(rec["seed"]), run, rec, _end_picture(out, suite, method, rec))
+                draw_end(find(rec["seed"]), run, rec, _end_picture(out, stem, method, rec))
     return cases
 
 
@@ -365,7 +395,13 @@ def draw_end(sc, run, rec: dict, path: Path) -> Path:
         world.update(float(run.t[-1]))
     goal = np.array(sc.goal) if sc.orientation is None else sc.goal_pose
     name = rec.get("problem") or f"{rec['suite']} seed {rec['seed']}"
-    why = "contact" if rec["collision"] else rec.get("stopped") or "horizon"
+    why = (
+        "contact"
+        if rec["collision"]
+        else "MuJoCo contact"
+        if rec.get("sim_collision")
+        else rec.get("stopped") or "horizon"
+    )
     title = f"{rec['method']}, {name}: ended ({why}) {1000 * rec['final_error']:.0f} mm from the goal"
     return draw_state(robot(sc.robot), world, run.q[-1], path, goal=goal, title=title)
 
@@ -384,16 +420,20 @@ def write_markdown(
     json_path: Path | None = None,
     wall_time: float | None = None,
     plots: bool = True,
+    stem: str | None = None,
 ) -> Path:
-    """``out/<suite>.md``: the table, the plots (PNG beside it) or a note that they were skipped, and the
-    recordings of the worst and typical scenarios with the command that replays each."""
+    """``out/<stem>.md`` (``stem`` default the suite's name): the table, the plots (PNG beside it) or a note
+    that they were skipped, and the recordings of the worst and typical scenarios with the command that
+    replays each."""
     from .suites import get_suite
 
+    stem = stem or suite
+    sim = next((r["sim"] for r in records if r.get("sim")), None)
     out.mkdir(parents=True, exist_ok=True)
     rows = summary(records, methods)
     seeds = sorted({r["seed"] for r in records})
     description = MBM_DESCRIPTION if suite == "mbm" else get_suite(suite).description
-    lines = [f"# rmptree benchmark: {suite}", "", description + "."]
+    lines = [f"# rmptree benchmark: {suite}" + (" in MuJoCo" if sim else ""), "", description + "."]
     lines.append("")
     scen = f"{len(seeds)} scenarios (seeds {seeds[0]}-{seeds[-1]})" if seeds else "no scenarios"
     lines.append(
@@ -426,17 +466,24 @@ def write_markdown(
         "Executable: the run's motion within the robot's velocity, acceleration and jerk limits (finite "
         "differences of the positions at every control cycle); executable success: both."
     )
+    if sim:
+        lines[-1] += (
+            " In MuJoCo (`--sim mujoco`): each tree drives the robot by computed torque at the control rate, "
+            "through the command stage; MuJoCo contacts: the runs in which MuJoCo reported a robot–obstacle "
+            "contact (the run stops there and fails); max torque ratio: the largest demanded |τ| over the URDF's "
+            "effort limits (> 1: clipped)."
+        )
     errors = [r for r in records if r.get("error")]
     if errors:
         lines += ["", f"**{len(errors)} runs raised** (counted as failures):", ""]
         lines += [f"- {r['method']} seed {r['seed']}: `{r['error']}`" for r in errors[:10]]
     lines += ["", "## Plots", ""]
     if plots and have_matplotlib() and rows:
-        success = plot_success(rows, out / f"{suite}_success.png")
-        ttg = plot_time_to_goal(records, methods, out / f"{suite}_time_to_goal.png")
-        ratios = plot_ratios(records, methods, out / f"{suite}_limits.png")
+        success = plot_success(rows, out / f"{stem}_success.png")
+        ttg = plot_time_to_goal(records, methods, out / f"{stem}_time_to_goal.png")
+        ratios = plot_ratios(records, methods, out / f"{stem}_limits.png")
         worst = {m: (c["worst"][0], c["worst"][1]) for m, c in cases.items() if "worst" in c}
-        clear = plot_clearance(worst, out / f"{suite}_clearance.png")
+        clear = plot_clearance(worst, out / f"{stem}_clearance.png")
         lines += [
             f"![success and collision per method]({success.name})",
             "",
@@ -452,7 +499,7 @@ def write_markdown(
         ]
         for method in methods:
             worst = cases.get(method, {}).get("worst")
-            picture = _end_picture(out, suite, method, worst[0]) if worst else None
+            picture = _end_picture(out, stem, method, worst[0]) if worst else None
             if picture is not None and picture.is_file():
                 lines += [
                     "",
@@ -473,7 +520,7 @@ def write_markdown(
             what = _describe(rec)
             replay = f": `rmptree replay {shlex.quote(str(path))}`" if path is not None else ""
             lines.append(f"- {method}, {kind}: seed {rec['seed']}, {what}{replay}")
-    path = out / f"{suite}.md"
+    path = out / f"{stem}.md"
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -483,6 +530,12 @@ def _describe(rec: dict) -> str:
         c = rec["first_contact"]
         return (
             f"contact at {c['time']:.2f} s, {c['link']} on {c['obstacle']}, {1000 * c['depth']:.1f} mm deep"
+        )
+    if rec.get("sim_collision") and rec.get("first_sim_contact"):
+        c = rec["first_sim_contact"]
+        return (
+            f"MuJoCo contact at {c['time']:.2f} s, {c['link']} on {c['obstacle']}, "
+            f"{1000 * c['depth']:.1f} mm deep"
         )
     if not rec["success"]:
         return f"not reached, {1000 * rec['final_error']:.0f} mm from the goal at {rec['duration']:.1f} s"

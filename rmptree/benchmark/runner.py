@@ -28,6 +28,18 @@ cycle or sub-step (≥ 1 kHz for the Panda), by finite differences, against the 
 (all three ≤ 1, to ``EXECUTABLE_TOLERANCE``), and ``guard_steps`` (sub-steps at which the rollout's clamp to the
 limits acted). With ``limits=False`` trees run as before the limits existed (no limit-aware resolve, no command
 stage; positions and speeds clamped), for comparison; the ratios are measured all the same.
+
+In MuJoCo (``sim="mujoco"``, ``rmptree bench reach --sim mujoco``; the optional extra ``sim``): each tree drives
+the robot by computed torque in MuJoCo (:func:`rmptree.sim.simulate`) instead of :func:`~rmptree.rollout`, with
+the same step, horizon and stop rules, the same mesh contact check, through the command stage at the
+control rate (``execute=True``; with ``limits=False`` without it): q and q̇ are MuJoCo's, the executable-motion
+ratios those of the simulated positions at every control cycle, and ``guard_steps`` the cycles that ended
+with a joint beyond a limit (nothing clamps). The record adds ``sim`` ("mujoco"), ``sim_collision`` (MuJoCo
+reported a robot–obstacle contact; the run stops there and fails), ``sim_contacts`` (the physics steps with
+one), ``first_sim_contact`` ({time, link, geom, obstacle, depth} or None), ``max_torque_ratio`` (the largest
+demanded |τ|/effort limit; > 1: clipped), ``clipped_cycles``, ``rms_qdd_error`` and ``max_qdd_error``
+(rad/s², realised − commanded q̈), ``reference_resets``; ``success`` also needs no MuJoCo contact. First-order
+methods are refused (MuJoCo's torques come from a q̈).
 """
 
 from __future__ import annotations
@@ -45,10 +57,21 @@ import numpy as np
 
 from ..rollout import Cycles
 from .errors import BackendError, BenchmarkError
-from .methods import DEFAULT_METHODS, Method, VelocityPolicy, get_method
+from .methods import DEFAULT_METHODS, METHODS, Method, VelocityPolicy, get_method
 from .suites import APPROACH_RADIUS, Scenario, get_suite, robot, scenario
 
 BACKENDS = ("processes", "ray")
+SIMULATORS = ("mujoco",)  # run(..., sim=...): None runs the kinematic rollout
+SIM_FIELDS = (
+    "sim_collision",
+    "sim_contacts",
+    "first_sim_contact",
+    "max_torque_ratio",
+    "clipped_cycles",
+    "rms_qdd_error",
+    "max_qdd_error",
+    "reference_resets",
+)
 # A ratio within this of 1 is at the limit, not past it (the finite differences' round-off on limits met
 # exactly).
 EXECUTABLE_TOLERANCE = 1e-6
@@ -185,6 +208,51 @@ def _second_order(sc, tree, q0, checker, task, on_step, limits: bool):
     return traj.q, traj.contact_clearance, traj.first_contact, traj.stopped, traj.cycles, traj.guard_steps
 
 
+def _simulated(sc, tree, q0, checker, world, task, on_step, limits: bool):
+    """The tree driving the robot in MuJoCo (:func:`rmptree.sim.simulate`) with the rollout's step, horizon,
+    stop rule and mesh check, through the command stage (``limits=False``: without it, nor the limit-aware
+    resolve); returns the rollout's six values and the record's MuJoCo fields."""
+    from ..sim import simulate
+
+    if not limits and hasattr(tree, "limits"):
+        tree.limits = None
+    traj = simulate(
+        tree,
+        q0,
+        dt=sc.dt,
+        steps=sc.steps,
+        robot=checker.robot,
+        world=world,
+        stop=lambda t, q, qd, res: task.stop(t, q),
+        on_step=on_step,
+        contact=checker,
+        stop_on_contact=True,
+        limits="auto" if limits else None,
+        execute=bool(limits),
+    )
+    first = traj.first_sim_contact
+    fields = dict(
+        sim_collision=bool(traj.sim_contact_steps > 0 or traj.sim_contacts.max(initial=0) > 0),
+        sim_contacts=int(traj.sim_contact_steps),
+        first_sim_contact=None
+        if first is None
+        else {
+            "time": float(first.time),
+            "link": first.link,
+            "geom": first.geom,
+            "obstacle": first.obstacle,
+            "depth": float(first.depth),
+        },
+        max_torque_ratio=_finite(traj.max_torque_ratio),
+        clipped_cycles=int(traj.clipped_cycles),
+        rms_qdd_error=_finite(traj.rms_qdd_error),
+        max_qdd_error=_finite(traj.max_qdd_error),
+        reference_resets=int(traj.reference_resets),
+    )
+    rows = (traj.q, traj.contact_clearance, traj.first_contact, traj.stopped, traj.cycles, traj.guard_steps)
+    return rows, fields
+
+
 def _first_order(sc, policy: VelocityPolicy, q0, checker, world, task, on_step):
     from ..contact import Contact
 
@@ -222,20 +290,26 @@ def _first_order(sc, policy: VelocityPolicy, q0, checker, world, task, on_step):
     return np.array(Q), np.array(C, dtype=float), first, stopped, Cycles(h, np.array(fine)), 0
 
 
-def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: bool = True) -> Run:
+def run_one(
+    sc: Scenario, method: Method, on_step=None, recorder=None, limits: bool = True, sim: str | None = None
+) -> Run:
     """Run ``method`` on ``sc``; an error inside the method becomes a record with ``error`` set (and the rows
     computed so far are lost). ``on_step(k, t, q, qd, result)`` sees every step (result None for first order);
     ``recorder`` a :class:`~rmptree.record.Recorder` to draw the run into; ``limits`` False runs a tree as
-    before the joint limits (see the module docstring)."""
+    before the joint limits; ``sim`` "mujoco" runs a tree in MuJoCo (see the module docstring)."""
     from .methods import FrameKinematics
 
+    sim = check_sim(sim)
     start, cpu = time.perf_counter(), time.process_time()
     bot = robot(sc.robot)
     record = {"method": method.name, "suite": sc.suite, "seed": sc.seed}
+    if sim is not None:
+        record["sim"] = sim
+    sim_fields = dict.fromkeys(SIM_FIELDS) if sim is not None else {}
     if sc.problem is not None:
         record.update(problem=sc.problem, family=sc.problem.split("/")[0], removed=list(sc.removed))
     if sc.invalid is not None:  # not run: left out of the rates, with the reason
-        record.update(_failed(sc, None, None), invalid=sc.invalid, wall_time=0.0, cpu_time=0.0)
+        record.update(_failed(sc, None, None), **sim_fields, invalid=sc.invalid, wall_time=0.0, cpu_time=0.0)
         empty = np.zeros((0,))
         return Run(empty, np.zeros((0, bot.dof)), np.zeros((0, 3)), empty, empty, record)
     world = sc.world()
@@ -252,7 +326,15 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: b
         if recorder is not None:
             step = _recording(recorder, world, policy, bot, task, checker, on_step)
         if isinstance(policy, VelocityPolicy):
+            if sim is not None:
+                raise BenchmarkError(
+                    f"method {method.name!r} is first order (a VelocityPolicy): {sim} drives torques from a "
+                    "tree's q̈, so it runs second-order methods only"
+                )
             Q, C, first, stopped, cycles, guard = _first_order(sc, policy, q0, checker, world, task, step)
+        elif callable(getattr(policy, "resolve", None)) and sim is not None:
+            rows, sim_fields = _simulated(sc, policy, q0, checker, world, task, step, limits)
+            Q, C, first, stopped, cycles, guard = rows
         elif callable(getattr(policy, "resolve", None)):
             Q, C, first, stopped, cycles, guard = _second_order(sc, policy, q0, checker, task, step, limits)
         else:
@@ -261,7 +343,9 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: b
                 "nor a VelocityPolicy (velocity)"
             )
     except Exception as exc:  # the method's own failure: recorded, the benchmark goes on
-        record.update(_failed(sc, f"{type(exc).__name__}: {exc}", traceback.format_exc(limit=4)))
+        record.update(
+            _failed(sc, f"{type(exc).__name__}: {exc}", traceback.format_exc(limit=4)), **sim_fields
+        )
         record.update(wall_time=time.perf_counter() - start, cpu_time=time.process_time() - cpu)
         empty = np.zeros((0,))
         return Run(empty, np.zeros((0, bot.dof)), np.zeros((0, 3)), empty, empty, record)
@@ -274,7 +358,7 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: b
     reached = task.reached_at is not None
     stopped = {"steps": "horizon", "stop rule": "goal"}.get(stopped, stopped)
     record.update(
-        success=bool(reached and not collision),
+        success=bool(reached and not collision and not sim_fields.get("sim_collision")),
         collision=bool(collision),
         reached=bool(reached),
         time_to_goal=None if task.reached_at is None else round(float(task.reached_at), 9),
@@ -289,6 +373,7 @@ def run_one(sc: Scenario, method: Method, on_step=None, recorder=None, limits: b
         if first is None
         else {"time": first.time, "link": first.link, "obstacle": first.obstacle, "depth": first.depth},
         **_motion(bot, cycles, guard),
+        **sim_fields,
         **_guidance(policy),
         error=None,
         wall_time=time.perf_counter() - start,
@@ -374,9 +459,9 @@ def _recording(rec, world, policy, bot, task, checker, on_step):
 # --- running many ------------------------------------------------------------------------------------------
 
 
-def _job(sc: Scenario, method: Method, limits: bool = True) -> dict:
+def _job(sc: Scenario, method: Method, limits: bool = True, sim: str | None = None) -> dict:
     """One run of a scenario by a method, where it executes (a worker process, a Ray task): its record."""
-    return run_one(sc, method, limits=limits).record
+    return run_one(sc, method, limits=limits, sim=sim).record
 
 
 def _init_worker() -> None:
@@ -437,6 +522,34 @@ def check_workers(workers) -> int:
     return int(workers)
 
 
+def check_sim(sim) -> str | None:
+    """The simulator's name (None or "none": the kinematic rollout), or BenchmarkError listing them."""
+    if sim is None or sim == "none":
+        return None
+    if sim not in SIMULATORS:
+        raise BenchmarkError(f"unknown simulator {sim!r}; the simulators are: none, {', '.join(SIMULATORS)}")
+    return sim
+
+
+def _check_simulator(sim: str, methods: list[Method]) -> None:
+    """BenchmarkError before anything runs: MuJoCo missing (naming the extra), or a first-order method."""
+    from ..sim.backend import mujoco
+    from ..sim.errors import MissingSimulatorError
+
+    first = [m.name for m in methods if m.order == 1]
+    if first:
+        trees = [name for name, m in METHODS.items() if m.order == 2]
+        raise BenchmarkError(
+            f"--sim {sim} runs second-order methods only (MuJoCo's torques come from a tree's q̈); "
+            f"{', '.join(first)} {'is' if len(first) == 1 else 'are'} first order: leave "
+            f"{'it' if len(first) == 1 else 'them'} out of the methods (second order: {', '.join(trees)})"
+        )
+    try:
+        mujoco()
+    except MissingSimulatorError as exc:
+        raise BenchmarkError(f"--sim {sim}: {exc}") from None
+
+
 def resolve_methods(methods) -> list[Method]:
     names = DEFAULT_METHODS if methods is None else methods
     if isinstance(names, str):
@@ -495,6 +608,7 @@ def run(
     json_path: str | Path | None = None,
     progress: bool = True,
     limits: bool = True,
+    sim: str | None = None,
 ) -> list[dict]:
     """Run ``scenarios`` scenarios of ``suite`` (seeds ``first_seed`` …), or the given list of
     :class:`~rmptree.benchmark.suites.Scenario` (``suite`` then only names them, e.g. "mbm"), with each
@@ -503,12 +617,15 @@ def run(
 
     ``workers``: processes on this machine (1 runs here; at most ``os.cpu_count()``); ``backend="ray"`` sends
     the runs to Ray (``ray.init(address)``; None starts a local instance with ``workers`` CPUs). ``limits``
-    False runs the trees as before the joint limits (no limit-aware resolve, no command stage).
+    False runs the trees as before the joint limits (no limit-aware resolve, no command stage). ``sim``
+    "mujoco" runs each tree in MuJoCo (the module docstring; the extra ``sim``); first-order methods are
+    refused then.
 
     Raises BenchmarkError for bad input before anything runs, and BackendError when the workers fail; a
     KeyboardInterrupt is passed on. In each case the records computed so far are in the JSON first
     (``complete`` false), and the error's ``partial`` names it."""
     methods = resolve_methods(methods)
+    sim = check_sim(sim)
     if isinstance(scenarios, (list, tuple)):  # given scenarios (e.g. MotionBenchMaker's problems)
         items = list(scenarios)
         if not items or not all(isinstance(sc, Scenario) for sc in items):
@@ -526,10 +643,12 @@ def run(
         raise BenchmarkError(f"workers must be an integer >= 1, got {workers!r}")
     if isinstance(first_seed, bool) or not isinstance(first_seed, (int, np.integer)) or first_seed < 0:
         raise BenchmarkError(f"the first seed must be an integer >= 0, got {first_seed!r}")
+    if sim is not None:
+        _check_simulator(sim, methods)
     if not isinstance(scenarios, (list, tuple)):
         items = [scenario(name, seed) for seed in range(int(first_seed), int(first_seed) + int(scenarios))]
     seeds = [sc.seed for sc in items]
-    jobs = [(sc, m, bool(limits)) for sc in items for m in methods]
+    jobs = [(sc, m, bool(limits), sim) for sc in items for m in methods]
     meta = dict(
         suite=name,
         methods=[m.name for m in methods],
@@ -538,6 +657,8 @@ def run(
         workers=int(workers),
         limits=bool(limits),
     )
+    if sim is not None:
+        meta["sim"] = sim
     results = Results(None if json_path is None else Path(json_path), meta, [m.name for m in methods])
     bar = Progress(name, len(seeds), len(methods)) if progress else None
 
@@ -572,7 +693,7 @@ def _run_processes(jobs, workers: int, done) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    for _, m, _ in jobs[: len({job[1].name for job in jobs})]:
+    for _, m, _, _ in jobs[: len({job[1].name for job in jobs})]:
         try:
             pickle.dumps(m)
         except Exception as exc:
