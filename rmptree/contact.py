@@ -72,7 +72,9 @@ class Contact:
     depth: float
 
 
-SUPPORT = 1e-3  # m: a link fixed to the world this close to a static obstacle stands on it (ContactChecker)
+# m: a link fixed to the world within this of a static obstacle's surface, either side, stands on it
+# (ContactChecker); one that goes deeper into it is in collision with it.
+SUPPORT = 2e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -391,18 +393,31 @@ class ContactChecker:
             pin, model, data = self._pin, self.robot.model, self._data
             pin.framesForwardKinematics(model, data, self.robot.q0)  # fixed links: any q
             for li in self._fixed:
-                parts = [p for p in self._parts if p.link == li]
-                T = np.array(data.oMf[parts[0].frame].homogeneous)
-                V = np.concatenate([p.vertices for p in parts]) @ T[:3, :3].T + T[:3, 3]
-                d = self.world.signed_distance(V).distance.min(axis=0)
                 for k in static:
-                    if d[k] <= SUPPORT and not skip[li, k]:
+                    d = self._fixed_distance(li, obstacles[k], self._by_obstacle[k], data)
+                    if abs(d) <= SUPPORT and not skip[li, k]:
                         skip[li, k] = True
                         excluded[(self.links[li], names[k])] = (
                             f"support: the fixed {self.links[li]} stands on it"
                         )
         self.excluded = excluded
         return skip
+
+    def _fixed_distance(self, li: int, o, pieces, data) -> float:
+        """The signed distance [m] of fixed link ``li``'s mesh to obstacle ``o`` (its ``pieces``), exact."""
+        best = math.inf
+        for part in (p for p in self._parts if p.link == li):
+            T = np.array(data.oMf[part.frame].homogeneous)
+            R, p = T[:3, :3], T[:3, 3]
+            part.obj.setRotation(R)
+            part.obj.setTranslation(p)
+            for piece in pieces:
+                if piece.how == "plane":  # the hull's lowest vertex: exact for a convex piece
+                    d = float(np.min((part.vertices @ R.T + p - o.position) @ o.normal))
+                else:
+                    d = self._pair(part, R, p, piece, o, 0.0)[0]
+                best = min(best, d)
+        return best
 
     # -- the check -------------------------------------------------------------------------------------------
 

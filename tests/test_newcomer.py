@@ -192,3 +192,11 @@ def test_a_robot_on_a_table_is_not_in_contact_with_it(panda):
     assert allowed.excluded[("panda_hand", "ball")] == "allowed"
     traj = rt.rollout(presets.reach(panda, [0.5, 0.2, 0.4]), panda.q0, None, 0.02, 3, contact=checker)
     assert "not judged: panda_link0 / table (support)" in traj.contact_summary()
+
+
+def test_an_obstacle_through_the_base_is_still_contact(panda):
+    from rmptree.world import Box
+
+    block = Box([0.0, 0.0, 0.05], [0.3, 0.3, 0.1], name="block")  # 10 cm into the base
+    checker = rt.ContactChecker(panda, World([block]))
+    assert checker.excluded == {} and checker.check(panda.q0).in_contact

@@ -319,6 +319,7 @@ def test_reparameterising_the_root_keeps_the_natural_gradient_step_to_first_orde
     two steps reach agree to O(ε²): halving ε quarters the gap. (test_seed checks two fixed h on one map.)"""
     tree = data.draw(a_tree(GDS, damper=True))
     note(str(tree))
+    assume(tree.plan().has_potential)  # dampers alone: no first-order step (NoPotentialError, tested above)
     h = data.draw(a_reparameterisation(tree.dim))
     tree_s = reparameterised(tree, h)
     s0, _ = data.draw(states(tree.dim))
