@@ -30,7 +30,7 @@ from rmptree.plan import (
 from rmptree.plan.ompl import load_ompl
 from rmptree.plan.smoothing import round_corners, shortcut
 from rmptree.plan.validity import SphereKinematics
-from rmptree.world import Box, Sphere
+from rmptree.world import Box, Capsule, Cylinder, Plane, Sphere
 
 pytest.importorskip("ompl")
 
@@ -98,7 +98,8 @@ def test_a_free_straight_segment_is_the_path(robot):
 
 
 def test_no_path_in_time_is_a_result_not_an_exception(robot):
-    result = plan(robot, table_world(), robot.q0, GOAL, time_limit=1e-3)
+    # 1 µs: over before RRT-Connect's first step (the compiled validity finds this path in about 1 ms).
+    result = plan(robot, table_world(), robot.q0, GOAL, time_limit=1e-6)
     assert not result.success and result.path is None
     assert result.status and result.status != "direct"
     assert result.summary().startswith("no path")
@@ -215,6 +216,105 @@ def test_the_funnel_decides_near_an_end_on_the_meshes(robot):
     assert not plain.valid(GOAL) and funnel.valid(GOAL)
     far = np.array(robot.q0)
     assert funnel.valid(far) == plain.valid(far)
+
+
+def mixed_world():
+    """Every kind the compiled kernels evaluate, turned, around the Panda's workspace (a rotated cage of
+    boxes as MotionBenchMaker's, a cylinder, a sphere, a capsule, a floor plane)."""
+    c, s = math.cos(0.3), math.sin(0.3)
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]) @ turn
+    return rt.World(
+        [
+            Box([0.55, 0.0, 0.3], [0.3, 0.8, 0.03], rotation=turn, name="shelf"),
+            Box([0.45, -0.35, 0.5], [0.6, 0.04, 0.6], rotation=tilt, name="wall"),
+            Cylinder([0.4, 0.3, 0.45], 0.05, 0.3, rotation=tilt, name="can"),
+            Sphere([0.3, 0.0, 0.75], 0.08, name="ball"),
+            Capsule([0.6, -0.2, 0.1], [0.6, 0.2, 0.15], 0.04, name="bar"),
+            Plane([0.0, 0.0, -0.05], [0.0, 0.0, 1.0], name="floor"),
+        ]
+    )
+
+
+def test_compiled_kinematics_match_pinocchio(robot):
+    kernels = pytest.importorskip("rmptree.plan.kernels")
+    pin = pytest.importorskip("pinocchio")
+    spheres = SphereKinematics(robot)
+    layout, order = kernels.kinematics(spheres)
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(robot.lower, robot.upper, size=(20, robot.dof))
+    data = robot.model.createData()
+    T = np.empty((spheres.njoints, 3, 4))
+    centres = kernels.centres_many(Q, layout[0], layout[1])
+    offsets = np.hstack([spheres.offsets, np.ones((len(spheres.offsets), 1))])
+    for q, C in zip(Q, centres):
+        pin.forwardKinematics(robot.model, data, q)
+        kernels.joint_frames(q, layout[0], T)
+        for j in range(spheres.njoints):
+            np.testing.assert_allclose(T[j], data.oMi[j].homogeneous[:3], atol=1e-12)
+        poses = np.array([data.oMi[int(j)].homogeneous for j in spheres.joints])
+        expected = np.einsum("nij,nj->ni", poses[:, :3], offsets)
+        np.testing.assert_allclose(C, expected[order], atol=1e-12)
+
+
+@pytest.mark.parametrize("world", [mixed_world, table_world], ids=["mixed", "table"])
+def test_compiled_validity_answers_equal_the_numpy_ones(robot, world):
+    pytest.importorskip("numba")
+    world = world()
+    compiled = StateValidity(robot, world, compiled=True)
+    numpy_ = StateValidity(robot, world, compiled=False)
+    assert compiled.uses_kernels and not numpy_.uses_kernels
+    rng = np.random.default_rng(4)
+    Q = rng.uniform(robot.lower - 0.05, robot.upper + 0.05, size=(400, robot.dof))  # some beyond the limits
+    valid = compiled.valid_many(Q)
+    np.testing.assert_array_equal(valid, numpy_.valid_many(Q))
+    assert 0.1 < valid.mean() < 0.9, "the states should include valid and invalid ones"
+    assert [compiled.valid(q) for q in Q[:20]] == [numpy_.valid(q) for q in Q[:20]]
+    for reach in (0.0, 0.1, 0.5):
+        np.testing.assert_allclose(compiled.clearances(Q, reach), numpy_.clearances(Q, reach), atol=1e-12)
+    inside = rng.uniform(robot.lower, robot.upper, size=(150, robot.dof))
+    ends = np.clip(inside + rng.normal(scale=0.5, size=inside.shape), robot.lower, robot.upper)
+    moves = [compiled.motion_valid(a, b) for a, b in zip(inside, ends)]
+    assert moves == [numpy_.motion_valid(a, b) for a, b in zip(inside, ends)]
+    assert any(moves) and not all(moves)
+    # An obstacle that moves is checked where it is now.
+    world[0].position = world[0].position + np.array([0.0, 0.0, 0.2])
+    np.testing.assert_array_equal(compiled.valid_many(Q), numpy_.valid_many(Q))
+
+
+def test_compiled_funnels_decide_as_the_numpy_ones(robot):
+    pytest.importorskip("numba")
+    world = table_world()
+    checker = rt.ContactChecker(robot, world)
+    margin = StateValidity(robot, world).clearances(GOAL[None], reach=0.5)[0] + 0.01  # GOAL's spheres fail it
+    made = [
+        FunnelValidity(robot, world, margin=margin, checker=checker, endpoints=[GOAL], compiled=flag)
+        for flag in (True, False)
+    ]
+    rng = np.random.default_rng(5)
+    near = GOAL + rng.normal(scale=0.02, size=(12, robot.dof))
+    answers = [v.valid_many(near) for v in made]
+    np.testing.assert_array_equal(*answers)
+    assert made[0].valid(GOAL) and made[1].valid(GOAL)
+    segments = [(GOAL, GOAL + rng.normal(scale=s, size=robot.dof)) for s in (0.01, 0.05, 0.3, 0.3, 1.0)]
+    assert [made[0].motion_valid(a, b) for a, b in segments] == [
+        made[1].motion_valid(a, b) for a, b in segments
+    ]
+
+
+def test_kinds_the_kernels_do_not_evaluate_stay_on_numpy(robot):
+    pytest.importorskip("numba")
+
+    class Crate(Box):  # a kind of the user's: its distance may be its own
+        pass
+
+    world = rt.World([Crate(TABLE["center"], TABLE["size"], name="crate")])
+    validity = StateValidity(robot, world)
+    assert not validity.uses_kernels
+    assert not validity.motion_valid(robot.q0, GOAL)
+    world.remove("crate")
+    world.add(Box(TABLE["center"], TABLE["size"], name="table"))
+    assert validity.uses_kernels and not validity.motion_valid(robot.q0, GOAL)
 
 
 def test_smoothing_keeps_the_path_valid_and_no_longer(robot, planned):
