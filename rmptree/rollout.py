@@ -168,6 +168,19 @@ class Reached:
         return "reached" if self.within(q) else None
 
 
+def stop_and_goal(tree, stop, where: str):
+    """(the stop rule, the :class:`Reached` rule that times ``reached_at`` or None) for a run's ``stop``: a
+    function, None, or "reached"; ``where`` names the caller in errors. The goal is timed for any tree with
+    ``errors(q)``."""
+    if isinstance(stop, str):
+        if stop != "reached":
+            raise ParameterError(f"{where}: stop must be a function or 'reached', got {stop!r}")
+        stop = Reached(tree)
+    if isinstance(stop, Reached):
+        return stop, stop
+    return stop, Reached(tree) if callable(getattr(tree, "errors", None)) else None
+
+
 def _count(value, name: str) -> int:
     """``value`` as an int if it is a whole number (2 or 2.0), else ParameterError: rollout(steps=2.5) must not
     run 2 steps."""
@@ -260,17 +273,7 @@ def rollout(
             f"rollout: the contact checker's robot has {checker.robot.dof} joints, the tree's root {q.size}"
         )
     worlds = _worlds(tree, checker)
-    if isinstance(stop, str):
-        if stop != "reached":
-            raise ParameterError(f"rollout: stop must be a function or 'reached', got {stop!r}")
-        stop = Reached(tree)
-    goal = (
-        stop
-        if isinstance(stop, Reached)
-        else Reached(tree)
-        if callable(getattr(tree, "errors", None))
-        else None
-    )
+    stop, goal = stop_and_goal(tree, stop, "rollout")
     reached_at: float | None = None
     if box is not None:
         _check_start(box, q)

@@ -36,7 +36,7 @@ import numpy as np
 from ..contact import Contact, ContactChecker
 from ..errors import ParameterError, RmpTreeError
 from ..limits import Limits
-from ..rollout import Cycles, Reached
+from ..rollout import Cycles, stop_and_goal
 from ..world import World
 from .contacts import ContactTally
 from .control import KD, KP, RESET, ComputedTorque
@@ -264,17 +264,7 @@ def simulate(
     resolve = _resolver(tree, box, period)
     checker = _checker(bot, scene, contact)
     worlds = _worlds(tree, scene, checker)
-    if isinstance(stop, str):
-        if stop != "reached":
-            raise SimError(f"rmptree.sim.simulate: stop must be a function or 'reached', got {stop!r}")
-        stop = Reached(tree)
-    goal = (
-        stop
-        if isinstance(stop, Reached)
-        else Reached(tree)
-        if callable(getattr(tree, "errors", None))
-        else None
-    )
+    stop, goal = stop_and_goal(tree, stop, "rmptree.sim.simulate")
     controller = ComputedTorque(model, kp=kp, kd=kd, reset=reset, dynamics=dynamics)
     stage = _command_stage(execute, box, period)
     lower, upper = bot.lower, bot.upper
