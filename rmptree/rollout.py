@@ -168,6 +168,40 @@ class Reached:
         return "reached" if self.within(q) else None
 
 
+class RowJudge:
+    """What a run's loop decides at each recorded row, shared by :func:`rollout` and the MuJoCo loop: the
+    mesh contact check (``clearances`` per row, ``first`` contact, ``start_hit``) and whether the run ends
+    there (:meth:`end`: "contact" with ``stop_on_contact``, else the stop rule's word)."""
+
+    def __init__(self, checker, stop, stop_on_contact: bool):
+        self.checker, self.stop, self.stop_on_contact = checker, stop, stop_on_contact
+        self.clearances: list[float] = []
+        self.first: Contact | None = None
+        self.start_hit: bool | None = None
+
+    def contact(self, k: int, t: float, q) -> bool:
+        """Check row k (time t, configuration q) on the meshes; whether it is in contact (False unchecked)."""
+        if self.checker is None:
+            return False
+        report = self.checker.check(q)
+        self.clearances.append(report.clearance)
+        if k == 0:
+            self.start_hit = report.in_contact
+        if report.in_contact and self.first is None:
+            self.first = Contact(t, report.link, report.obstacle, report.depth)
+        return report.in_contact
+
+    def end(self, touched: bool, t: float, q, qd, result) -> str | None:
+        """Why the run ends at this row, or None to go on."""
+        if self.stop_on_contact and touched:
+            return "contact"
+        if self.stop is not None:
+            why = self.stop(t, q, qd, result)
+            if why:
+                return why if isinstance(why, str) else "stop rule"
+        return None
+
+
 def stop_and_goal(tree, stop, where: str):
     """(the stop rule, the :class:`Reached` rule that times ``reached_at`` or None) for a run's ``stop``: a
     function, None, or "reached"; ``where`` names the caller in errors. The goal is timed for any tree with
@@ -281,13 +315,12 @@ def rollout(
     resolve = _resolver(tree, box, h)
     if stage is not None:
         stage.reset(q, qd)
-    ts, Q, QD, QDD, EQ, PL, VL, CL, MC, fine = [], [], [], [], [], [], [], [], [], [q.copy()]
+    ts, Q, QD, QDD, EQ, PL, VL, CL, fine = [], [], [], [], [], [], [], [], [q.copy()]
+    judge = RowJudge(checker, stop, stop_on_contact)
     singular = guard = 0
     reason = "steps"
     t = 0.0
     hit_p = hit_v = np.zeros(q.size, dtype=bool)
-    first: Contact | None = None
-    start_hit: bool | None = None
 
     def move(time: float) -> None:
         for world in worlds:
@@ -295,7 +328,7 @@ def rollout(
 
     def result(why):
         n = q.size
-        mc = np.array(MC, dtype=float) if checker is not None else None
+        mc = np.array(judge.clearances, dtype=float) if checker is not None else None
         return Trajectory(
             np.array(ts),
             np.array(Q).reshape(-1, n),
@@ -309,8 +342,8 @@ def rollout(
             box,
             mc,
             (float(mc.min()) if mc.size else None) if mc is not None else None,
-            first,
-            start_hit,
+            judge.first,
+            judge.start_hit,
             np.array(EQ).reshape(-1, n) if stage is not None else None,
             Cycles(h, np.array(fine).reshape(-1, n)),
             guard,
@@ -331,25 +364,13 @@ def rollout(
             singular += bool(res.singular)
             if goal is not None and reached_at is None and goal.within(q):
                 reached_at = t
-            touched = False
-            if checker is not None:
-                report = checker.check(q)
-                MC.append(report.clearance)
-                touched = report.in_contact
-                if k == 0:
-                    start_hit = touched
-                if touched and first is None:
-                    first = Contact(t, report.link, report.obstacle, report.depth)
+            touched = judge.contact(k, t, q)
             if on_step is not None:
                 on_step(k, t, q, qd, res)
-            if stop_on_contact and touched:
-                reason = "contact"
+            why = judge.end(touched, t, q, qd, res)
+            if why:
+                reason = why
                 break
-            if stop is not None:
-                why = stop(t, q, qd, res)
-                if why:
-                    reason = why if isinstance(why, str) else "stop rule"
-                    break
             if k == int(steps):
                 break
             hit_p = hit_v = np.zeros(q.size, dtype=bool)

@@ -33,10 +33,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..contact import Contact, ContactChecker
+from ..contact import ContactChecker
 from ..errors import ParameterError, RmpTreeError
 from ..limits import Limits
-from ..rollout import Cycles, stop_and_goal
+from ..rollout import Cycles, RowJudge, stop_and_goal
 from ..world import World
 from .contacts import ContactTally
 from .control import KD, KP, RESET, ComputedTorque
@@ -279,14 +279,12 @@ def simulate(
         model.sync_world()
 
     rows: dict[str, list] = {
-        k: []
-        for k in ("t", "q", "qd", "qdd", "eqdd", "cmd", "tau", "ratio", "ref", "pl", "vl", "cl", "mc", "sc")
+        k: [] for k in ("t", "q", "qd", "qdd", "eqdd", "cmd", "tau", "ratio", "ref", "pl", "vl", "cl", "sc")
     }
     fine_q = [q.copy()]
     errors_sq, error_max, ratio_max = 0.0, 0.0, 0.0
     error_count = clipped = guard = singular = 0
-    first: Contact | None = None
-    start_hit: bool | None = None
+    judge = RowJudge(checker, stop, stop_on_contact)
     reached_at: float | None = None
     reason = "steps"
 
@@ -295,12 +293,12 @@ def simulate(
 
     def result(why: str) -> SimTrajectory:
         n = bot.dof
-        arr = {k: np.array(v, dtype=float) for k, v in rows.items() if k not in ("pl", "vl", "mc", "sc")}
+        arr = {k: np.array(v, dtype=float) for k, v in rows.items() if k not in ("pl", "vl", "sc")}
         T = len(rows["t"])
         # The last row's cycle may not have run (the run stopped there): pad with what is known.
         for k in ("eqdd", "cmd", "tau", "ratio"):
             arr[k] = np.array(rows[k] + [np.full(n, np.nan)] * (T - len(rows[k])), dtype=float).reshape(-1, n)
-        mc = np.array(rows["mc"], dtype=float) if checker is not None else None
+        mc = np.array(judge.clearances, dtype=float) if checker is not None else None
         return SimTrajectory(
             t=arr["t"],
             q=arr["q"].reshape(-1, n),
@@ -314,8 +312,8 @@ def simulate(
             limits=box if box is not None else Limits.of(bot),
             contact_clearance=mc,
             min_clearance=(float(mc.min()) if mc.size else None) if mc is not None else None,
-            first_contact=first,
-            start_in_collision=start_hit,
+            first_contact=judge.first,
+            start_in_collision=judge.start_hit,
             executed_qdd=arr["eqdd"],
             cycles=Cycles(period, np.array(fine_q).reshape(-1, n)),
             guard_steps=guard,
@@ -377,15 +375,7 @@ def simulate(
             singular += bool(res.singular)
             if goal is not None and reached_at is None and goal.within(q):
                 reached_at = t
-            touched = sim_touched
-            if checker is not None:
-                report = checker.check(q)
-                rows["mc"].append(report.clearance)
-                if k == 0:
-                    start_hit = report.in_contact
-                if report.in_contact and first is None:
-                    first = Contact(t, report.link, report.obstacle, report.depth)
-                touched = touched or report.in_contact
+            touched = judge.contact(k, t, q) or sim_touched
             last = k == steps
             command = None
             if not last:  # the first cycle's torque, on the motors before on_step sees the row
@@ -394,14 +384,10 @@ def simulate(
                 data.ctrl[model.actuators] = command.torque
             if on_step is not None:
                 on_step(k, t, q, qd, res)
-            if stop_on_contact and touched:
-                reason = "contact"
+            why = judge.end(touched, t, q, qd, res)
+            if why:
+                reason = why
                 break
-            if stop is not None:
-                why = stop(t, q, qd, res)
-                if why:
-                    reason = why if isinstance(why, str) else "stop rule"
-                    break
             if last:
                 break
             sim_touched = False
