@@ -127,6 +127,79 @@ def test_obstacle_avoidance_potential_and_energy():
     np.testing.assert_allclose(E, E[0], rtol=1e-4)  # RK4 at 0.2 ms: 1e-5 off after the bounce
 
 
+def braking_by_hand(x, xd, brake, lookahead, **p):
+    """ObstacleAvoidance's braking-distance form, from its docstring, one scalar at a time: the GDS metric
+    m = g + ½ẋ·∂g/∂ẋ of g = w(x̃(x, ẋ))·u(ẋ) by a finite difference in ẋ, and the plain form's force at x̃."""
+    ell, rc, mu, eps, kappa, delta = (p[k] for k in ("ell", "rc", "mu", "eps", "kappa", "delta"))
+
+    def w(z):
+        z = min(max(z, 0.0), rc)
+        return mu * (1 - z / rc) ** 2 / (z / ell + delta) ** 4
+
+    def distance(x, v):
+        a2, xp = min(0.0, v) ** 2, max(x, 0.0)
+        return x - (lookahead * xp * a2 / (a2 + 2 * brake * lookahead * xp) if a2 else 0.0)
+
+    def g(x, v):
+        return w(distance(x, v)) * (eps + min(0.0, v) ** 2)
+
+    h = 1e-7
+    xt = distance(x, xd)
+    metric = g(x, xd) + 0.5 * xd * (g(x, xd + h) - g(x, xd - h)) / (2 * h)
+    dw = (w(xt + h) - w(xt - h)) / (2 * h)
+    force = -dw * (0.25 * kappa * ell**2 * eps + 0.5 * xd * xd * (eps + min(0.0, xd) ** 2))
+    return metric, force
+
+
+def test_obstacle_avoidance_with_a_braking_distance_is_its_formula():
+    leaf = leaves.ObstacleAvoidance(brake=1.5, lookahead=0.4)
+    p = dict(ell=0.085, rc=0.3, mu=300.0, eps=7e-4, kappa=5.0, delta=0.1)
+    rng = np.random.default_rng(4)
+    x = rng.uniform(0.002, 0.25, 16)
+    xd = -np.abs(rng.normal(size=16))  # closing: the braking distance matters
+    m, f = leaf.evaluate(x, xd)
+    for i in range(16):
+        mi, fi = braking_by_hand(x[i], xd[i], 1.5, 0.4, **p)
+        assert m[i] == pytest.approx(mi, rel=1e-5)
+        assert f[i] == pytest.approx(fi, rel=1e-5)
+    # At rest or moving away, and past contact, it is the plain form exactly; closing, it weighs more.
+    plain = leaves.ObstacleAvoidance()
+    for v in (0.0, 0.3, 2.0):
+        for a, b in zip(leaf.evaluate(x, np.full(16, v)), plain.evaluate(x, np.full(16, v))):
+            np.testing.assert_array_equal(a, b)
+    below = np.array([-0.01, -1e-4, 0.0])
+    for a, b in zip(leaf.evaluate(below, np.full(3, -0.5)), plain.evaluate(below, np.full(3, -0.5))):
+        np.testing.assert_array_equal(a, b)
+    assert np.all(leaf.evaluate(x, xd)[0] > plain.evaluate(x, xd)[0])
+    # x̃ ≥ (1 − λ)x: however fast the approach, the barrier is one on x (finite, pushing out).
+    fast_m, fast_f = leaf.evaluate(x, np.full(16, -50.0))
+    assert np.all(np.isfinite(fast_m)) and np.all(fast_m > 0.0) and np.all(fast_f > 0.0)
+
+
+def test_obstacle_avoidance_with_a_braking_distance_never_gains_energy():
+    """Thrown at the obstacle alone, the braking form turns back without touching, and
+    E = ½w(x̃)·u·ẋ² + Φ(x) never increases: a GDS with a damping that acts only while closing. (Alone only
+    the ask matters, not the metric: it turns back at 2.8 cm where the plain form, whose ask the window
+    inflates in the outer part of the range, turns at 4.9 cm; in a tree the larger metric is what counts.)"""
+    braking = leaves.ObstacleAvoidance(gain=5.0, brake=1.0)
+    tree = rt.Tree(1)
+    tree.root.add(braking)
+    traj = rt.rollout(
+        tree, [0.25], [-0.6], dt=2e-4, steps=20000, method="rk4", stop=lambda t, q, qd, r: qd[0] > 0
+    )
+
+    def energy(x, v):
+        a2 = min(0.0, v) ** 2
+        lam_x = braking.lookahead * max(x, 0.0)
+        xt = x - (lam_x * a2 / (a2 + 2.0 * braking.brake * lam_x) if a2 else 0.0)
+        w, _ = braking._weights(np.array([xt]))
+        return 0.5 * float(w[0]) * (braking.epsilon + a2) * v * v + braking.potential(np.array([x]))
+
+    assert traj.stopped == "stop rule" and traj.q.min() > 0.02
+    E = np.array([energy(q[0], v[0]) for q, v in zip(traj.q, traj.qd)])
+    assert np.all(np.diff(E) <= 1e-9 * E[0]) and E[-1] < 0.99 * E[0]
+
+
 def test_lula_collision_avoidance_is_its_formula():
     p = dict(repulsion_gain=800.0, repulsion_length=0.01, damping_gain=50.0, damping_length=0.04)
     p.update(velocity_gate_length=0.01, modulation_radius=0.5, metric=10000.0)
@@ -152,6 +225,10 @@ def test_lula_collision_avoidance_is_its_formula():
         lambda: leaves.ObstacleAvoidance(cutoff=0.04),  # not beyond the length scale
         lambda: leaves.ObstacleAvoidance(gain=-1),
         lambda: leaves.ObstacleAvoidance(epsilon=float("nan")),
+        lambda: leaves.ObstacleAvoidance(brake=0.0),
+        lambda: leaves.ObstacleAvoidance(brake=-1.0),
+        lambda: leaves.ObstacleAvoidance(brake=1.0, lookahead=1.0),
+        lambda: leaves.ObstacleAvoidance(lookahead=0.0),
         lambda: lula.CollisionAvoidance(modulation_radius=0),
         lambda: lula.CollisionAvoidance(metric=-1),
     ],

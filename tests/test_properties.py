@@ -118,6 +118,8 @@ def a_leaf(draw, m: int, family: str = ALL) -> leaves.Leaf:
             gain=draw(nonneg) * 10,
             damping=draw(nonneg),
             soften=draw(st.floats(0.02, 1.0)),
+            brake=draw(st.none() | pos),
+            lookahead=draw(st.floats(0.05, 0.95)),
         )
     if kind == "joint_limits":
         return leaves.JointLimitAvoidance(

@@ -82,6 +82,22 @@ def test_the_obstacle_node_and_leaf(panda, family):
     assert tree.world is world and "obstacles" in str(tree)
     tuned = presets.reach(panda, [0.5, 0.2, 0.3], world=world, params={"obstacles": {"gain": 7.0}})
     assert tuned.leaves_by_name["obstacles"].gain == 7.0
+    if family == "rmpflow":  # the barrier reads the distance after braking; params can switch that off
+        assert (leaf.brake, leaf.lookahead) == (1.0, 0.4)
+        plain = presets.reach(panda, [0.5, 0.2, 0.3], world=world, params={"obstacles": {"brake": None}})
+        assert plain.leaves_by_name["obstacles"].brake is None
+
+
+@pytest.mark.parametrize("seed", [72, 96, 145])
+def test_balls_meeting_the_upper_arm_are_avoided_within_the_joint_limits(seed):
+    """The moving scenes where, with the joint limits on (the limit-aware resolve, the jerk-limited
+    command stage at 1 kHz), balls at 0.35-0.4 m/s touched the plain barrier's arm (mesh clearance -1.0,
+    -0.6, -0.4 mm): a sphere near the shoulder that the acceleration limits can move at 0.1-1 m/s², or an
+    arm at its goal braked too late. The braking-distance barrier (the preset's default) passes them."""
+    from rmptree.benchmark import get_method, run_one, scenario
+
+    record = run_one(scenario("moving", seed), get_method("rmpflow")).record
+    assert not record["collision"] and record["min_clearance"] > 0.002 and record["executable"]
 
 
 def test_a_world_changed_between_steps_is_followed(panda):

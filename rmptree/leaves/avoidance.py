@@ -8,6 +8,8 @@ from .._validate import positive
 from ..errors import ParameterError
 from .base import Leaf
 
+_FLOOR = 1e-200  # the braking distance's floor on λx⁺, so that D = a² + 2bλx⁺ > 0 (see evaluate)
+
 
 class ObstacleAvoidance(Leaf):
     """Keeps distances x (m) positive, e.g. ``ObstacleDistances`` (sphere surface to obstacle) or
@@ -33,6 +35,29 @@ class ObstacleAvoidance(Leaf):
     (μ·ε = 0.21), so an obstacle nearby barely weighs on the other leaves while the robot is still, and one
     closing in is braked early (the metric grows as μ·2ẋ²); the gentle potential (at rest, ẍ ≈ 1.3 m/s² at
     2 cm) lets the arm pass close to obstacles on its way to goals beside them.
+
+    **Braking distance** (``brake`` b [m/s²], None by default: the form above). The form above asks a
+    closing pair for about ẋ²/(x + δℓ), about twice the deceleration ẋ²/2x that just stops it, and weighs the
+    ask by w(x), small until the pair is close. A robot whose acceleration is limited gives a pair less than
+    it asks (other leaves compete, the limit-aware resolve clips, a point near the base can barely be moved
+    at all), so a pair closing fast must weigh more, and from further out. With ``brake``, the barrier reads
+    the distance left after braking at b, bounded to keep the wall at x = 0 (``lookahead`` λ, dimensionless,
+    0 < λ < 1, default 0.4):
+
+    - a = min(0, ẋ), D = a² + 2bλx⁺, ψ = λx⁺·a²/D (≈ a²/2b, the braking distance at b, while that is small
+      next to λx; never more than λx⁺), x̃ = x − ψ ≥ (1 − λ)x (m)
+    - position weight w(x̃) and g = w(x̃)·u(ẋ), a metric of (x, ẋ); the potential Φ(x) stays as above
+    - metric m = g + ½ẋ·∂g/∂ẋ = w(x̃)(ε + 2a²) + ẋψ_ẋ·u·(−½w'(x̃)), with ẋψ_ẋ = 2ψ(1 − a²/D) ≥ 0 (m)
+    - force f = −w'(x̃)·(¼κℓ²ε + ½ẋ²u) − η·g·ẋ: the form above's force at the distance x̃
+
+    With b = 1 m/s² and λ = 0.4, a pair 10 cm away closing at 0.4 m/s is read at x̃ = 7.3 cm: its metric is
+    5x the form above's, so it outweighs the goal and the posture sooner and keeps more of its share when the
+    limit-aware resolve must clip (at 0.2 / 0.8 m/s, 2.4x / 7.6x), while it asks about as much (1.8 m/s²
+    against 1.9; closer in more, 3.5 against 3.1 at 5 cm). A pair at rest or moving away (a = 0, x̃ = x),
+    and one past contact, sees the form above exactly. It stays a geometric dynamical system with damping:
+    f differs from the GDS force −∇Φ(x) − ½ẋ²u·w'(x̃)(1 − ψ_x) (ψ_x = ∂ψ/∂x = λa⁴/D² ∈ [0, λ]) by
+    ¼κℓ²ε(w'(x) − w'(x̃)) + ½ẋ²u·(−w'(x̃))ψ_x, a push outwards (w is convex and decreasing) that acts only
+    while closing: a damping Bẋ with B ≥ 0, so undriven E = ½w(x̃)·u·ẋ² + Φ(x) never increases.
     """
 
     def __init__(
@@ -44,6 +69,8 @@ class ObstacleAvoidance(Leaf):
         gain=5.0,
         damping=0.0,
         soften=0.1,
+        brake=None,
+        lookahead=0.4,
         name=None,
     ):
         self.length_scale = positive(length_scale, "ObstacleAvoidance.length_scale")
@@ -57,6 +84,10 @@ class ObstacleAvoidance(Leaf):
         self.gain = positive(gain, "ObstacleAvoidance.gain", allow_zero=True)
         self.damping = positive(damping, "ObstacleAvoidance.damping", allow_zero=True)
         self.soften = positive(soften, "ObstacleAvoidance.soften")
+        self.brake = None if brake is None else positive(brake, "ObstacleAvoidance.brake")
+        self.lookahead = positive(lookahead, "ObstacleAvoidance.lookahead")
+        if self.lookahead >= 1.0:
+            raise ParameterError(f"ObstacleAvoidance: lookahead ({lookahead}) must be below 1")
         self.name = name
 
     def params(self):
@@ -68,6 +99,8 @@ class ObstacleAvoidance(Leaf):
             gain=self.gain,
             damping=self.damping,
             soften=self.soften,
+            brake=self.brake,
+            lookahead=self.lookahead,
         )
 
     def __setattr__(self, name, value):
@@ -77,12 +110,14 @@ class ObstacleAvoidance(Leaf):
 
     def _constants(self, slope: float) -> tuple[np.ndarray, ...]:
         """The hot path's constants as 0-d arrays (numpy skips converting a Python scalar, ~0.15 µs a call):
-        0, r_c, δℓ, cℓ, −1/r_c, 1, slope·−4/(ℓc), slope·−2/r_c, ε, 2·Φ-scale."""
+        0, r_c, δℓ, cℓ, −1/r_c, 1, slope·−4/(ℓc), slope·−2/r_c, ε, 2·Φ-scale; then the braking distance's
+        λ, 2b (0 without a brake), −2 and a tiny floor (1e-200, so that D > 0)."""
         cached = self._consts.get(slope)
         if cached is None:
             ell, rc, c = self.length_scale, self.cutoff, self.weight**0.25
             values = (0.0, rc, self.soften * ell, c * ell, -1.0 / rc, 1.0, slope * -4.0 / (ell * c))
             values += (slope * -2.0 / rc, self.epsilon, 2.0 * self._phi_scale())
+            values += (self.lookahead, 2.0 * (self.brake or 0.0), -2.0, _FLOOR)
             cached = self._consts[slope] = tuple(np.array(v) for v in values)
         return cached
 
@@ -115,11 +150,21 @@ class ObstacleAvoidance(Leaf):
         return 0.25 * self.gain * self.epsilon * self.length_scale**2
 
     def evaluate(self, x, xd):
-        w, dw_half = self._weights(x, -0.5)  # −½∂w/∂x
         constants = self._constants(-0.5)
         zero, eps, phi2 = constants[0], constants[8], constants[9]
         a2 = np.minimum(xd, zero)
         a2 *= a2  # min(0, ẋ)²
+        brake = self.brake is not None
+        if brake:  # the distance after braking (class docstring): x̃ = x − ψ
+            lam, two_b, floor = constants[10], constants[11], constants[13]
+            psi = np.maximum(x, floor)
+            psi *= lam  # λx⁺ (floored at λ·1e-200, so D > 0; ψ ≤ that past contact: nothing in float64)
+            share = psi * two_b
+            share += a2  # D = a² + 2bλx⁺
+            np.divide(a2, share, out=share)  # a²/D
+            psi *= share  # ψ = λx⁺a²/D
+            x = x - psi
+        w, dw_half = self._weights(x, -0.5)  # −½∂w/∂x (at x̃ with a brake)
         u = a2 + eps
         m = a2 + u
         m *= w  # w·(ε + 2·min(0, ẋ)²)
@@ -129,6 +174,13 @@ class ObstacleAvoidance(Leaf):
         f *= dw_half  # −(Φ-scale + ½ẋ²u)·∂w/∂x
         if self.damping:
             f -= self.damping * w * u * xd
+        if brake:  # the metric's ½ẋ·∂g/∂ẋ through ψ, ẋψ_ẋ·u·(−½w') = 2ψ(1 − a²/D)·u·(−½w') ≥ 0
+            share -= constants[5]
+            share *= psi
+            share *= u
+            share *= dw_half
+            share *= constants[12]
+            m += share
         return m, f  # the diagonal
 
     def evaluate_first_order(self, x):
