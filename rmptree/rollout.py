@@ -306,7 +306,7 @@ def rollout(
         raise ParameterError(
             f"rollout: the contact checker's robot has {checker.robot.dof} joints, the tree's root {q.size}"
         )
-    worlds = _worlds(tree, checker)
+    worlds = moving_worlds(tree, checker)
     stop, goal = stop_and_goal(tree, stop, "rollout")
     reached_at: float | None = None
     if box is not None:
@@ -492,11 +492,12 @@ def _checker(tree, contact) -> ContactChecker | None:
     return ContactChecker(robot, world)
 
 
-def _worlds(tree, checker) -> list:
-    """The distinct Worlds a rollout moves with time: the tree's, its maps', the contact checker's."""
+def moving_worlds(tree, checker, *extra) -> list:
+    """The distinct Worlds a run moves with time: ``extra`` ones (a simulator's), the tree's, its maps', the
+    contact checker's."""
     from .world import World
 
-    found = [getattr(tree, "world", None)]
+    found = [*extra, getattr(tree, "world", None)]
     if hasattr(tree, "nodes"):
         found += [getattr(node.map, "world", None) for node in tree.nodes()]
     if checker is not None:

@@ -36,7 +36,7 @@ import numpy as np
 from ..contact import ContactChecker
 from ..errors import ParameterError, RmpTreeError
 from ..limits import Limits
-from ..rollout import Cycles, RowJudge, stop_and_goal
+from ..rollout import Cycles, RowJudge, moving_worlds, stop_and_goal
 from ..world import World
 from .contacts import ContactTally
 from .control import KD, KP, RESET, ComputedTorque
@@ -75,20 +75,6 @@ def _world_of(tree, world):
     if world is not None and not isinstance(world, World):
         raise SimError(f"rmptree.sim.simulate: world must be 'auto', a World or None, got {world!r}")
     return world
-
-
-def _worlds(tree, world, checker) -> list:
-    """The distinct Worlds the run moves with time: the simulated one, the tree's, its maps', the checker's."""
-    found = [world, getattr(tree, "world", None)]
-    if hasattr(tree, "nodes"):
-        found += [getattr(node.map, "world", None) for node in tree.nodes()]
-    if checker is not None:
-        found.append(checker.world)
-    out = []
-    for w in found:
-        if isinstance(w, World) and not any(w is o for o in out):
-            out.append(w)
-    return out
 
 
 def _limits(robot, limits) -> Limits | None:
@@ -263,7 +249,7 @@ def simulate(
     box = _limits(bot, limits)
     resolve = _resolver(tree, box, period)
     checker = _checker(bot, scene, contact)
-    worlds = _worlds(tree, scene, checker)
+    worlds = moving_worlds(tree, checker, scene)
     stop, goal = stop_and_goal(tree, stop, "rmptree.sim.simulate")
     controller = ComputedTorque(model, kp=kp, kd=kd, reset=reset, dynamics=dynamics)
     stage = _command_stage(execute, box, period)
