@@ -27,11 +27,14 @@ braking acceleration), the rest is solved as above, and the result says which bo
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
+from numba import types
 
+from ._jit import In1, In2, Out2, f8, kernel
 from .errors import LimitError
 from .limits import Limits
 
@@ -135,17 +138,15 @@ class StepBox:
         self.zero = np.zeros(())
 
     def raw(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """The box at (q, q̇) as (2, n): the upper bound, and minus the lower one, in a dozen numpy calls."""
-        x = self.edge - self.sign * q  # (2, n): the distance to each limit (negative past it)
-        x *= self.two_a
-        x += self.c2
-        np.maximum(x, self.zero, out=x)
-        np.sqrt(x, out=x)
-        x -= self.c  # the largest q̇' towards the limit that still stops in time
-        np.minimum(x, self.v2, out=x)  # and within the velocity limit
-        x -= self.sign * qd
-        x *= self.inv_h
-        return np.minimum(x, self.a2, out=x)
+        """The box at (q, q̇) as (2, n): the upper bound, and minus the lower one (compiled, :func:`step_box`)."""
+        return self.check(q, qd, _NO_QDD)[0]
+
+    def check(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, bool]:
+        """(the box at (q, q̇) as :meth:`raw` gives it, whether q̈ lies in it) in one compiled call; q, q̇, q̈
+        float arrays (n,) (q̈ may be empty: then False)."""
+        raw = np.empty((2, q.shape[0]))
+        inside = step_box(q, qd, qdd, self.edge, self.a2[0], self.c[0], self.v2[0], float(self.inv_h), raw)
+        return raw, inside
 
     def contains(self, raw: np.ndarray, qdd: np.ndarray) -> bool:
         """Whether q̈ lies in the box ``raw`` (an empty box holds none: then there is a conflict)."""
@@ -170,6 +171,28 @@ class StepBox:
         x = self.edge - self.sign * q
         speed = np.sqrt(np.maximum(x * self.two_a + self.c2, 0.0)) - self.c
         return self.a2, (self.v2 - sqd) * self.inv_h, (speed - sqd) * self.inv_h
+
+
+_NO_QDD = np.zeros(0)
+
+
+@kernel(types.boolean(In1, In1, In1, In2, In1, In1, In1, f8, Out2))
+def step_box(q, qd, qdd, edge, a, c, v, inv_h, raw):
+    """The box of one step into ``raw`` (2, n): row 0 the upper bound, row 1 minus the lower one, each
+    min(a, (min(v, √max(0, 2a·x + c²) − c) ∓ q̇)/h) with x the distance to the limit (``edge`` (2, n): the
+    upper limit and minus the lower one) and c = a(h + τ); returns whether q̈ (n,) lies in it (False when
+    q̈ is empty)."""
+    inside = qdd.shape[0] > 0
+    for side in range(2):
+        sign = 1.0 if side == 0 else -1.0
+        for i in range(q.shape[0]):
+            x = (edge[side, i] - sign * q[i]) * (2.0 * a[i]) + c[i] * c[i]
+            speed = min(math.sqrt(max(x, 0.0)) - c[i], v[i])  # the largest q̇' towards the limit that stops
+            bound = min((speed - sign * qd[i]) * inv_h, a[i])
+            raw[side, i] = bound
+            if inside and bound - sign * qdd[i] < 0.0:
+                inside = False
+    return inside
 
 
 def step_bounds(limits: Limits, q: np.ndarray, qd: np.ndarray, h: float) -> Bounds:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._jit import In1, In2, Out2, Out3, i8, kernel
 from ._pinocchio import pinocchio
 from ._validate import positive, vector
 from .ee_frame import default_ee_frame
@@ -72,50 +73,49 @@ def skew(v: np.ndarray) -> np.ndarray:
     return (v @ _SKEW).reshape(v.shape[:-1] + (3, 3))
 
 
-def _state_constants() -> tuple[np.ndarray, np.ndarray]:
-    """The constant matrices that turn pinocchio's Jacobians into the state's stacked per-joint terms.
-
-    ``_BC`` (30, 24): with s = [v0, w, a0, α] (12,) and o = w ⊗ [v0, w] (18,), [s, o] @ _BC is [B | c] (3, 4)
-    then [[w]× | v0] (3, 4), row-major: B = [α]× + w wᵀ − ‖w‖² I (= [α]× + [w]×²), c = a0 + w × v0, so that
-    a point P on the joint has J̇q̇ = [B | c] @ [P, 1] and velocity J q̇ = [[w]× | v0] @ [P, 1].
-    ``_KT`` (12, 6): (_KT @ J).reshape(4, 3·dof) is K, K[s, r·dof + k] = [Ja[:, k]]×[r, s] for s < 3 and
-    Jl[r, k] for s = 3, so that [P, 1] @ K is the Jacobian (3, dof) of a point P, row-major.
-    """
-    # [a]×[r, s] = Σ_m _CROSS[r, s, m] a[m]
-    cross = np.zeros((3, 3, 3))
-    for r, s_, m, sign in (
-        (0, 1, 2, -1),
-        (0, 2, 1, 1),
-        (1, 0, 2, 1),
-        (1, 2, 0, -1),
-        (2, 0, 1, -1),
-        (2, 1, 0, 1),
-    ):
-        cross[r, s_, m] = sign
-    bc = np.zeros((30, 6, 4))
-    for r in range(3):
-        bc[3:6, 3 + r, :3] = cross[r].T  # [w]×[r, s] = Σ_a cross[r, s, a] w_a
-        bc[r, 3 + r, 3] = 1.0  # v0
-    for r in range(3):
-        for s_ in range(3):
-            bc[9:12, r, s_] = cross[r, s_]  # [α]×
-            bc[12 + 6 * r + 3 + s_, r, s_] += 1.0  # w_r w_s
-            if r == s_:
-                for m in range(3):
-                    bc[12 + 6 * m + 3 + m, r, s_] -= 1.0  # −‖w‖²
-        bc[6 + r, r, 3] = 1.0  # a0
-        for a in range(3):
-            for b in range(3):  # (w × v0)_r = Σ [w]×[r, b] v0_b, with [w]×[r, b] = Σ_a cross[r, b, a] w_a
-                bc[12 + 6 * a + b, r, 3] += cross[r, b, a]
-    kt = np.zeros((4, 3, 6))
-    for r in range(3):
-        for s_ in range(3):
-            kt[s_, r, 3:] = cross[r, s_]
-        kt[3, r, r] = 1.0
-    return bc.reshape(30, 24), kt.reshape(12, 6)
-
-
-_BC, _KT = _state_constants()
+@kernel(i8(In2, In2, In2, In1, Out2, Out3, Out3))
+def state_terms(J, dJ, support, qd, sums, BcV, K):
+    """The kinematic state's stacked terms from pinocchio's world Jacobians J, J̇ (6, dof) at (q, q̇), the
+    joints' support (nj, dof) and q̇: per joint j, ``sums`` [v0, w, a0, α] = Σ_k support[j, k]·q̇_k·[J; J̇][:, k]
+    (nj, 12); ``BcV`` (nj, 6, 4) = [B | c] over [[w]× | v0] with B = [α]× + w wᵀ − ‖w‖² I (= [α]× + [w]×²)
+    and c = a0 + w × v0, so that a point P on the joint has J̇q̇ = [B | c] [P, 1] and J q̇ = [[w]× | v0] [P, 1];
+    and ``K`` (4, 3, dof) with K[s, r, k] = [Ja[:, k]]×[r, s] (s < 3), Jl[r, k] (s = 3), so that the Jacobian
+    of P is Σ_s [P, 1]_s K[s]. Returns nj."""
+    nj, dof = support.shape
+    for j in range(nj):
+        for c in range(12):
+            sums[j, c] = 0.0
+        for k in range(dof):
+            sk = support[j, k] * qd[k]
+            if sk != 0.0:
+                for c in range(6):
+                    sums[j, c] += sk * J[c, k]
+                    sums[j, 6 + c] += sk * dJ[c, k]
+        v0, w, a0, al = sums[j, 0:3], sums[j, 3:6], sums[j, 6:9], sums[j, 9:12]
+        ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+        for r in range(3):
+            for c in range(3):
+                BcV[j, r, c] = w[r] * w[c] - (ww if r == c else 0.0)
+        BcV[j, 0, 1] -= al[2]
+        BcV[j, 0, 2] += al[1]
+        BcV[j, 1, 0] += al[2]
+        BcV[j, 1, 2] -= al[0]
+        BcV[j, 2, 0] -= al[1]
+        BcV[j, 2, 1] += al[0]
+        BcV[j, 0, 3] = a0[0] + w[1] * v0[2] - w[2] * v0[1]
+        BcV[j, 1, 3] = a0[1] + w[2] * v0[0] - w[0] * v0[2]
+        BcV[j, 2, 3] = a0[2] + w[0] * v0[1] - w[1] * v0[0]
+        BcV[j, 3, 0], BcV[j, 3, 1], BcV[j, 3, 2], BcV[j, 3, 3] = 0.0, -w[2], w[1], v0[0]
+        BcV[j, 4, 0], BcV[j, 4, 1], BcV[j, 4, 2], BcV[j, 4, 3] = w[2], 0.0, -w[0], v0[1]
+        BcV[j, 5, 0], BcV[j, 5, 1], BcV[j, 5, 2], BcV[j, 5, 3] = -w[1], w[0], 0.0, v0[2]
+    for k in range(dof):
+        a0_, a1_, a2_ = J[3, k], J[4, k], J[5, k]
+        for r in range(3):
+            K[3, r, k] = J[r, k]
+        K[0, 0, k], K[1, 0, k], K[2, 0, k] = 0.0, -a2_, a1_  # [a]× row 0 = (0, −a2, a1)
+        K[0, 1, k], K[1, 1, k], K[2, 1, k] = a2_, 0.0, -a0_
+        K[0, 2, k], K[1, 2, k], K[2, 2, k] = -a1_, a0_, 0.0
+    return nj
 
 
 class KinematicState:
@@ -422,19 +422,14 @@ class Robot:
         makes it once per evaluation and hands it to every map of this robot (``RobotMap.evaluate_from``)."""
         pin = pinocchio()
         model, data = self.model, self.data
-        pin.computeJointJacobiansTimeVariation(model, data, q, qd)
+        pin.computeJointJacobiansTimeVariation(model, data, q, qd)  # checks the sizes of q and q̇
+        if type(qd) is not np.ndarray or qd.dtype != np.float64:  # the kernel reads float64 only
+            qd = np.asarray(qd, dtype=float)
         T = np.array(list(map(_HOMOGENEOUS, data.oMi.tolist())))  # no comprehension frame (~0.1 µs)
-        J = data.J  # pinocchio's own memory (overwritten at its next call): only read here
-        # Per joint [s, w ⊗ (v0, w)] with s = [v0, w, a0, α] = Σ over supporting joints of the columns of
-        # J and J̇ times q̇, then [B | c] in one product (see _state_constants).
-        X = np.empty((model.njoints, 30))
-        Sq = self.support * qd
-        np.matmul(Sq, J.T, out=X[:, 0:6])
-        np.matmul(Sq, data.dJ.T, out=X[:, 6:12])
-        np.multiply(X[:, 3:6, None], X[:, None, 0:6], out=X[:, 12:].reshape(-1, 3, 6))
-        BcV = (X @ _BC).reshape(-1, 6, 4)
-        K = (_KT @ J).reshape(4, -1)
-        return KinematicState(T, X[:, :12], BcV, K)
+        nj, dof = model.njoints, self.dof
+        sums, BcV, K = np.empty((nj, 12)), np.empty((nj, 6, 4)), np.empty((4, 3, dof))
+        state_terms(data.J, data.dJ, self.support, qd, sums, BcV, K)  # pinocchio's J, J̇: only read
+        return KinematicState(T, sums, BcV, K.reshape(4, 3 * dof))
 
     state = kinematics  # the name of earlier releases
 

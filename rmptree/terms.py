@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._jit import In1, In2, Out1, Out2, i8, kernel
+
 
 def add_to_diagonal(A: np.ndarray, d: np.ndarray) -> None:
     """A += diag(d) in place, for a square A (n, n) and d (n,)."""
@@ -89,15 +91,10 @@ class Dense(Term):
         return self.metric
 
     def pull(self, J, curvature):
-        M, f = self.metric, self.force
-        if M.shape[0] == 1:  # a scalar node (a distance, a gap): outer products of floats, 2x faster
-            j, m = J[0], float(M[0, 0])
-            fi = float(f[0]) if curvature is None else float(f[0]) - m * float(curvature[0])
-            return Dense(j[:, None] * (m * j), fi * j, True)
-        if curvature is not None:
-            f = f - M @ curvature
-        Jt = J.T
-        return Dense(Jt @ (M @ J), Jt @ f, True)
+        n = J.shape[1]
+        M, f = np.empty((n, n)), np.empty(n)
+        pull_dense(J, self.metric, self.force, _NONE if curvature is None else curvature, M, f)
+        return Dense(M, f, True)
 
     def add(self, other):
         if type(other) is Dense:
@@ -126,11 +123,10 @@ class Diagonal(Term):
         return diagonal_matrix(self.metric)
 
     def pull(self, J, curvature):
-        d, f = self.metric, self.force
-        if curvature is not None:
-            f = f - d * curvature
-        Jt = J.T
-        return Dense(Jt @ (d[:, None] * J), Jt @ f, True)  # Jᵀ(d·J): never the m × m matrix
+        n = J.shape[1]
+        M, f = np.empty((n, n)), np.empty(n)  # Jᵀ(d·J): never the m × m matrix
+        pull_diagonal(J, self.metric, self.force, _NONE if curvature is None else curvature, M, f)
+        return Dense(M, f, True)
 
     def pull_rows(self, rows, J):
         # Row k has ±1 at column c_k: JᵀdJ = diag(Σ_{k: c_k = j} d_k), Jᵀf = Σ_{k: c_k = j} ±f_k, still diagonal.
@@ -145,6 +141,65 @@ class Diagonal(Term):
         if type(other) is Diagonal:
             return self._add_alike(other)
         return other.add(self)  # a matrix plus this diagonal
+
+
+_NONE = np.zeros(0)  # no curvature term (a linear map, or the first-order pass)
+
+
+@kernel(i8(In2, In2, In1, In1, Out2, Out1))
+def pull_dense(J, M, f, curvature, out_M, out_f):
+    """out_M = JᵀMJ, out_f = Jᵀ(f − M·J̇ẋ) for J (m, n), M (m, m) symmetric, ``curvature`` J̇ẋ (m,) or (0,):
+    none. Returns n."""
+    m, n = J.shape
+    g = np.empty(m)
+    MJ = np.empty((m, n))
+    for a in range(m):
+        g[a] = f[a]
+        if curvature.shape[0]:
+            for b in range(m):
+                g[a] -= M[a, b] * curvature[b]
+        for k in range(n):
+            acc = 0.0
+            for b in range(m):
+                acc += M[a, b] * J[b, k]
+            MJ[a, k] = acc
+    for k in range(n):
+        acc = 0.0
+        for a in range(m):
+            acc += J[a, k] * g[a]
+        out_f[k] = acc
+        for c in range(k, n):
+            acc = 0.0
+            for a in range(m):
+                acc += J[a, k] * MJ[a, c]
+            out_M[k, c] = acc
+            out_M[c, k] = acc
+    return n
+
+
+@kernel(i8(In2, In1, In1, In1, Out2, Out1))
+def pull_diagonal(J, d, f, curvature, out_M, out_f):
+    """out_M = Jᵀ diag(d) J, out_f = Jᵀ(f − d ⊙ J̇ẋ) for J (m, n), ``curvature`` J̇ẋ (m,) or (0,): none.
+    Returns n."""
+    m, n = J.shape
+    curving = curvature.shape[0] > 0
+    for k in range(n):
+        out_f[k] = 0.0
+        for c in range(k, n):
+            out_M[k, c] = 0.0
+    for a in range(m):
+        da = d[a]
+        ga = f[a] - da * curvature[a] if curving else f[a]
+        for k in range(n):
+            jk = J[a, k]
+            out_f[k] += jk * ga
+            djk = da * jk
+            for c in range(k, n):
+                out_M[k, c] += djk * J[a, c]
+    for k in range(n):
+        for c in range(k + 1, n):
+            out_M[c, k] = out_M[k, c]
+    return n
 
 
 class Edge:

@@ -255,8 +255,8 @@ class Tree:
         box = self._box
         if box is None or box.limits is not limits or box.h != h:
             box = self._box = self._step_box(limits, h)
-        raw = box.raw(q, qd)
-        if box.contains(raw, qdd):  # the common case: M⁺f keeps every limit as it is
+        raw, inside = box.check(q, qd, qdd)
+        if inside:  # the common case: M⁺f keeps every limit as it is
             return Resolved(q, qd, M, f, qdd, singular, method, evaluation, clamped, qdd)
         bounds = box.bounds(raw, qd)._replace(box=(box, q, qd))
         projected = project(M, qdd, bounds, limits.names)

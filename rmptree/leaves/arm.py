@@ -13,9 +13,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import types
 
+from .._jit import In1, In2, Out1, f8, i8, kernel
 from .._validate import floats, positive, vector
 from ..errors import ParameterError, ShapeError
+from . import barrier
 from .base import Leaf, silent
 
 _ANY = np.logical_or.reduce  # ndarray.any() goes through a Python wrapper first
@@ -62,14 +65,11 @@ class PostureTarget(Leaf):
     def params(self):
         return dict(weight=self.weight, gain=self.gain, damping=self.damping, threshold=self.threshold)
 
-    def _scale(self, delta: np.ndarray) -> float:
-        if self.threshold is None:
-            return 1.0
-        return 1.0 / math.sqrt(1.0 + float(delta @ delta) / self.threshold**2)
-
     def gradient(self, x):
-        delta = np.asarray(x, dtype=float) - self._target
-        return (self.weight * self.gain * self._scale(delta)) * delta
+        x = np.asarray(x, dtype=float)
+        g = np.empty(self.dim)
+        robust_pull(self._checked(x), x, self._target, True, self.weight * self.gain, 0.0, self._theta(), g)
+        return g
 
     def potential(self, x) -> float:
         delta = np.asarray(x, dtype=float) - self._target
@@ -80,12 +80,39 @@ class PostureTarget(Leaf):
         return self.weight * self.gain * th2 * (math.sqrt(1.0 + r2 / th2) - 1.0)
 
     def evaluate(self, x, xd):
-        delta = x - self._target
-        w = self.weight
-        return self._M, (-w * self.gain * self._scale(delta)) * delta - (w * self.damping) * xd
+        w, f = self.weight, np.empty(self.dim)
+        robust_pull(
+            self._checked(x), xd, self._target, False, w * self.gain, w * self.damping, self._theta(), f
+        )
+        return self._M, f
 
     def evaluate_first_order(self, x):
         return self._M, self.gradient(x)
+
+    def _theta(self) -> float:
+        return math.inf if self.threshold is None else self.threshold
+
+    def _checked(self, x: np.ndarray) -> np.ndarray:
+        if x.shape != (self.dim,):  # the kernel does not check bounds
+            raise ShapeError(f"PostureTarget: expected a configuration of shape ({self.dim},), got {x.shape}")
+        return x
+
+
+@kernel(i8(In1, In1, In1, types.boolean, f8, f8, f8, Out1))
+def robust_pull(x, xd, target, first, wk, wd, theta, out):
+    """The posture target's force −wk·σ·δ − wd·ẋ into ``out`` (or with ``first`` its gradient wk·σ·δ, ẋ
+    unread), δ = x − x*, σ = 1/√(1 + ‖δ‖²/θ²) (1 for θ = ∞). Returns n."""
+    n = x.shape[0]
+    r2 = 0.0
+    for i in range(n):
+        r2 += (x[i] - target[i]) * (x[i] - target[i])
+    sigma = 1.0 / math.sqrt(1.0 + r2 / (theta * theta)) if theta < math.inf else 1.0
+    for i in range(n):
+        if first:
+            out[i] = wk * sigma * (x[i] - target[i])
+        else:
+            out[i] = -wk * sigma * (x[i] - target[i]) - wd * xd[i]
+    return n
 
 
 class JointLimitAvoidance(Leaf):
@@ -138,44 +165,20 @@ class JointLimitAvoidance(Leaf):
             soften=self.soften,
         )
 
-    def __setattr__(self, name, value):
-        object.__setattr__(self, name, value)
-        if not name.startswith("_"):  # a parameter changed: the constants follow
-            object.__setattr__(self, "_consts", None)
+    def _ell(self, n: int) -> np.ndarray:
+        """The length scale as the barrier kernel reads it: (1,), or (n,) one per gap (checked: the kernel
+        does not check bounds)."""
+        ell = np.atleast_1d(np.asarray(self.length_scale, dtype=float))
+        if ell.shape[0] > 1 and ell.shape[0] != n:
+            raise ShapeError(f"JointLimitAvoidance: {ell.shape[0]} length scales for {n} gaps")
+        return ell
 
-    def _constants(self) -> tuple:
-        """0, 1/ℓ, δ, μ, −4/ℓ, 2/ℓ, ε, 2·¼κℓ²ε (twice the Φ scale): 0-d arrays (or one per gap), kept between
-        calls (numpy converts a Python scalar operand on every call, ~0.15 µs)."""
-        if self._consts is None:
-            inv = 1.0 / np.asarray(self.length_scale, dtype=float)
-            values = (
-                0.0,
-                inv,
-                self.soften,
-                self.weight,
-                -4.0 * inv,
-                2.0 * inv,
-                self.epsilon,
-                2.0 * self._phi_scale(),
-            )
-            object.__setattr__(self, "_consts", tuple(np.array(v) for v in values))
-        return self._consts
-
-    def _weights(self, x: np.ndarray, slope_scale: int = 4) -> tuple[np.ndarray, np.ndarray]:
-        """(w, c·∂w/∂x) elementwise, c = 1 (``slope_scale`` 4) or −½ (2): with s + δ = x⁺/ℓ + δ,
-        w = μ/(s + δ)⁴ and ∂w/∂x = −4w/(ℓ(s + δ)); below x = 0, w continues along its tangent at 0. Few numpy
-        calls, in place: on an arm's ~14 gaps their count, not the arithmetic, is the cost."""
-        c = self._constants()
-        sd = np.maximum(x, c[0])
-        sd *= c[1]
-        sd += c[2]  # s + δ
-        w = sd * sd
-        w *= w
-        np.divide(c[3], w, out=w)  # μ/(s + δ)⁴
-        dw = w / sd
-        dw *= c[4] if slope_scale == 4 else c[5]
-        if x.size and np.minimum.reduce(x) < 0.0:  # the slope at 0 continues w there
-            w = np.where(x < 0.0, w + dw * (x * (1.0 if slope_scale == 4 else -2.0)), w)
+    def _weights(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """(w, ∂w/∂x) elementwise (compiled, ``rmptree.leaves.barrier``): w = μ/(s + δ)⁴ with s + δ = x⁺/ℓ + δ,
+        ∂w/∂x = −4w/(ℓ(s + δ)); below x = 0, w continues along its tangent at 0."""
+        x = np.asarray(x, dtype=float).reshape(-1)
+        w, dw = np.empty(x.shape), np.empty(x.shape)
+        barrier.weights(x, self._ell(x.shape[0]), self.soften, self.weight, math.inf, w, dw)
         return w, dw
 
     def _phi_scale(self):
@@ -183,31 +186,37 @@ class JointLimitAvoidance(Leaf):
         return (0.25 * self.gain * self.epsilon) * self.length_scale * self.length_scale
 
     def evaluate(self, x, xd):
-        w, half_slope = self._weights(x, 2)  # w and −½∂w/∂x
-        c = self._consts
-        a2 = np.minimum(xd, c[0])
-        a2 *= a2  # min(0, ẋ)²
-        u = a2 + c[6]
-        m = u + a2
-        m *= w  # w·(ε + 2·min(0, ẋ)²)
         # f = −∇Φ − ξ − Bẋ = −(¼κℓ²ε + ½ẋ²u)·∂w/∂x − η·w·u·ẋ, with ∇Φ = ¼κℓ²ε·∂w/∂x and ξ = ½ẋ²u·∂w/∂x.
-        f = xd * xd
-        f *= u
-        f += c[7]
-        f *= half_slope
-        if self.damping:
-            f -= self.damping * w * u * xd
+        n = x.shape[0]
+        if xd.shape != x.shape:
+            raise ShapeError(f"JointLimitAvoidance: x {x.shape} and ẋ {xd.shape} differ in shape")
+        m, f = np.empty(n), np.empty(n)
+        barrier.evaluate(
+            x,
+            xd,
+            self._ell(n),
+            self.soften,
+            self.weight,
+            math.inf,
+            self.epsilon,
+            self.gain,
+            self.damping,
+            0.0,
+            0.0,
+            m,
+            f,
+        )
         return m, f  # the diagonal
 
     def evaluate_first_order(self, x):
-        w, dw = self._weights(np.asarray(x, dtype=float))
+        w, dw = self._weights(x)
         return np.asarray(self.epsilon * w), self._phi_scale() * dw
 
     def gradient(self, x):
         return self.evaluate_first_order(x)[1]
 
     def potential(self, x) -> float:
-        w, _ = self._weights(np.asarray(x, dtype=float))
+        w, _ = self._weights(x)
         return float(np.sum(self._phi_scale() * w))
 
 
@@ -258,29 +267,23 @@ class VelocityCap(Leaf):
         if name in ("max_velocity", "onset"):
             object.__setattr__(self, "_cached", {})  # the onset speeds follow
 
-    def _onsets(self, n: int) -> np.ndarray:
-        """v₀ (n,) per joint, kept between calls (read-only)."""
-        v0 = self._cached.get(n)
-        if v0 is None:
-            v0 = np.broadcast_to(self.onset * np.asarray(self.max_velocity, dtype=float), (n,)).copy()
-            v0.flags.writeable = False
-            self._cached[n] = v0
-        return v0
+    def _speeds(self, n: int) -> np.ndarray:
+        """(v_max, v₀) per joint (2, n), kept between calls (read-only)."""
+        kept = self._cached.get(n)
+        if kept is None:
+            vmax = np.broadcast_to(np.asarray(self.max_velocity, dtype=float), (n,))
+            kept = self._cached[n] = np.stack([vmax, self.onset * vmax])
+            kept.flags.writeable = False
+        return kept
 
     def evaluate(self, x, xd):
-        speed = np.abs(xd)
-        v0 = self._onsets(x.shape[0])
-        if not _ANY(speed > v0):  # the common case: every joint below its onset
-            return silent(x.shape[0])
-        vmax = self.max_velocity
-        span = vmax - v0
-        sigma = np.maximum(speed - v0, 0.0) / span
-        s = np.minimum(sigma, _CAP_KNEE)
-        g = self.weight * s * s / (1.0 - s)
-        dg = self.weight * s * (2.0 - s) / (1.0 - s) ** 2  # ∂g/∂σ
-        g = g + dg * (sigma - s)  # the tangent continuation past the knee
-        m = g + 0.5 * speed * dg / span
-        return m, -self.gain * g * xd  # the diagonal
+        n = x.shape[0]
+        if xd.shape != (n,) or (self.dim is not None and n != self.dim):  # the kernel does not check bounds
+            raise ShapeError(f"VelocityCap: expected q̇ of shape ({self.dim or n},), got {xd.shape}")
+        m, f = np.empty(n), np.empty(n)
+        if not velocity_cap(xd, self._speeds(n), self.weight, self.gain, m, f):  # every joint below its onset
+            return silent(n)
+        return m, f  # the diagonal
 
     def evaluate_first_order(self, x):
         n = np.asarray(x).shape[0]
@@ -291,6 +294,31 @@ class VelocityCap(Leaf):
 
     def gradient(self, x):
         return np.zeros_like(np.asarray(x, dtype=float))
+
+
+@kernel(types.boolean(In1, In2, f8, f8, Out1, Out1))
+def velocity_cap(xd, speeds, mu, k, m, f):
+    """The cap's metric diagonal into ``m`` and force into ``f`` at joint speeds q̇ (n,), ``speeds`` (2, n)
+    = (v_max, v₀) (see the class docstring); returns whether some joint is past its onset (else m and f are
+    left unwritten: the leaf is silent)."""
+    n = xd.shape[0]
+    past = False
+    for i in range(n):
+        if abs(xd[i]) > speeds[1, i]:
+            past = True
+    if not past:
+        return False
+    for i in range(n):
+        speed, vmax, v0 = abs(xd[i]), speeds[0, i], speeds[1, i]
+        span = vmax - v0
+        sigma = max(speed - v0, 0.0) / span
+        s = min(sigma, _CAP_KNEE)
+        g = mu * s * s / (1.0 - s)
+        dg = mu * s * (2.0 - s) / ((1.0 - s) * (1.0 - s))  # ∂g/∂σ
+        g = g + dg * (sigma - s)  # the tangent continuation past the knee
+        m[i] = g + 0.5 * speed * dg / span
+        f[i] = -k * g * xd[i]
+    return True
 
 
 class AxisTarget(Leaf):

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from .._validate import positive
-from ..errors import ParameterError
+from ..errors import ParameterError, ShapeError
+from . import barrier
 from .base import Leaf
-
-_FLOOR = 1e-200  # the braking distance's floor on λx⁺, so that D = a² + 2bλx⁺ > 0 (see evaluate)
 
 
 class ObstacleAvoidance(Leaf):
@@ -103,46 +102,20 @@ class ObstacleAvoidance(Leaf):
             lookahead=self.lookahead,
         )
 
-    def __setattr__(self, name, value):
-        object.__setattr__(self, name, value)
-        if not name.startswith("_"):  # a parameter changed: the hot path's constants follow
-            object.__setattr__(self, "_consts", {})
-
-    def _constants(self, slope: float) -> tuple[np.ndarray, ...]:
-        """The hot path's constants as 0-d arrays (numpy skips converting a Python scalar, ~0.15 µs a call):
-        0, r_c, δℓ, cℓ, −1/r_c, 1, slope·−4/(ℓc), slope·−2/r_c, ε, 2·Φ-scale; then the braking distance's
-        λ, 2b (0 without a brake), −2 and a tiny floor (1e-200, so that D > 0)."""
-        cached = self._consts.get(slope)
-        if cached is None:
-            ell, rc, c = self.length_scale, self.cutoff, self.weight**0.25
-            values = (0.0, rc, self.soften * ell, c * ell, -1.0 / rc, 1.0, slope * -4.0 / (ell * c))
-            values += (slope * -2.0 / rc, self.epsilon, 2.0 * self._phi_scale())
-            values += (self.lookahead, 2.0 * (self.brake or 0.0), -2.0, _FLOOR)
-            cached = self._consts[slope] = tuple(np.array(v) for v in values)
-        return cached
-
-    def _weights(self, x: np.ndarray, slope: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-        """(w, slope·∂w/∂x) elementwise; below 0, w continues along its tangent at 0; beyond the cutoff, 0.
-
-        On the hot path, with tens of pairs, the cost is the number of numpy calls, so they are few and in
-        place: with c = μ^¼, v = cℓ/(x⁺ + δℓ) = c/(s + δ) gives μ/(s + δ)⁴ = v⁴, and the caller's factor
-        ``slope`` goes into the derivative's constants."""
-        zero, rc, soft, cell, inv_rc, one, k1, k2 = self._constants(slope)[:8]
-        xp = np.minimum(np.maximum(x, zero), rc)
-        v = xp + soft
-        np.divide(cell, v, out=v)  # c/(s + δ)
-        base = v * v
-        base *= base  # μ/(s + δ)⁴
-        gap = xp * inv_rc
-        gap += one  # h = gap²
-        base *= gap
-        w = base * gap
-        dw = gap * v
-        dw *= k1
-        dw += k2
-        dw *= base  # slope·μ[h'/(s+δ)⁴ − 4h/(ℓ(s+δ)⁵)]
-        if x.size and np.minimum.reduce(x) < 0.0:  # the slope at 0 continues w there
-            w = np.where(x < 0.0, w + dw * (x / slope), w)
+    def _weights(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(w, ∂w/∂x) elementwise at x (compiled, ``rmptree.leaves.barrier``); below 0, w continues along its
+        tangent at 0; beyond the cutoff, 0."""
+        x = np.asarray(x, dtype=float)
+        w, dw = np.empty(x.shape), np.empty(x.shape)
+        barrier.weights(
+            x.reshape(-1),
+            np.array([self.length_scale]),
+            self.soften,
+            self.weight,
+            self.cutoff,
+            w.reshape(-1),
+            dw.reshape(-1),
+        )
         return w, dw
 
     def _phi_scale(self) -> float:
@@ -150,48 +123,35 @@ class ObstacleAvoidance(Leaf):
         return 0.25 * self.gain * self.epsilon * self.length_scale**2
 
     def evaluate(self, x, xd):
-        constants = self._constants(-0.5)
-        zero, eps, phi2 = constants[0], constants[8], constants[9]
-        a2 = np.minimum(xd, zero)
-        a2 *= a2  # min(0, ẋ)²
-        brake = self.brake is not None
-        if brake:  # the distance after braking (class docstring): x̃ = x − ψ
-            lam, two_b, floor = constants[10], constants[11], constants[13]
-            psi = np.maximum(x, floor)
-            psi *= lam  # λx⁺ (floored at λ·1e-200, so D > 0; ψ ≤ that past contact: nothing in float64)
-            share = psi * two_b
-            share += a2  # D = a² + 2bλx⁺
-            np.divide(a2, share, out=share)  # a²/D
-            psi *= share  # ψ = λx⁺a²/D
-            x = x - psi
-        w, dw_half = self._weights(x, -0.5)  # −½∂w/∂x (at x̃ with a brake)
-        u = a2 + eps
-        m = a2 + u
-        m *= w  # w·(ε + 2·min(0, ẋ)²)
-        f = xd * xd
-        f *= u
-        f += phi2
-        f *= dw_half  # −(Φ-scale + ½ẋ²u)·∂w/∂x
-        if self.damping:
-            f -= self.damping * w * u * xd
-        if brake:  # the metric's ½ẋ·∂g/∂ẋ through ψ, ẋψ_ẋ·u·(−½w') = 2ψ(1 − a²/D)·u·(−½w') ≥ 0
-            share -= constants[5]
-            share *= psi
-            share *= u
-            share *= dw_half
-            share *= constants[12]
-            m += share
+        if x.shape != xd.shape:
+            raise ShapeError(f"ObstacleAvoidance: x {x.shape} and ẋ {xd.shape} differ in shape")
+        m, f = np.empty(x.shape[0]), np.empty(x.shape[0])
+        barrier.evaluate(
+            x,
+            xd,
+            np.array([self.length_scale]),
+            self.soften,
+            self.weight,
+            self.cutoff,
+            self.epsilon,
+            self.gain,
+            self.damping,
+            self.brake or 0.0,
+            self.lookahead,
+            m,
+            f,
+        )
         return m, f  # the diagonal
 
     def evaluate_first_order(self, x):
-        w, dw = self._weights(np.asarray(x, dtype=float))
+        w, dw = self._weights(x)
         return self.epsilon * w, self._phi_scale() * dw
 
     def gradient(self, x):
         return self.evaluate_first_order(x)[1]
 
     def potential(self, x) -> float:
-        w, _ = self._weights(np.asarray(x, dtype=float))
+        w, _ = self._weights(x)
         return float(np.sum(self._phi_scale() * w))
 
     def batch_key(self):

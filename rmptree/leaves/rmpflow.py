@@ -7,11 +7,13 @@ All three are geometric dynamical systems: f = −∇Φ − Bẋ − ξ with the
 from __future__ import annotations
 
 import math
-from operator import mul
 
 import numpy as np
+from numba import types
 
+from .._jit import In2, Out1, Out2, f8, i8, kernel
 from .._validate import positive
+from ..errors import ShapeError
 from .base import Leaf
 
 # Gauss-Legendre nodes for the goal attractor's potential (an integral with no closed form).
@@ -54,44 +56,38 @@ class GoalAttractor(Leaf):
             tol=self.tol,
         )
 
-    def _weight(self, r2: float) -> tuple[float, float]:
-        beta = math.exp(-r2 / (2.0 * self.sigma**2))
-        return (self.w_u - self.w_l) * beta + self.w_l, beta
-
-    def _grad_phi_coef(self, r: float, w: float) -> float:
-        # ∇Φ = coef·x; zero inside the tolerance ball, as the reference does.
-        return self.gain * w * math.tanh(self.alpha * r) / r if r > self.tol else 0.0
-
     def evaluate(self, x, xd):
-        xl, vl = x.tolist(), xd.tolist()
-        r2 = sum(map(mul, xl, xl))
-        r = math.sqrt(r2)
-        w, beta = self._weight(r2)
-        gw = -beta * (self.w_u - self.w_l) / self.sigma**2  # ∇w = gw·x
-        # f = −c·x − ηwẋ − ξ with ξ = −½gw(‖ẋ‖²x − 2(ẋ·x)ẋ), grouped on x and ẋ.
-        cx = -self._grad_phi_coef(r, w) + 0.5 * gw * sum(map(mul, vl, vl))
-        cxd = -self.eta * w - gw * sum(map(mul, vl, xl))
-        return self._identity(x.shape[0]) * w, np.array([cx * a + cxd * b for a, b in zip(xl, vl)])
+        w, F = self.stacked(x.reshape(1, -1), xd.reshape(1, -1))
+        return self._identity(x.shape[0]) * w[0], F[0]
 
     def evaluate_first_order(self, x):
-        M, f = self.evaluate(x, np.zeros_like(x))
-        return M, -f  # at ẋ = 0 the force is −∇Φ
+        x = np.asarray(x, dtype=float)
+        w, G = self.stacked(x.reshape(1, -1), None)
+        return self._identity(x.shape[0]) * w[0], G[0]
 
     def stacked(self, X: np.ndarray, Xd: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """The same formulas on k stacked states X, Ẋ (k, m) in numpy: (w (k,), F (k, m)), F the forces, or
-        with ``Xd`` None the potential gradients (fused batches use it; ``evaluate`` is its Python-float
-        twin, 4-10x faster on one 2-3-D state, and a property test ties the two)."""
-        r2 = np.einsum("ki,ki->k", X, X)
-        r = np.sqrt(r2)
-        beta = np.exp(-r2 / (2.0 * self.sigma**2))
-        w = (self.w_u - self.w_l) * beta + self.w_l
-        coef = np.where(r > self.tol, self.gain * w * np.tanh(self.alpha * r) / np.where(r > 0, r, 1.0), 0.0)
-        if Xd is None:
-            return w, coef[:, None] * X
-        gw = -beta * (self.w_u - self.w_l) / self.sigma**2
-        cx = -coef + 0.5 * gw * np.einsum("ki,ki->k", Xd, Xd)
-        cxd = -self.eta * w - gw * np.einsum("ki,ki->k", Xd, X)
-        return w, cx[:, None] * X + cxd[:, None] * Xd
+        """The formulas on k stacked states X, Ẋ (k, m), compiled (:func:`attract`): (w (k,), F (k, m)), F the
+        forces, or with ``Xd`` None the potential gradients (``evaluate`` is the case k = 1, fused batches
+        the others)."""
+        if Xd is not None and Xd.shape != X.shape:
+            raise ShapeError(f"GoalAttractor: x {X.shape} and ẋ {Xd.shape} differ in shape")
+        w, F = np.empty(X.shape[0]), np.empty(X.shape)
+        first = Xd is None
+        attract(
+            X,
+            X if first else Xd,
+            first,
+            self.w_u,
+            self.w_l,
+            self.sigma,
+            self.alpha,
+            self.eta,
+            self.gain,
+            self.tol,
+            w,
+            F,
+        )
+        return w, F
 
     def gradient(self, x):
         return self.evaluate_first_order(np.asarray(x, dtype=float))[1]
@@ -111,7 +107,7 @@ class GoalAttractor(Leaf):
         phi += (self.w_u - self.w_l) * half * float(_GL_WEIGHTS @ gauss)
         return self.gain * phi
 
-    def _identity(self, n: int) -> np.ndarray:
+    def _identity(self, n: int) -> np.ndarray:  # kept per dimension: handed out, never written
         eye = self._eye.get(n)
         if eye is None:
             eye = self._eye[n] = np.eye(n)
@@ -123,6 +119,37 @@ class GoalAttractor(Leaf):
     @classmethod
     def batched(cls, leaves):
         return _GoalAttractorBatch(leaves[0])
+
+
+@kernel(i8(In2, In2, types.boolean, f8, f8, f8, f8, f8, f8, f8, Out1, Out2))
+def attract(X, Xd, first, w_u, w_l, sigma, alpha, eta, gain, tol, w, F):
+    """The goal attractor at k states (rows of X, Ẋ): w into ``w`` (k,), the force (or with ``first`` the
+    potential gradient, Ẋ unread) into ``F`` (k, m); see the class docstring. Returns k."""
+    k, n = X.shape
+    for i in range(k):
+        r2 = 0.0
+        for j in range(n):
+            r2 += X[i, j] * X[i, j]
+        r = math.sqrt(r2)
+        beta = math.exp(-r2 / (2.0 * sigma * sigma))
+        wi = (w_u - w_l) * beta + w_l
+        w[i] = wi
+        coef = gain * wi * math.tanh(alpha * r) / r if r > tol else 0.0  # ∇Φ = coef·x, 0 within tol
+        if first:
+            for j in range(n):
+                F[i, j] = coef * X[i, j]
+            continue
+        gw = -beta * (w_u - w_l) / (sigma * sigma)  # ∇w = gw·x
+        vv = vx = 0.0
+        for j in range(n):
+            vv += Xd[i, j] * Xd[i, j]
+            vx += Xd[i, j] * X[i, j]
+        # f = −coef·x − ηwẋ − ξ with ξ = −½gw(‖ẋ‖²x − 2(ẋ·x)ẋ), grouped on x and ẋ
+        cx = -coef + 0.5 * gw * vv
+        cxd = -eta * wi - gw * vx
+        for j in range(n):
+            F[i, j] = cx * X[i, j] + cxd * Xd[i, j]
+    return k
 
 
 class _GoalAttractorBatch:

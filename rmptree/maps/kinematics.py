@@ -12,6 +12,7 @@ import abc
 
 import numpy as np
 
+from .._jit import In2, In3, Ints, Out3, i8, kernel
 from .._pinocchio import pinocchio
 from .._validate import vector
 from ..errors import ShapeError
@@ -71,9 +72,9 @@ class PairDistances(RobotMap):
 class _Points(RobotMap):
     """N points rigidly attached to joints (joint index, offset in the joint frame): R^dof → R^{3N}.
 
-    With the state's stacked terms (``KinematicState``) the N points cost three products, each taking the
-    rows of the point's own joint: [P, 1] from the joint poses T, the Jacobian rows [P, 1] @ K (masked by the
-    joints that move the point) and J̇q̇ = [B | c] @ [P, 1].
+    With the state's stacked terms (``KinematicState``) each point costs three small products with the rows of
+    its own joint: [P, 1] from the joint pose T, the Jacobian rows [P, 1] @ K (masked by the joints that move
+    the point) and J̇q̇ = [B | c] @ [P, 1], all points in one compiled loop (:func:`point_columns`).
     """
 
     def _set_points(self, joints: np.ndarray, offsets: np.ndarray) -> None:
@@ -81,67 +82,73 @@ class _Points(RobotMap):
         self.offsets = np.asarray(offsets, dtype=float).reshape(-1, 3, 1)
         self.mask = self.robot.support[self.joints][:, None, :]  # (N, 1, dof)
         self.output_dim = 3 * len(self.joints)
-        n, nj = len(self.joints), self.robot.model.njoints
-        self._offsets_h = np.hstack([self.offsets[:, :, 0], np.ones((n, 1))])  # (N, 4)
-        rows, j = np.arange(n)[:, None], self.joints[:, None]
-        self._take_h = rows * (4 * nj) + 4 * j + np.arange(4)  # (N, 4) into the (N, 4·nj) pose product
-        self._take_p = self._take_h[:, :3].copy()
-        self._take_a = rows * (6 * nj) + 6 * j + np.arange(3)  # (N, 3) into the (N, 6·nj) BcV product
-        self._take_va = np.stack([self._take_a.T + 3, self._take_a.T])  # (2, 3, N): J q̇ and J̇q̇, by column
-        self._take_av = np.stack([self._take_a, self._take_a + 3])  # (2, N, 3): J̇q̇ and J q̇, by row
-        self._mask_rows = np.tile(self.mask[:, 0, :], (1, 3))  # (N, 3·dof), each point's mask per row
+        self._offsets_h = np.hstack([self.offsets[:, :, 0], np.ones((len(self.joints), 1))])  # (N, 4)
         self._mask_points = np.ascontiguousarray(self.mask[:, 0, :])  # (N, dof)
-        self._take_pT = self._take_p.T.copy()  # component-major
-        # One point: its joint, [offset, 1], and its mask (None when every joint moves it, as at the tip).
-        self._joint = int(self.joints[0])
-        self._offset_h = self._offsets_h[0]
-        self._mask = None if self.mask[0].all() else self.mask[0]
 
     def points(self, state) -> np.ndarray:
         """The points' world positions (N, 3)."""
-        return (self._offsets_h @ state.T.reshape(-1, 4).T).take(self._take_p)
+        return self.columns(state)[1][0].T.copy()
 
     def evaluate_from(self, st, q, qd):
-        """(y, J, J̇q̇, ẏ): the value, Jacobian, J̇q̇ and the velocity ẏ = J q̇, the last two from one product with
-        the per-joint [B | c] over [[w]× | v0] (so the tree needs no J q̇ of its own)."""
+        """(y, J, J̇q̇, ẏ): the value, Jacobian, J̇q̇ and the velocity ẏ = J q̇, from :meth:`columns` (so the
+        tree needs no J q̇ of its own)."""
+        J, Y = self.columns(st)  # one implementation for both layouts: (3, N, dof) → (N, 3, dof) here
+        if self.output_dim == 3:  # one point (a frame position)
+            return Y[0, :, 0], J[:, 0, :], Y[2, :, 0], Y[1, :, 0]
         dof = self.robot.dof
-        if self.output_dim == 3:  # one point (a frame position): the same formulas on vectors
-            k = self._joint
-            Ph = st.T[k] @ self._offset_h  # [P, 1]
-            J = (Ph @ st.K).reshape(3, dof)
-            if self._mask is not None:
-                J *= self._mask
-            av = st.BcV[k] @ Ph
-            return Ph[:3], J, av[:3], av[3:]
-        H, Ph, J = self._jacobians(st)
-        av = (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_av)  # (2, N, 3): J̇q̇, then J q̇
-        return H.take(self._take_p).reshape(-1), J.reshape(-1, dof), av[0].reshape(-1), av[1].reshape(-1)
-
-    def _poses(self, st) -> tuple[np.ndarray, np.ndarray]:
-        """(H (N, 4·nj), Ph (N, 4)): every point through every joint pose, and each point's [P, 1]."""
-        H = self._offsets_h @ st.T.reshape(-1, 4).T
-        return H, H.take(self._take_h)
-
-    def _jacobians(self, st) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(H, Ph, J (N, 3·dof)): :meth:`_poses` and the points' Jacobians, row i point i's (3, dof)
-        row-major."""
-        H, Ph = self._poses(st)
-        J = Ph @ st.K
-        J *= self._mask_rows
-        return H, Ph, J
+        return (
+            Y[0].T.reshape(-1),
+            J.transpose(1, 0, 2).reshape(-1, dof),
+            Y[2].T.reshape(-1),
+            Y[1].T.reshape(-1),
+        )
 
     def columns(self, st) -> tuple[np.ndarray, np.ndarray]:
         """(J (3, N, dof), Y (3, 3, N)) from the kinematic state, component-major: J[c] the c-th rows of the
         points' Jacobians, and, a point a column, their positions, velocities J q̇ and J̇q̇ (both from the
-        per-joint ``BcV``): the layout of the sphere-pair kernel and of ``ObstacleDistances``' nᵀJ."""
-        H, Ph = self._poses(st)
-        dof = self.robot.dof
-        J = np.matmul(Ph, st.K.reshape(4, 3, dof).transpose(1, 0, 2))  # (N, 4) @ (3, 4, dof)
-        J *= self._mask_points
-        Y = np.empty((3, 3, len(self.joints)))
-        H.take(self._take_pT, out=Y[0], mode="clip")  # indices valid by construction: no checking copy
-        (Ph @ st.BcV.reshape(-1, 4).T).take(self._take_va, out=Y[1:], mode="clip")
+        per-joint ``BcV``): the layout of the sphere-pair kernel and of ``ObstacleDistances``' nᵀJ. One
+        compiled loop (:func:`point_columns`)."""
+        dof, n = self.robot.dof, len(self.joints)
+        J, Y = np.empty((3, n, dof)), np.empty((3, 3, n))
+        point_columns(
+            st.T, st.K.reshape(4, 3, dof), st.BcV, self._offsets_h, self.joints, self._mask_points, J, Y
+        )
         return J, Y
+
+
+@kernel(i8(In3, In3, In3, In2, Ints, In2, Out3, Out3))
+def point_columns(T, K, BcV, offsets, joints, mask, J, Y):
+    """Points rigidly on joints (``joints`` (N,), ``offsets`` (N, 4) = [P_joint, 1]) from the state's joint
+    poses T (nj, 4, 4), Jacobian factor K (4, 3, dof) and [B | c] over [[w]× | v0] (nj, 6, 4): with
+    [P, 1] = T_j [P_joint, 1], the Jacobian rows J[c, i] = mask_i ⊙ Σ_s [P, 1]_s K[s, c] and the columns
+    Y[:, :, i] = (P, J q̇ = BcV_j[3:] [P, 1], J̇q̇ = BcV_j[:3] [P, 1]). Returns N."""
+    dof = K.shape[2]
+    ph = np.empty(4)
+    for i in range(joints.shape[0]):
+        j = joints[i]
+        for r in range(4):
+            ph[r] = (
+                T[j, r, 0] * offsets[i, 0]
+                + T[j, r, 1] * offsets[i, 1]
+                + T[j, r, 2] * offsets[i, 2]
+                + T[j, r, 3] * offsets[i, 3]
+            )
+        for c in range(3):
+            Y[0, c, i] = ph[c]
+            Y[1, c, i] = (
+                BcV[j, 3 + c, 0] * ph[0]
+                + BcV[j, 3 + c, 1] * ph[1]
+                + BcV[j, 3 + c, 2] * ph[2]
+                + BcV[j, 3 + c, 3] * ph[3]
+            )
+            Y[2, c, i] = (
+                BcV[j, c, 0] * ph[0] + BcV[j, c, 1] * ph[1] + BcV[j, c, 2] * ph[2] + BcV[j, c, 3] * ph[3]
+            )
+            for k in range(dof):
+                J[c, i, k] = (
+                    ph[0] * K[0, c, k] + ph[1] * K[1, c, k] + ph[2] * K[2, c, k] + ph[3] * K[3, c, k]
+                ) * mask[i, k]
+    return joints.shape[0]
 
 
 class FramePosition(_Points):

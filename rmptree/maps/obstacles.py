@@ -9,8 +9,6 @@ from ..errors import ShapeError
 from ..world.pairs import SpherePairQuery
 from .kinematics import LinkSpheres, PairDistances
 
-_SUM = np.add.reduce
-
 
 class ObstacleDistances(PairDistances):
     """Sphere-surface-to-obstacle distances d_k = sd_o(c_i) − r_i (m) for the (sphere i, obstacle o) pairs with
@@ -75,14 +73,9 @@ class ObstacleDistances(PairDistances):
         """(d, J, J̇q̇, ḋ): the map's value, Jacobian, curvature term and velocity ḋ = nᵀ(ċ − v_w), which
         includes the obstacles' motion (the tree takes it in place of J q̇)."""
         Jc, Y = self.spheres.columns(st)  # (3, N, dof) and centres, velocities, J̇q̇: a sphere a column
-        near = self.pair_query.query(Y)  # d̈ at q̈ = 0 is the map's J̇q̇
-        i = near.sphere
-        self.pairs = (i, near.obstacle)
-        if not len(i):
-            return near.distance, np.zeros((0, self.robot.dof)), near.acceleration, near.rate
-        J = Jc.take(i, axis=1)  # (3, K, dof), then nᵀJ_c summed over the components
-        J *= near.normal[:, :, None]
-        return near.distance, _SUM(J, axis=0), near.acceleration, near.rate
+        near, J = self.pair_query.query(Y, Jc)  # d̈ at q̈ = 0 is the map's J̇q̇; J the rows nᵀJ_c
+        self.pairs = (near.sphere, near.obstacle)
+        return near.distance, J, near.acceleration, near.rate
 
     def __repr__(self) -> str:
         return (

@@ -14,11 +14,12 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from .._jit import In1, In2, In3, Ints, Out2, OutInts, f8, i8, kernel
 from ..errors import ShapeError
 from ._numeric import dot, pairs_of, reduce_max, reduce_sum
 from .errors import WorldError
 from .packing import COARSE_FROM, PRUNE_SLACK, REACH_CAP, PackedKind
-from .rounded import terms as rounded_terms
+from .rounded import pair as rounded_pair
 
 if TYPE_CHECKING:
     from .packing import Packing
@@ -115,34 +116,42 @@ class SpherePairQuery:
     def __repr__(self) -> str:
         return f"SpherePairQuery({len(self.radii)} spheres, {len(self.world)} obstacles, influence={self.influence:g})"
 
-    def query(self, xv: np.ndarray) -> SpherePairs:
+    def query(self, xv: np.ndarray, jacobians: np.ndarray | None = None):
         """The pairs within reach of spheres with centres, velocities and accelerations ``xv`` (3, 3, N)
         [m, m/s, m/s²], component-major (xv[0] the centres as columns; finite, as the caller checks), with
         every term the obstacle map needs in one pass per kind of obstacle (``Obstacle.pair_terms``; spheres,
-        boxes and capsules together, :func:`rmptree.world.rounded.terms`).
+        boxes and capsules together, :func:`rmptree.world.rounded.pair`).
 
         The velocity relative to the obstacle is that of its material point at x_i, u = v_i − v_o −
         ω × (x_i − p): nᵀu is ḋ (the same as at the witness point, as ω × (d n) ⊥ n) and uᵀ(∇n)u the normal's
         rate along it.
+
+        With ``jacobians`` (3, N, dof), the spheres' Jacobians component-major, the answer is (pairs, rows)
+        with rows (M, dof) = nᵀJ_i, each pair's distance Jacobian (for the rounded boxes from the same
+        compiled loop).
         """
         if xv.shape != self._shape:
             raise ShapeError(
                 f"SpherePairQuery.query: expected centres, velocities, accelerations {self._shape}, got {xv.shape}"
             )
+        if jacobians is not None and jacobians.shape[:2] != (3, self._shape[2]):
+            raise ShapeError(
+                f"SpherePairQuery.query: expected Jacobians (3, {self._shape[2]}, dof), got {jacobians.shape}"
+            )
         packing = self.world.packed()
-        if not packing.count or not xv.shape[2]:
-            return NO_PAIRS
-        runs = self._candidates(packing, xv[0])
-        if len(runs) == 1:  # one kind (or only rounded boxes): no concatenation
-            sphere, obstacle, block = self._pairs(packing, runs[0], xv)
-        elif runs:
-            parts = [self._pairs(packing, run, xv) for run in runs]
+        runs = self._candidates(packing, xv[0]) if packing.count and xv.shape[2] else []
+        if not runs:
+            return NO_PAIRS if jacobians is None else (NO_PAIRS, np.zeros((0, jacobians.shape[2])))
+        parts = [self._pairs(packing, run, xv, jacobians) for run in runs]
+        if len(parts) == 1:  # one kind (or only rounded boxes): no concatenation
+            sphere, obstacle, block, rows = parts[0]
+        else:
             sphere, obstacle = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
             block = np.concatenate([p[2] for p in parts], axis=1)
-        else:
-            return NO_PAIRS
+            rows = None if jacobians is None else np.concatenate([p[3] for p in parts])
         # The rows of the block, named: [d, n (3), uᵀ(∇n)u, ḋ, d̈]
-        return SpherePairs(sphere, obstacle, block[0], block[1:4], block[4], block[5], block[6])
+        pairs = SpherePairs(sphere, obstacle, block[0], block[1:4], block[4], block[5], block[6])
+        return pairs if jacobians is None else (pairs, rows)
 
     def _candidates(self, packing: Packing, x: np.ndarray) -> list[_Run]:
         """The candidate pairs of the spheres at x (3, N), as runs by obstacle kind: kept (see the class
@@ -200,33 +209,87 @@ class SpherePairQuery:
         self.searches += 1
         return runs
 
-    def _pairs(self, packing: Packing, run: _Run, xv: np.ndarray):
-        """(pairs' spheres, obstacles, block (7, M)) of the pairs of one run of candidates whose surface
-        distance is below the influence; see :meth:`query`."""
+    def _pairs(self, packing: Packing, run: _Run, xv: np.ndarray, jacobians: np.ndarray | None):
+        """(pairs' spheres, obstacles, block (7, M), Jacobian rows (M, dof) or None) of the pairs of one run
+        of candidates whose surface distance is below the influence; see :meth:`query`."""
         kind, sl, pi = run.kind, run.slots, run.spheres
-        # (3, 3, M): the pairs' centres, velocities (made relative below) and accelerations
-        xu = xv.take(pi, axis=2)
-        if packing.moving:
+        vo = _STILL
+        if packing.moving:  # the velocity of each obstacle's material point at the sphere's centre (3, M)
             vo = packing.velocity.take(sl, axis=0)
             if packing.spinning:
-                vo += np.cross(
-                    packing.angular_velocity.take(sl, axis=0), xu[0].T - packing.position.take(sl, axis=0)
-                )
-            xu[1] -= vo.T
-        if kind is None:
-            block = rounded_terms(xu, run.params)
-        else:
-            x, u = xu[0].T, xu[1].T
-            d, n, curvature = kind.cls.pair_terms(x, run.params, u)
-            block = np.empty((7, len(pi)))
-            block[0], block[1:4], block[4], block[5] = d, n.T, curvature, dot(n, u)
-            block[6] = dot(n, xu[2].T) + curvature
+                lever = xv[0].T.take(pi, axis=0) - packing.position.take(sl, axis=0)
+                vo += np.cross(packing.angular_velocity.take(sl, axis=0), lever)
+            vo = vo.T
+        if kind is None:  # one compiled loop: the terms, the pairs within reach, their Jacobian rows
+            M = len(pi)
+            keep, block = np.empty(M, dtype=np.int64), np.empty((7, M))
+            rows = np.empty((M, 0 if jacobians is None else jacobians.shape[2]))
+            K = near_rounded(
+                xv,
+                _NO_JACOBIANS if jacobians is None else jacobians,
+                pi,
+                run.params,
+                run.radii,
+                self.influence,
+                vo,
+                keep,
+                block,
+                rows,
+            )
+            if K < M:
+                pairs = run.pairs.take(keep[:K], axis=1)
+                return pairs[0], pairs[1], block[:, :K], None if jacobians is None else rows[:K]
+            return pi, run.pairs[1], block, None if jacobians is None else rows
+        xu = xv.take(
+            pi, axis=2
+        )  # (3, 3, M): the pairs' centres, velocities (made relative) and accelerations
+        if packing.moving:
+            xu[1] -= vo
+        x, u = xu[0].T, xu[1].T
+        d, n, curvature = kind.cls.pair_terms(x, run.params, u)
+        block = np.empty((7, len(pi)))
+        block[0], block[1:4], block[4], block[5] = d, n.T, curvature, dot(n, u)
+        block[6] = dot(n, xu[2].T) + curvature
         d = block[0]
         d -= run.radii
         keep = (d < self.influence).nonzero()[
             0
-        ]  # not the pairs in the skin, nor those the bounding spheres let through
-        if len(keep) < len(d):
-            pairs, block = run.pairs.take(keep, axis=1), block.take(keep, axis=1)
-            return pairs[0], pairs[1], block
-        return pi, run.pairs[1], block
+        ]  # not the pairs in the skin, nor those the bounds let through
+        pairs, block = run.pairs.take(keep, axis=1), block.take(keep, axis=1)
+        rows = None
+        if jacobians is not None:
+            rows = reduce_sum(jacobians.take(pairs[0], axis=1) * block[1:4, :, None], axis=0)
+        return pairs[0], pairs[1], block, rows
+
+
+_STILL = np.zeros((3, 0))  # obstacles at rest: no velocity to subtract
+_NO_JACOBIANS = np.zeros((3, 0, 0))
+
+
+@kernel(i8(In3, In3, Ints, In2, In1, f8, In2, OutInts, Out2, Out2))
+def near_rounded(xv, jacobians, spheres, cols, radii, influence, vo, keep, block, rows):
+    """The candidate pairs (sphere ``spheres[m]``, rounded box m of ``cols``) whose surface distance
+    d = sd − r_m is below ``influence`` [m]: their candidate indices into ``keep``, their terms into
+    ``block`` (7, ·) (:func:`rmptree.world.rounded.pair`, d with the radius taken off) and, when
+    ``jacobians`` (3, N, dof) has columns, their rows nᵀJ_i into ``rows``; ``vo`` (3, M) the obstacles'
+    velocities at the centres ((3, 0): at rest). Returns how many pairs are kept."""
+    kept = 0
+    dof = jacobians.shape[2]
+    moving = vo.shape[1] > 0
+    v = np.empty(3)
+    for m in range(spheres.shape[0]):
+        i = spheres[m]
+        for c in range(3):
+            v[c] = xv[1, c, i] - vo[c, m] if moving else xv[1, c, i]
+        terms = rounded_pair(xv[0, :, i], v, xv[2, :, i], cols, m)
+        d = terms[0] - radii[m]
+        if d < influence:
+            keep[kept] = m
+            block[0, kept] = d
+            for k in range(1, 7):
+                block[k, kept] = terms[k]
+            n0, n1, n2 = terms[1], terms[2], terms[3]
+            for k in range(dof):
+                rows[kept, k] = n0 * jacobians[0, i, k] + n1 * jacobians[1, i, k] + n2 * jacobians[2, i, k]
+            kept += 1
+    return kept

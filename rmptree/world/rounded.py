@@ -11,21 +11,23 @@ radius. In the obstacle's frame, q = Rᵀ(x − p), a = |q| − h, o = max(a, 0)
 
 Rounding shifts d and leaves the normal field, and so its curvature, unchanged; each shape's own formulas
 (:mod:`rmptree.world.shapes`) give the same values, and a test checks that they do. Evaluating the three kinds as one
-costs a World one kernel call instead of one per kind (each ~10-20 µs of numpy calls on a few dozen pairs).
+costs a World one kernel call instead of one per kind.
 
-The kernel works component-major: a pair's vectors are columns, (3, M), so every elementwise operation is
-one contiguous loop over all pairs and a 3-vector sum is a reduction over the first axis. (Row-major
-(M, 3) arrays make numpy run M loops of 3 elements per operation; this layout is ~20 % faster on ~70 pairs.)
+The formulas are compiled (``rmptree._jit``): :func:`pair` for one point and one rounded box, :func:`terms` over
+columns of pairs, and ``rmptree.world.pairs``' kernel, which gathers the pairs, drops those beyond reach and
+gives their Jacobian rows in the same loop.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from ._numeric import reduce_min, reduce_sum
+import numpy as np
+from numba import types
+
+from .._jit import In1, In2, In3, Out2, f8, i8, kernel
 
 WIDTH = 16  # a packed column: p (3), R (9, row-major), h (3), r (1)
-_ZERO = np.zeros(())  # a 0-d array operand: numpy skips the conversion of a Python scalar (~0.15 µs a call)
 
 
 def row(p: np.ndarray, R: np.ndarray, half: np.ndarray, radius: float) -> np.ndarray:
@@ -33,47 +35,62 @@ def row(p: np.ndarray, R: np.ndarray, half: np.ndarray, radius: float) -> np.nda
     return np.concatenate([p, R.reshape(-1), half, [radius]])
 
 
-def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
+@kernel(types.UniTuple(f8, 7)(In1, In1, In1, In2, i8), inline=True)
+def pair(x, v, a, cols, m):
+    """[d, n (3), vᵀ(∇n)v, ḋ, d̈] of a point at x (3,) [m] moving at v (relative to the box) [m/s] with
+    acceleration a [m/s²] and rounded box m of ``cols`` (16, M) (:func:`row`); see the module docstring."""
+    q0 = q1 = q2 = 0.0  # Rᵀ(x − p)
+    u0 = u1 = u2 = 0.0  # Rᵀv
+    for c in range(3):
+        dx, vc = x[c] - cols[c, m], v[c]
+        r0, r1, r2 = cols[3 + 3 * c, m], cols[4 + 3 * c, m], cols[5 + 3 * c, m]  # row c of R
+        q0 += dx * r0
+        q1 += dx * r1
+        q2 += dx * r2
+        u0 += vc * r0
+        u1 += vc * r1
+        u2 += vc * r2
+    a0, a1, a2 = abs(q0) - cols[12, m], abs(q1) - cols[13, m], abs(q2) - cols[14, m]
+    o0, o1, o2 = max(a0, 0.0), max(a1, 0.0), max(a2, 0.0)
+    out = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+    if out > 0.0:
+        g0, g1, g2 = o0 / out, o1 / out, o2 / out
+    elif a0 >= a1 and a0 >= a2:  # inside the core: the nearest face, the lowest index on a tie
+        g0, g1, g2 = 1.0, 0.0, 0.0
+    elif a1 >= a2:
+        g0, g1, g2 = 0.0, 1.0, 0.0
+    else:
+        g0, g1, g2 = 0.0, 0.0, 1.0
+    g0, g1, g2 = math.copysign(g0, q0), math.copysign(g1, q1), math.copysign(g2, q2)  # q = ±0 picks a side
+    nv = g0 * u0 + g1 * u1 + g2 * u2
+    curvature = 0.0
+    if out > 0.0:
+        past = 0.0  # Σ over the faces passed (oᵢ > 0) of vᵢ²
+        if o0 > 0.0:
+            past += u0 * u0
+        if o1 > 0.0:
+            past += u1 * u1
+        if o2 > 0.0:
+            past += u2 * u2
+        curvature = (past - nv * nv) / out
+    n0 = cols[3, m] * g0 + cols[4, m] * g1 + cols[5, m] * g2
+    n1 = cols[6, m] * g0 + cols[7, m] * g1 + cols[8, m] * g2
+    n2 = cols[9, m] * g0 + cols[10, m] * g1 + cols[11, m] * g2
+    d = out + min(max(max(a0, a1), a2), 0.0) - cols[15, m]
+    acc = a[0] * n0 + a[1] * n1 + a[2] * n2 + curvature
+    return d, n0, n1, n2, curvature, nv, acc
+
+
+@kernel(Out2(In3, In2))
+def terms(xv, cols):
     """The block (7, M) [d [m], n (3), vᵀ(∇n)v, ḋ = n·v [m/s], d̈ = n·a + vᵀ(∇n)v [m/s²]] of points moving
     relative to rounded boxes, pair by pair: ``xv`` (3, 3, M) the points' positions, velocities and
-    accelerations [m, m/s, m/s²] (overwritten), ``cols`` (16, M) the boxes' packed parameters (:func:`row`),
-    both component-major. (The boxes' own acceleration is left out of d̈.)"""
-    block = np.empty((7, xv.shape[2]))
-    xv[0] -= cols[0:3]
-    R = cols[3:12].reshape(3, 3, -1)  # R[c, r, m]: the pair's rotation, row c, column r
-    q, vl = reduce_sum(xv[:2, :, None] * R, axis=1)  # Rᵀ(x − p) and Rᵀv in one product
-    a = np.abs(q)
-    a -= cols[12:15]
-    o = np.maximum(a, _ZERO)
-    out = np.sqrt(reduce_sum(o * o, axis=0))
-    outside = reduce_min(out) > 0.0  # every point outside its core: the common case, no masks
-    if outside:
-        g = o / out
-    else:
-        inside = out <= 0.0
-        g = o / np.where(inside, 1.0, out)
-        ai = a[:, inside]
-        first = (ai[0] >= ai[1]) & (ai[0] >= ai[2])
-        face = np.where(first, 0, np.where(ai[1] >= ai[2], 1, 2))
-        gi = np.zeros(ai.shape)
-        gi[face, np.arange(len(face))] = 1.0
-        g[:, inside] = gi
-    np.copysign(g, q, out=g)  # sign(qᵢ) from its sign bit: q = ±0 picks a side
-    nv = reduce_sum(g * vl, axis=0, out=block[5])  # n·v, in either frame
-    past = np.sign(o)  # 1 past face i, else 0
-    past *= vl
-    past *= vl
-    curvature = reduce_sum(past, axis=0, out=block[4])
-    curvature -= nv * nv
-    reduce_sum(R * g, axis=1, out=block[1:4])
-    if outside:
-        curvature /= out
-        np.subtract(out, cols[15], out=block[0])
-    else:
-        block[4] = np.where(inside, 0.0, curvature / np.where(inside, 1.0, out))
-        block[0] = out + np.minimum(np.maximum(np.maximum(a[0], a[1]), a[2]), 0.0) - cols[15]
-    acc = xv[2]
-    acc *= block[1:4]
-    reduce_sum(acc, axis=0, out=block[6])
-    block[6] += block[4]
+    accelerations [m, m/s, m/s²], ``cols`` (16, M) the boxes' packed parameters (:func:`row`), both
+    component-major. (The boxes' own acceleration is left out of d̈.)"""
+    M = xv.shape[2]
+    block = np.empty((7, M))
+    for m in range(M):
+        out = pair(xv[0, :, m], xv[1, :, m], xv[2, :, m], cols, m)
+        for k in range(7):
+            block[k, m] = out[k]
     return block

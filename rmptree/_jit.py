@@ -1,0 +1,65 @@
+"""The hot path's compiled kernels: numba's ``njit`` with explicit signatures, cached on disk.
+
+A kernel is compiled when its module is imported, not at its first call, so a control loop never waits for
+the compiler: the first import after installing compiles them all (a few seconds, once; a message says so
+when it takes more than a second), later imports read numba's cache (``__pycache__`` beside the source, or
+numba's user cache folder when that is not writable).
+
+Kernels are plain loops that read like their formulas; numba does not check bounds, so every caller checks
+shapes before the call (the library's own errors, where the input enters). ``error_model="numpy"``: a
+division by zero gives inf or NaN as numpy would (the tree's finiteness check names where), never a Python
+exception from inside a kernel.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from numba import njit, types
+
+f8, i8 = types.float64, types.int64
+
+
+def inputs(ndim: int, dtype=f8):
+    """An input array type: any layout, read-only in the kernel (so read-only arrays are accepted too)."""
+    return types.Array(dtype, ndim, "A", readonly=True)
+
+
+def outputs(ndim: int, dtype=f8):
+    """An array the kernel writes, any layout."""
+    return types.Array(dtype, ndim, "A")
+
+
+In1, In2, In3, Out1, Out2, Out3 = inputs(1), inputs(2), inputs(3), outputs(1), outputs(2), outputs(3)
+Ints, OutInts = inputs(1, i8), outputs(1, i8)
+
+_compiled = {"seconds": 0.0, "told": False}
+NOTICE_AFTER = 1.0  # s of compiling in one process before the message
+
+
+def kernel(signature, inline: bool = False):
+    """Compile the decorated function now (or read it from the cache) for ``signature`` (numba's types, e.g.
+    ``f8(In1, f8)``; inputs read-only so that kept, read-only arrays pass)."""
+
+    def compile_(fn):
+        start = time.perf_counter()
+        compiled = njit(signature, cache=True, error_model="numpy", inline="always" if inline else "never")(
+            fn
+        )
+        _compiled["seconds"] += time.perf_counter() - start
+        if _compiled["seconds"] > NOTICE_AFTER and not _compiled["told"]:
+            _compiled["told"] = True
+            print(
+                "rmptree: compiling the hot path's kernels (once after installing; numba caches them) ...",
+                file=sys.stderr,
+                flush=True,
+            )
+        return compiled
+
+    return compile_
+
+
+def compile_seconds() -> float:
+    """Seconds this process spent compiling or loading kernels so far."""
+    return _compiled["seconds"]
