@@ -19,7 +19,8 @@ These bounds lᵢ ≤ q̈ᵢ ≤ uᵢ (:class:`StepBox`) are a box. The limit-aw
     q̈ = argmin ½(q̈ − q̈*)ᵀ M (q̈ − q̈*)  subject to  l ≤ q̈ ≤ u
 
 (:func:`project`): the directions the metric weighs most are bent least, so the tree's priorities hold. It is
-solved by DAQP, a dual active-set solver made for small dense QPs (exact, a few µs for 7 joints); when q̈*
+solved exactly by a compiled primal active-set method (:mod:`rmptree.boxqp`, ~1-3 µs for 7 joints), with
+DAQP, a dual active-set solver made for small dense QPs, as its fallback and its tests' reference; when q̈*
 is inside the box it is returned as it is, without a solve. A state outside the viable set (outside its
 limits, or too fast to stop) makes some joint's box empty: that joint brakes (its box shrinks to the
 braking acceleration), the rest is solved as above, and the result says which bounds conflicted.
@@ -35,6 +36,7 @@ import numpy as np
 from numba import types
 
 from ._jit import In1, In2, Out2, f8, kernel
+from .boxqp import box_qp
 from .errors import LimitError
 from .limits import Limits
 
@@ -72,8 +74,8 @@ class ActiveBound(NamedTuple):
 
 class ActiveBounds(Sequence):
     """The bounds a projected acceleration sits on, as a sequence of :class:`ActiveBound` (joint order), made
-    when first read: a control loop that does not look at them does not pay for them. From DAQP's working
-    set: a multiplier > 0 at an upper bound, < 0 at a lower one; a conflicted joint always."""
+    when first read: a control loop that does not look at them does not pay for them. From the solver's working
+    set (``sides``: +1 at an upper bound, −1 at a lower one, 0 free); a conflicted joint always."""
 
     __slots__ = ("_sides", "_bounds", "_names", "_made")
 
@@ -204,20 +206,23 @@ def step_bounds(limits: Limits, q: np.ndarray, qd: np.ndarray, h: float) -> Boun
 
 def project(M: np.ndarray, qdd: np.ndarray, bounds: Bounds, names=()) -> Projection:
     """argmin ½(x − q̈*)ᵀM(x − q̈*) over lower ≤ x ≤ upper (M symmetric positive definite, the tree's root
-    metric), by DAQP; q̈* itself when it is inside the box. Raises LimitError if the solver fails (never
-    returns NaN)."""
+    metric), by the compiled active-set method of :mod:`rmptree.boxqp` (DAQP should it not converge); q̈*
+    itself when it is inside the box. Raises LimitError if both fail (never returns NaN)."""
     lower, upper = bounds.lower, bounds.upper
     inside = _ALL(qdd >= lower) and _ALL(qdd <= upper)  # (a conflicted joint's box is a point: rarely inside)
     if inside and not _ANY(bounds.conflict):
         return Projection(qdd, (), False)
-    n = qdd.shape[0]
-    x, _, flag, info = _daqp().solve(M, -(M @ qdd), _NO_ROWS[n], upper.copy(), lower.copy(), _SENSES[n])
-    if flag < 1:  # 1 optimal, 2 soft optimal; below: infeasible, iteration limit, ... (then x may be NaN)
-        raise LimitError(
-            f"the limit-aware projection failed (DAQP exit flag {flag}) for bounds {lower} .. {upper}"
-        )
-    np.minimum(np.maximum(x, lower, out=x), upper, out=x)  # within the solver's tolerance: now on or inside
-    return Projection(x, ActiveBounds(np.sign(info["lam"]), bounds, names), True)
+    x, sides, iterations = box_qp(M, qdd, lower, upper)
+    if iterations < 0 or not math.isfinite(_SUM(x)):
+        n = qdd.shape[0]
+        x, _, flag, info = _daqp().solve(M, -(M @ qdd), _NO_ROWS[n], upper.copy(), lower.copy(), _SENSES[n])
+        if flag < 1:  # 1 optimal, 2 soft optimal; below: infeasible, iteration limit, ... (then x may be NaN)
+            raise LimitError(
+                f"the limit-aware projection failed (DAQP exit flag {flag}) for bounds {lower} .. {upper}"
+            )
+        np.minimum(np.maximum(x, lower, out=x), upper, out=x)  # within DAQP's tolerance: now on or inside
+        sides = np.sign(info["lam"])
+    return Projection(x, ActiveBounds(sides, bounds, names), True)
 
 
 def _daqp():
@@ -227,7 +232,7 @@ def _daqp():
 
 
 _ALL, _ANY = np.logical_and.reduce, np.logical_or.reduce  # ndarray.all/any go through a Python wrapper
-_MIN = np.minimum.reduce
+_MIN, _SUM = np.minimum.reduce, np.add.reduce
 
 
 class _PerSize(dict):

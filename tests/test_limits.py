@@ -285,3 +285,39 @@ def test_the_fast_feasibility_test_agrees_with_the_box(seed):
     # The box is each limit's own bound's minimum.
     parts = np.min(np.stack(box.parts(q, qd)), axis=0)
     np.testing.assert_allclose(parts, raw, rtol=1e-12, atol=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_compiled_box_qp_is_daqps_minimiser_and_names_the_same_bounds(seed):
+    """rmptree.boxqp's active-set method against DAQP on random strictly convex box QPs (fixed coordinates,
+    l = u, included): the same minimiser, its KKT signs, and every coordinate strictly between its bounds free."""
+    from rmptree.boxqp import box_qp
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 13))
+    A = rng.normal(size=(n, n))
+    M = A @ A.T + rng.uniform(1e-3, 1.0) * np.eye(n)
+    star = rng.normal(size=n) * 30
+    lo, hi = -rng.uniform(0, 20, n), rng.uniform(0, 20, n)
+    if rng.random() < 0.3:
+        k = rng.integers(n)
+        lo[k] = hi[k] = rng.normal()
+    x, sides, iterations = box_qp(M, star, lo, hi)
+    assert 0 <= iterations <= 10 * n + 10 and (x >= lo).all() and (x <= hi).all()
+    y, *_ = daqp.solve(M, -(M @ star), np.zeros((0, n)), hi.copy(), lo.copy(), np.zeros(n, dtype=np.int32))
+    np.testing.assert_allclose(x, np.clip(y, lo, hi), atol=1e-7 * max(1.0, np.abs(star).max()))
+    grad = M @ (x - star)
+    scale = 1e-9 * max(1.0, np.abs(M).max() * np.abs(star).max())
+    free = (sides == 0) & (lo < hi)
+    assert np.abs(grad[free]).max(initial=0.0) < scale
+    assert (grad[(sides > 0) & (lo < hi)] <= scale).all() and (grad[(sides < 0) & (lo < hi)] >= -scale).all()
+    assert (x[sides > 0] == hi[sides > 0]).all() and (x[sides < 0] == lo[sides < 0]).all()
+
+
+def test_the_box_qp_refuses_shapes_that_disagree():
+    from rmptree.boxqp import box_qp
+    from rmptree.errors import ShapeError
+
+    with pytest.raises(ShapeError, match="do not agree"):
+        box_qp(np.eye(3), np.zeros(4), np.zeros(4), np.ones(4))
