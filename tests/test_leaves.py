@@ -65,7 +65,7 @@ def test_goal_attractor_has_no_pull_inside_its_tolerance():
 def test_collision_avoidance_is_the_published_formula(x, xd, params):
     M, f = rt.leaves.CollisionAvoidance(**params).evaluate(np.array([x]), np.array([xd]))
     m_ref, f_ref = collision_by_hand(x, xd, **params)
-    np.testing.assert_allclose(M, [[m_ref]], rtol=1e-12)
+    np.testing.assert_allclose(M, [m_ref], rtol=1e-12)  # the diagonal
     np.testing.assert_allclose(f, [f_ref], rtol=1e-12)
 
 
@@ -75,7 +75,7 @@ def test_collision_avoidance_vector_path_equals_scalar_path():
     M, f = leaf.metric(x, xd), leaf.force(x, xd)
     for k in range(4):
         m1, f1 = leaf.evaluate(x[k : k + 1], xd[k : k + 1])
-        assert M[k, k] == pytest.approx(m1[0, 0]) and f[k] == pytest.approx(f1[0])
+        assert M[k, k] == pytest.approx(m1[0]) and f[k] == pytest.approx(f1[0])
     assert np.count_nonzero(M - np.diag(np.diag(M))) == 0
 
 
@@ -83,8 +83,8 @@ def test_collision_avoidance_only_acts_when_approaching():
     leaf = rt.leaves.CollisionAvoidance(epsilon=0.0, alpha=0.0)
     M_away, f_away = leaf.evaluate(np.array([0.5]), np.array([0.5]))
     M_in, f_in = leaf.evaluate(np.array([0.5]), np.array([-0.5]))
-    assert M_away[0, 0] == 0.0 and f_away[0] == pytest.approx(0.0, abs=0.0) or f_away[0] > 0
-    assert M_in[0, 0] > 0 and f_in[0] > 0  # pushes the distance up
+    assert M_away[0] == 0.0 and f_away[0] == pytest.approx(0.0, abs=0.0) or f_away[0] > 0
+    assert M_in[0] > 0 and f_in[0] > 0  # pushes the distance up
 
 
 def test_damper():

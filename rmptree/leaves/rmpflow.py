@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import types
 
-from .._jit import In2, Out1, Out2, f8, i8, kernel
+from .._jit import In1, In2, Out1, Out2, f8, i8, kernel
 from .._validate import positive
 from ..errors import ShapeError
 from .base import Leaf
@@ -57,8 +57,24 @@ class GoalAttractor(Leaf):
         )
 
     def evaluate(self, x, xd):
-        w, F = self.stacked(x.reshape(1, -1), xd.reshape(1, -1))
-        return self._identity(x.shape[0]) * w[0], F[0]
+        if xd.shape != x.shape:
+            raise ShapeError(f"GoalAttractor: x {x.shape} and ẋ {xd.shape} differ in shape")
+        w, f = np.empty(1), np.empty(x.shape[0])
+        attract(
+            x.reshape(1, -1),
+            xd.reshape(1, -1),
+            False,
+            self.w_u,
+            self.w_l,
+            self.sigma,
+            self.alpha,
+            self.eta,
+            self.gain,
+            self.tol,
+            w,
+            f.reshape(1, -1),
+        )
+        return self._identity(x.shape[0]) * w[0], f
 
     def evaluate_first_order(self, x):
         x = np.asarray(x, dtype=float)
@@ -198,37 +214,18 @@ class CollisionAvoidance(Leaf):
         return dict(epsilon=self.epsilon, alpha=self.alpha, eta=self.eta)
 
     def evaluate(self, x, xd):
-        if x.shape[0] == 1:  # the common scalar case, in plain floats (5x faster than numpy on 1 element)
-            m, f = self._scalar(float(x[0]), float(xd[0]))
-            return np.array([[m]]), np.array([f])
-        m, f = self._arrays(x, xd)
-        return m, f  # the diagonal: the tree pulls it back without the m × m matrix
+        return self._arrays(x, xd)  # the diagonal: the tree pulls it back without the m × m matrix
 
     def _arrays(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The formulas elementwise on arrays of any shape: (metric diagonal, force)."""
-        inside = x <= 0.0
-        xs = np.where(inside, 1.0, np.maximum(x, _TINY))
-        w = np.where(inside, 1e10, xs**-4)
-        grad_w = np.where(inside, 0.0, -4.0 * xs**-5)
-        approach = np.minimum(0.0, xd)
-        u = self.epsilon + approach * xd
-        g = w * u
-        m = np.clip(g + xd * w * approach, -1e5, 1e5)
-        f = -self.alpha * w * grad_w - 0.5 * xd * xd * u * grad_w - self.eta * g * xd
-        return m, np.clip(f, -1e10, 1e10)
-
-    def _scalar(self, x: float, xd: float) -> tuple[float, float]:
-        if x <= 0.0:
-            w, grad_w = 1e10, 0.0
-        else:
-            x = max(x, _TINY)
-            w, grad_w = x**-4, -4.0 * x**-5
-        approach = min(0.0, xd)
-        u = self.epsilon + approach * xd
-        g = w * u
-        m = min(max(g + xd * w * approach, -1e5), 1e5)
-        f = -self.alpha * w * grad_w - 0.5 * xd * xd * u * grad_w - self.eta * g * xd
-        return m, min(max(f, -1e10), 1e10)
+        """The formulas elementwise on arrays of any shape (compiled, :func:`collision_avoidance`):
+        (metric diagonal, force)."""
+        if xd.shape != x.shape:
+            raise ShapeError(f"CollisionAvoidance: x {x.shape} and ẋ {xd.shape} differ in shape")
+        m, f = np.empty(x.shape), np.empty(x.shape)
+        collision_avoidance(
+            x.reshape(-1), xd.reshape(-1), self.epsilon, self.alpha, self.eta, m.reshape(-1), f.reshape(-1)
+        )
+        return m, f
 
     def evaluate_first_order(self, x):
         M, _ = self.evaluate(x, np.zeros_like(x))
@@ -250,6 +247,26 @@ class CollisionAvoidance(Leaf):
         x = np.asarray(x, dtype=float)
         w = np.where(x <= 0.0, 1e10, np.maximum(x, _TINY) ** -4)
         return float(0.5 * self.alpha * np.sum(w * w))
+
+
+@kernel(i8(In1, In1, f8, f8, f8, Out1, Out1))
+def collision_avoidance(x, xd, epsilon, alpha, eta, m, f):
+    """The collision leaf elementwise (see the class docstring) into ``m`` (metric diagonal) and ``f``;
+    returns n."""
+    for i in range(x.shape[0]):
+        if x[i] <= 0.0:
+            w, grad_w = 1e10, 0.0
+        else:
+            xs = max(x[i], _TINY)
+            w, grad_w = xs**-4, -4.0 * xs**-5
+        v = xd[i]
+        approach = min(0.0, v)
+        u = epsilon + approach * v
+        g = w * u
+        m[i] = min(max(g + v * w * approach, -1e5), 1e5)
+        force = -alpha * w * grad_w - 0.5 * v * v * u * grad_w - eta * g * v
+        f[i] = min(max(force, -1e10), 1e10)
+    return x.shape[0]
 
 
 class _CollisionAvoidanceBatch:

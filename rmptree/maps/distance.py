@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-from operator import mul
 
 import numpy as np
 
+from .._jit import In1, In2, Out1, Out3, i8, kernel
 from .._validate import positive, vector
+from ..errors import ShapeError
 from .base import VERSION, Map
-
-_SMALL = 16  # up to this dimension, Python float arithmetic beats numpy calls
 
 
 class Distance(Map):
@@ -52,21 +51,13 @@ class Distance(Map):
         return 1
 
     def evaluate(self, x, xd):
-        if x.shape[0] > _SMALL:  # the numpy formula (the batch's), on one state
-            y, J, a = stacked(x[None], xd[None], self.center[None], np.array([self.radius]))
-            return y[0], J[0], a[0]
-        # Small vectors in Python floats, 3-8x faster than numpy's per-call overhead (a property test ties
-        # this twin to ``stacked``).
-        R = self.radius
-        d, v = (x - self.center).tolist(), xd.tolist()
-        r = math.sqrt(sum(map(mul, d, d)))
-        d2v, v2 = sum(map(mul, d, v)), sum(map(mul, v, v))
-        y = np.array([r / R - 1.0])
-        if r < 1e-12:
-            return y, np.zeros((1, x.shape[0])), np.zeros(1)
-        rR = r * R
-        radial = d2v / r
-        return y, ((x - self.center) * (1.0 / rR))[None], np.array([(v2 - radial * radial) / rR])
+        y, J, a = np.empty(1), np.empty((1, self.input_dim)), np.empty(1)
+        if x.shape != (self.input_dim,) or xd.shape != x.shape:  # the kernel does not check bounds
+            raise ShapeError(
+                f"Distance: expected x, ẋ of shape ({self.input_dim},), got {x.shape}, {xd.shape}"
+            )
+        distances(x[None], xd[None], self._center[None], np.array([self._radius]), y, J[None], a)
+        return y, J, a
 
     def __repr__(self) -> str:
         return f"Distance(center={self.center.tolist()}, radius={self.radius:g})"
@@ -84,16 +75,39 @@ class Distance(Map):
 
 
 def stacked(X: np.ndarray, Xd: np.ndarray, C: np.ndarray, R: np.ndarray):
-    """k distances at once, in numpy: states X, Ẋ (k, n), centres C (k, n), radii R (k,) → d (k, 1),
-    J (k, 1, n), J̇ẋ (k, 1). At a centre (‖x − c‖ < 1e-12) J and J̇ẋ are zero, as for one Distance."""
-    diff = X - C
-    r = np.sqrt(np.einsum("ki,ki->k", diff, diff))
-    y = (r / R - 1.0)[:, None]
-    safe = np.where(r < 1e-12, np.inf, r * R)
-    J = diff / safe[:, None]
-    radial = np.einsum("ki,ki->k", J, Xd) * R
-    jdx = (np.einsum("ki,ki->k", Xd, Xd) - radial * radial) / safe
-    return y, J[:, None, :], jdx[:, None]
+    """k distances at once: states X, Ẋ (k, n), centres C (k, n), radii R (k,) → d (k, 1), J (k, 1, n),
+    J̇ẋ (k, 1) (compiled, :func:`distances`)."""
+    k, n = X.shape
+    y, J, a = np.empty((k, 1)), np.empty((k, 1, n)), np.empty((k, 1))
+    distances(X, Xd, C, R, y.reshape(-1), J, a.reshape(-1))
+    return y, J, a
+
+
+@kernel(i8(In2, In2, In2, In1, Out1, Out3, Out1))
+def distances(X, Xd, C, R, y, J, a):
+    """For each row: d = ‖x − c‖/R − 1 into ``y``, J = uᵀ/R into ``J`` (k, 1, n) and J̇ẋ = (‖ẋ‖² − (uᵀẋ)²)/(R‖x − c‖)
+    into ``a``; J and J̇ẋ zero at a centre (‖x − c‖ < 1e-12). Returns k."""
+    k, n = X.shape
+    for i in range(k):
+        r2 = v2 = dv = 0.0
+        for j in range(n):
+            d = X[i, j] - C[i, j]
+            r2 += d * d
+            v2 += Xd[i, j] * Xd[i, j]
+            dv += d * Xd[i, j]
+        r = math.sqrt(r2)
+        y[i] = r / R[i] - 1.0
+        if r < 1e-12:
+            for j in range(n):
+                J[i, 0, j] = 0.0
+            a[i] = 0.0
+            continue
+        rR = r * R[i]
+        for j in range(n):
+            J[i, 0, j] = (X[i, j] - C[i, j]) / rR
+        radial = dv / r
+        a[i] = (v2 - radial * radial) / rR
+    return k
 
 
 class _DistanceBatch:
