@@ -38,15 +38,25 @@ _compiled = {"seconds": 0.0, "told": False}
 NOTICE_AFTER = 1.0  # s of compiling in one process before the message
 
 
-def kernel(signature, inline: bool = False):
+def contiguous(signature):
+    """The signature with every array C-contiguous (loops over them compile to plain strides: ~1.5x faster)."""
+
+    def c(t):
+        return t.copy(layout="C") if isinstance(t, types.Array) else t
+
+    return c(signature.return_type)(*map(c, signature.args))
+
+
+def kernel(signature, inline: bool = False, fast: bool = False):
     """Compile the decorated function now (or read it from the cache) for ``signature`` (numba's types, e.g.
-    ``f8(In1, f8)``; inputs read-only so that kept, read-only arrays pass)."""
+    ``f8(In1, f8)``; inputs read-only so that kept, read-only arrays pass). With ``fast``, also for its
+    :func:`contiguous` form, which numba picks when every array is C-contiguous (the common case)."""
 
     def compile_(fn):
         start = time.perf_counter()
-        compiled = njit(signature, cache=True, error_model="numpy", inline="always" if inline else "never")(
-            fn
-        )
+        signatures = [contiguous(signature), signature] if fast else signature
+        options = dict(cache=True, error_model="numpy", inline="always" if inline else "never")
+        compiled = njit(signatures, **options)(fn)
         _compiled["seconds"] += time.perf_counter() - start
         if _compiled["seconds"] > NOTICE_AFTER and not _compiled["told"]:
             _compiled["told"] = True

@@ -114,3 +114,23 @@ class Evaluation:
             "the root metric solve produced a non-finite result although every map and leaf output is finite "
             f"(metric={root.matrix()}, force={root.force}); the metric may be badly scaled"
         )
+
+
+class LazyEvaluation:
+    """The :class:`Evaluation` of a compiled resolve (``rmptree.compiled``), made by the Python passes at its
+    first use, at the same (q, q̇) (with the tree's parameters and world as they are then): a control loop
+    that never looks at it never pays for it. Every attribute and method is the Evaluation's."""
+
+    __slots__ = ("_tree", "_q", "_qd", "_made")
+
+    def __init__(self, tree, q: np.ndarray, qd: np.ndarray):
+        self._tree, self._q, self._qd, self._made = tree, q, qd, None
+
+    def made(self) -> Evaluation:
+        """The Evaluation (made now if it was not yet)."""
+        if self._made is None:
+            self._made = self._tree.evaluate(self._q, self._qd, order=2)
+        return self._made
+
+    def __getattr__(self, name):
+        return getattr(self.made(), name)

@@ -146,7 +146,7 @@ class Diagonal(Term):
 _NONE = np.zeros(0)  # no curvature term (a linear map, or the first-order pass)
 
 
-@kernel(i8(In2, In2, In1, In1, Out2, Out1))
+@kernel(i8(In2, In2, In1, In1, Out2, Out1), fast=True)
 def pull_dense(J, M, f, curvature, out_M, out_f):
     """out_M = JᵀMJ, out_f = Jᵀ(f − M·J̇ẋ) for J (m, n), M (m, m) symmetric, ``curvature`` J̇ẋ (m,) or (0,):
     none. Returns n."""
@@ -177,7 +177,7 @@ def pull_dense(J, M, f, curvature, out_M, out_f):
     return n
 
 
-@kernel(i8(In2, In1, In1, In1, Out2, Out1))
+@kernel(i8(In2, In1, In1, In1, Out2, Out1), fast=True)
 def pull_diagonal(J, d, f, curvature, out_M, out_f):
     """out_M = Jᵀ diag(d) J, out_f = Jᵀ(f − d ⊙ J̇ẋ) for J (m, n), ``curvature`` J̇ẋ (m,) or (0,): none.
     Returns n."""

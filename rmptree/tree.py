@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from .errors import LimitError, NonFiniteError, NoPotentialError, RmpTreeError, ShapeError
-from .evaluation import Evaluation
+from .evaluation import Evaluation, LazyEvaluation
 from .feasible import StepBox, project
 from .leaves.base import Leaf
 from .limits import Limits
@@ -150,7 +150,14 @@ class Tree:
     """
 
     def __init__(
-        self, dim: int, *, name: str = "root", rcond: float = 1e-10, damping: float = 0.0, fuse: bool = True
+        self,
+        dim: int,
+        *,
+        name: str = "root",
+        rcond: float = 1e-10,
+        damping: float = 0.0,
+        fuse: bool = True,
+        compiled: bool = True,
     ):
         if not isinstance(dim, (int, np.integer)) or dim < 1:
             raise ShapeError(f"Tree(dim=...) must be a positive integer, got {dim!r}")
@@ -165,6 +172,9 @@ class Tree:
         self.limits_dt: float = 1e-3
         self._plan: Plan | None = None
         self._box: StepBox | None = None  # the last step's limits box, kept while limits and dt stay
+        # Resolve through the compiled plan (rmptree.compiled) when the tree's parts allow it.
+        self.compiled = bool(compiled)
+        self._compiled: tuple | None = None  # (plan, CompiledPlan or None)
 
     # --- structure --------------------------------------------------------------------------------------
     @property
@@ -237,10 +247,15 @@ class Tree:
         q, qd = self._state(q, "q"), self._state(qd, "qd")
         if not math.isfinite(_sum(q) + _sum(qd)):  # one cheap test; the exact one only on failure
             _check_finite(q, "q"), _check_finite(qd, "qd")
-        evaluation = self.evaluate(q, qd, order=2)
-        root = evaluation.pull.root
-        M, f = root.matrix(), root.force
-        qdd, singular, method = solve_metric(M, f, self.rcond, self.damping, evaluation.pull.floor)
+        out = self._compiled_terms(q, qd) if self.compiled else None
+        if out is not None:
+            M, f, floor = out
+            evaluation = LazyEvaluation(self, q.copy(), qd.copy())
+        else:
+            evaluation = self.evaluate(q, qd, order=2)
+            root = evaluation.pull.root
+            M, f, floor = root.matrix(), root.force, evaluation.pull.floor
+        qdd, singular, method = solve_metric(M, f, self.rcond, self.damping, floor)
         if not math.isfinite(_sum(qdd)) and not np.isfinite(qdd).all():
             evaluation.diagnose()
         clamped = False
@@ -263,6 +278,18 @@ class Tree:
         return Resolved(
             q, qd, M, f, projected.qdd, singular, method, evaluation, clamped, qdd, projected.active, bounds
         )
+
+    def _compiled_terms(self, q: np.ndarray, qd: np.ndarray):
+        """(M, f, λ) from the compiled plan, or None when the tree (or this call) needs the Python passes."""
+        plan = self._plan if self._plan is not None else self.plan()
+        kept = self._compiled
+        if kept is None or kept[0] is not plan:
+            if not plan.leaves:
+                raise RmpTreeError("the tree has no leaves: add at least one leaf before resolving")
+            from .compiled import compile_plan
+
+            kept = self._compiled = (plan, compile_plan(self, plan))
+        return None if kept[1] is None else kept[1].evaluate(q, qd)
 
     def _step_box(self, limits, h) -> StepBox:
         """The checked box of a step of h s for ``limits`` (kept while a control loop uses the same two)."""

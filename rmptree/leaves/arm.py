@@ -165,7 +165,7 @@ class JointLimitAvoidance(Leaf):
             soften=self.soften,
         )
 
-    def _ell(self, n: int) -> np.ndarray:
+    def length_scales(self, n: int) -> np.ndarray:
         """The length scale as the barrier kernel reads it: (1,), or (n,) one per gap (checked: the kernel
         does not check bounds)."""
         ell = np.atleast_1d(np.asarray(self.length_scale, dtype=float))
@@ -178,7 +178,7 @@ class JointLimitAvoidance(Leaf):
         ∂w/∂x = −4w/(ℓ(s + δ)); below x = 0, w continues along its tangent at 0."""
         x = np.asarray(x, dtype=float).reshape(-1)
         w, dw = np.empty(x.shape), np.empty(x.shape)
-        barrier.weights(x, self._ell(x.shape[0]), self.soften, self.weight, math.inf, w, dw)
+        barrier.weights(x, self.length_scales(x.shape[0]), self.soften, self.weight, math.inf, w, dw)
         return w, dw
 
     def _phi_scale(self):
@@ -194,7 +194,7 @@ class JointLimitAvoidance(Leaf):
         barrier.evaluate(
             x,
             xd,
-            self._ell(n),
+            self.length_scales(n),
             self.soften,
             self.weight,
             math.inf,
@@ -267,7 +267,7 @@ class VelocityCap(Leaf):
         if name in ("max_velocity", "onset"):
             object.__setattr__(self, "_cached", {})  # the onset speeds follow
 
-    def _speeds(self, n: int) -> np.ndarray:
+    def speeds(self, n: int) -> np.ndarray:
         """(v_max, v₀) per joint (2, n), kept between calls (read-only)."""
         kept = self._cached.get(n)
         if kept is None:
@@ -281,7 +281,7 @@ class VelocityCap(Leaf):
         if xd.shape != (n,) or (self.dim is not None and n != self.dim):  # the kernel does not check bounds
             raise ShapeError(f"VelocityCap: expected q̇ of shape ({self.dim or n},), got {xd.shape}")
         m, f = np.empty(n), np.empty(n)
-        if not velocity_cap(xd, self._speeds(n), self.weight, self.gain, m, f):  # every joint below its onset
+        if not velocity_cap(xd, self.speeds(n), self.weight, self.gain, m, f):  # every joint below its onset
             return silent(n)
         return m, f  # the diagonal
 

@@ -85,6 +85,11 @@ class _Points(RobotMap):
         self._offsets_h = np.hstack([self.offsets[:, :, 0], np.ones((len(self.joints), 1))])  # (N, 4)
         self._mask_points = np.ascontiguousarray(self.mask[:, 0, :])  # (N, dof)
 
+    def table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(offsets (N, 4) = [P_joint, 1] in each point's joint frame, masks (N, dof): the joints moving each
+        point), with ``joints`` (N,) what :func:`point_columns` reads."""
+        return self._offsets_h, self._mask_points
+
     def points(self, state) -> np.ndarray:
         """The points' world positions (N, 3)."""
         return self.columns(state)[1][0].T.copy()
@@ -116,7 +121,7 @@ class _Points(RobotMap):
         return J, Y
 
 
-@kernel(i8(In3, In3, In3, In2, Ints, In2, Out3, Out3))
+@kernel(i8(In3, In3, In3, In2, Ints, In2, Out3, Out3), fast=True)
 def point_columns(T, K, BcV, offsets, joints, mask, J, Y):
     """Points rigidly on joints (``joints`` (N,), ``offsets`` (N, 4) = [P_joint, 1]) from the state's joint
     poses T (nj, 4, 4), Jacobian factor K (4, 3, dof) and [B | c] over [[w]× | v0] (nj, 6, 4): with
@@ -329,6 +334,16 @@ class JointLimitGaps(Map):
         self.output_dim = self._J.shape[0]
         self._zeros = np.zeros(self.output_dim)
         self.name = name
+
+    @property
+    def A(self) -> np.ndarray:
+        """The Jacobian [I; −I] (rows of the finite limits) (2·dof, dof): y = A q + b."""
+        return self._J
+
+    @property
+    def b(self) -> np.ndarray:
+        """The offsets (−lower, upper) of the finite limits: y = A q + b."""
+        return self._b
 
     def output_dim_for(self, n: int) -> int:
         self.check_input_dim(n)

@@ -139,7 +139,7 @@ class SpherePairQuery:
                 f"SpherePairQuery.query: expected Jacobians (3, {self._shape[2]}, dof), got {jacobians.shape}"
             )
         packing = self.world.packed()
-        runs = self._candidates(packing, xv[0]) if packing.count and xv.shape[2] else []
+        runs = self.candidates(packing, xv[0]) if packing.count and xv.shape[2] else []
         if not runs:
             return NO_PAIRS if jacobians is None else (NO_PAIRS, np.zeros((0, jacobians.shape[2])))
         parts = [self._pairs(packing, run, xv, jacobians) for run in runs]
@@ -153,7 +153,7 @@ class SpherePairQuery:
         pairs = SpherePairs(sphere, obstacle, block[0], block[1:4], block[4], block[5], block[6])
         return pairs if jacobians is None else (pairs, rows)
 
-    def _candidates(self, packing: Packing, x: np.ndarray) -> list[_Run]:
+    def candidates(self, packing: Packing, x: np.ndarray) -> list[_Run]:
         """The candidate pairs of the spheres at x (3, N), as runs by obstacle kind: kept (see the class
         docstring; the test costs three numpy calls, the search and the gathers about a dozen) or found."""
         version = self.world.version
@@ -209,17 +209,21 @@ class SpherePairQuery:
         self.searches += 1
         return runs
 
+    @staticmethod
+    def obstacle_velocities(packing: Packing, run: _Run, xv: np.ndarray) -> np.ndarray:
+        """(3, M) C-contiguous: the velocity of each candidate's obstacle at its sphere's centre, v + ω × (x − p)."""
+        sl = run.slots
+        vo = packing.velocity.take(sl, axis=0)
+        if packing.spinning:
+            lever = xv[0].T.take(run.spheres, axis=0) - packing.position.take(sl, axis=0)
+            vo += np.cross(packing.angular_velocity.take(sl, axis=0), lever)
+        return np.ascontiguousarray(vo.T)
+
     def _pairs(self, packing: Packing, run: _Run, xv: np.ndarray, jacobians: np.ndarray | None):
         """(pairs' spheres, obstacles, block (7, M), Jacobian rows (M, dof) or None) of the pairs of one run
         of candidates whose surface distance is below the influence; see :meth:`query`."""
-        kind, sl, pi = run.kind, run.slots, run.spheres
-        vo = _STILL
-        if packing.moving:  # the velocity of each obstacle's material point at the sphere's centre (3, M)
-            vo = packing.velocity.take(sl, axis=0)
-            if packing.spinning:
-                lever = xv[0].T.take(pi, axis=0) - packing.position.take(sl, axis=0)
-                vo += np.cross(packing.angular_velocity.take(sl, axis=0), lever)
-            vo = vo.T
+        kind, pi = run.kind, run.spheres
+        vo = self.obstacle_velocities(packing, run, xv) if packing.moving else _STILL
         if kind is None:  # one compiled loop: the terms, the pairs within reach, their Jacobian rows
             M = len(pi)
             keep, block = np.empty(M, dtype=np.int64), np.empty((7, M))
@@ -266,7 +270,7 @@ _STILL = np.zeros((3, 0))  # obstacles at rest: no velocity to subtract
 _NO_JACOBIANS = np.zeros((3, 0, 0))
 
 
-@kernel(i8(In3, In3, Ints, In2, In1, f8, In2, OutInts, Out2, Out2))
+@kernel(i8(In3, In3, Ints, In2, In1, f8, In2, OutInts, Out2, Out2), fast=True)
 def near_rounded(xv, jacobians, spheres, cols, radii, influence, vo, keep, block, rows):
     """The candidate pairs (sphere ``spheres[m]``, rounded box m of ``cols``) whose surface distance
     d = sd − r_m is below ``influence`` [m]: their candidate indices into ``keep``, their terms into

@@ -1,0 +1,269 @@
+"""A tree's plan turned into the compiled kernel's tables (:mod:`rmptree.compiled.kernel`), and one call of it.
+
+Each supported map and leaf class has a packer: the map's or leaf's parameters as the kernel reads them.
+Maps' fixed parameters (an affine map's matrix, the points' offsets and masks) are packed once; an affine
+offset or a distance's centre when the map's ``version`` moved; the leaves' parameters at every call (a dozen
+floats each), so a gain or a target set between calls takes effect as in the Python passes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import leaves as L
+from .. import maps as mp
+from ..maps.generic import Identity
+from . import kernel as k
+
+_NO_INTS = np.zeros(0, dtype=np.int64)
+_NO_COLS = np.zeros((16, 0))
+_NO_FLOATS = np.zeros(0)
+_STILL = np.zeros((3, 0))
+_NO_KINEMATICS = np.zeros((1, 1, 1))
+
+
+class Unsupported(Exception):
+    """A map or leaf (or a plan's shape) the compiled kernel does not evaluate."""
+
+
+def compile_plan(tree, plan) -> CompiledPlan | None:
+    """The compiled form of ``plan`` (a :class:`~rmptree.order.Plan` of ``tree``), or None when some part of
+    it is not a built-in the kernel knows (the Python passes then run)."""
+    try:
+        return CompiledPlan(tree, plan)
+    except Unsupported:
+        return None
+
+
+def _leaf_params(leaf, dim: int) -> list[float]:
+    """The floats the kernel reads for ``leaf`` on a node of dimension ``dim`` (see the kernel's layout)."""
+    t = type(leaf)
+    if t is L.GoalAttractor:
+        return [leaf.w_u, leaf.w_l, leaf.sigma, leaf.alpha, leaf.eta, leaf.gain, leaf.tol]
+    if t is L.PostureTarget:
+        w, theta = leaf.weight, math.inf if leaf.threshold is None else leaf.threshold
+        return [w, w * leaf.gain, w * leaf.damping, theta, *leaf.target.tolist()]
+    if t is L.ObstacleAvoidance:
+        head = [leaf.soften, leaf.weight, leaf.cutoff, leaf.epsilon, leaf.gain, leaf.damping]
+        return head + [leaf.brake or 0.0, leaf.lookahead, 0.0, 1.0, leaf.length_scale]
+    if t is L.JointLimitAvoidance:
+        ell = leaf.length_scales(dim).tolist()
+        head = [leaf.soften, leaf.weight, math.inf, leaf.epsilon, leaf.gain, leaf.damping]
+        return head + [0.0, 0.0, 0.0, float(len(ell)), *ell]
+    if t is L.VelocityCap:
+        return [leaf.weight, leaf.gain, *leaf.speeds(dim).reshape(-1).tolist()]
+    if t is L.Damper:
+        return [leaf.w, leaf.eta]
+    if t is L.CollisionAvoidance:
+        return [leaf.epsilon, leaf.alpha, leaf.eta]
+    raise Unsupported(t.__name__)
+
+
+_LEAF_KINDS = {
+    L.GoalAttractor: k.GOAL,
+    L.PostureTarget: k.POSTURE,
+    L.ObstacleAvoidance: k.BARRIER,
+    L.JointLimitAvoidance: k.BARRIER,
+    L.VelocityCap: k.CAP,
+    L.Damper: k.DAMPER,
+    L.CollisionAvoidance: k.COLLISION,
+}
+_POINT_MAPS = (mp.FramePosition, mp.LinkSpheres)
+
+
+class CompiledPlan:
+    """The tables of one plan and its buffers; :meth:`evaluate` runs both passes in one kernel call."""
+
+    def __init__(self, tree, plan):
+        if plan.groups:
+            raise Unsupported("fused groups")
+        nodes = plan.nodes
+        self.n = n = tree.dim
+        self.robot = None
+        self.obstacles = None  # (node index, map) of the one node of obstacle pairs
+        in_steps = {s.index for s in plan.steps}
+        parents = {s.parent for s in plan.steps}
+        steps, fixed, ints = [], [], []
+        self._versioned = []  # (map, offset, last version): offsets and centres re-read after a change
+        x_end, j_end, m_end = n, 0, n * n  # the root first: x at 0, its metric sum a matrix at 0
+        table = {0: (0, 0, 0, k.MATRIX)}
+        ordered = [s for s in plan.steps if nodes[s.index].dim is not None]
+        varying = [s for s in plan.steps if nodes[s.index].dim is None]
+        if len(varying) > 1:
+            raise Unsupported("more than one node of varying dimension")
+        for step in ordered + varying:
+            i, p, m = step.index, step.parent, step.map
+            pdim = nodes[p].dim
+            t = type(m)
+            po = len(fixed)
+            io = len(ints)
+            if m.reads_kinematics:
+                if p != 0 or (self.robot is not None and m.robot is not self.robot):
+                    raise Unsupported("robot maps below the root, or of two robots")
+                self.robot = m.robot
+            if t in _POINT_MAPS:
+                kind, dim = k.POINTS, m.output_dim
+                offsets, masks = m.table()
+                fixed += offsets.reshape(-1).tolist() + masks.reshape(-1).tolist()
+                ints += m.joints.tolist()
+            elif t is mp.Affine or t is mp.JointLimitGaps or t is Identity:
+                kind, dim = k.AFFINE, nodes[i].dim
+                A = np.eye(dim) if t is Identity else m.A
+                b = np.zeros(dim) if t is Identity else m.b
+                fixed += A.reshape(-1).tolist() + b.tolist()
+                if t is mp.Affine:
+                    self._versioned.append([m, po + A.size, -1])
+            elif t is mp.ObstacleDistances:
+                if step.index not in (s.index for s in varying):
+                    raise Unsupported("obstacles on a node of fixed dimension")
+                kind, dim = k.OBSTACLES, 0
+                fixed += [m.influence]
+                self.obstacles = (i, m)
+            elif t is mp.Distance:
+                kind, dim = k.DISTANCE, 1
+                fixed += m.center.tolist() + [m.radius]
+                self._versioned.append([m, po, -1])
+            else:
+                raise Unsupported(t.__name__)
+            form = k.MATRIX if i in parents else k.DIAGONAL
+            if kind == k.OBSTACLES:
+                table[i] = (x_end, j_end, m_end, form)  # last: its capacity varies per call
+            else:
+                table[i] = (x_end, j_end, m_end, form)
+                x_end, j_end, m_end = (
+                    x_end + dim,
+                    j_end + dim * pdim,
+                    m_end + (dim * dim if form == k.MATRIX else dim),
+                )
+            steps.append([kind, p, i, dim, pdim, po, io, int(m.is_linear)])
+        if self.obstacles is not None and self.obstacles[0] in parents:
+            raise Unsupported("a node below the obstacle pairs")
+        self._fixed_end = len(fixed)
+        self._ends = (x_end, j_end, m_end)
+        leaves, self._leaves = [], []
+        offset = self._fixed_end
+        for _, i, leaf in plan.own_leaves:
+            kind = _LEAF_KINDS.get(type(leaf))
+            if kind is None or (i != 0 and i not in in_steps):
+                raise Unsupported(type(leaf).__name__)
+            dim = nodes[i].dim
+            if dim is None and kind not in (k.BARRIER, k.DAMPER, k.COLLISION):
+                raise Unsupported(f"{type(leaf).__name__} on pairs")
+            size = len(_leaf_params(leaf, dim if dim is not None else 1))
+            leaves.append([kind, i, offset])
+            self._leaves.append((leaf, dim, offset, size))
+            offset += size
+        self.fp = np.zeros(offset)
+        self.fp[: self._fixed_end] = fixed
+        self.ip = np.array(ints, dtype=np.int64)
+        self.steps = np.array(steps, dtype=np.int64).reshape(-1, 8)
+        self.leaves = np.array(leaves, dtype=np.int64).reshape(-1, 3)
+        self.nodes = np.zeros((len(nodes), 4), dtype=np.int64)
+        for i, row in table.items():
+            self.nodes[i] = row
+        self.dims = np.zeros(len(nodes), dtype=np.int64)
+        self._capacity = -1
+        self._grow(0)
+
+    def _grow(self, capacity: int) -> None:
+        """Buffers for ``capacity`` candidate pairs on the obstacle node (its rows come last)."""
+        if capacity <= self._capacity:
+            return
+        x_end, j_end, m_end = self._ends
+        dof = self.robot.dof if self.robot is not None else 0
+        self.xs, self.xds, self.As = (
+            np.empty(x_end + capacity),
+            np.empty(x_end + capacity),
+            np.empty(x_end + capacity),
+        )
+        self.acc_f = np.empty(x_end + capacity)
+        self.Js, self.acc_M = np.empty(j_end + capacity * dof), np.empty(m_end + capacity)
+        self.keep = np.empty(capacity, dtype=np.int64)
+        self._capacity = capacity
+
+    def _pack(self) -> None:
+        fp = self.fp
+        for entry in self._versioned:
+            m, offset, seen = entry
+            if m.version != seen:
+                values = m.b.tolist() if type(m) is mp.Affine else m.center.tolist() + [m.radius]
+                fp[offset : offset + len(values)] = values
+                entry[2] = m.version
+        if self.obstacles is not None:
+            fp[self.steps[-1, 5]] = self.obstacles[1].influence
+        values = []
+        for leaf, dim, _, size in self._leaves:
+            part = _leaf_params(leaf, dim if dim is not None else 1)
+            if len(part) != size:  # a target or a speed vector of another length: re-plan (Python passes)
+                return False
+            values += part
+        fp[self._fixed_end :] = values
+        return True
+
+    def evaluate(self, q: np.ndarray, qd: np.ndarray):
+        """(M (n, n), f (n,), λ) at (q, q̇), or None when this call needs the Python passes (obstacles of
+        other kinds near the arm, a parameter whose size changed)."""
+        if not self._pack():
+            return None
+        robot = self.robot
+        if robot is not None:
+            st = robot.kinematics(q, qd)
+            T, K3, BcV = st.T, st.K.reshape(4, 3, robot.dof), st.BcV
+        else:
+            T = K3 = BcV = _NO_KINEMATICS
+        Jc = Y = _NO_KINEMATICS
+        cand, cols, radii, vo, run = _NO_INTS, _NO_COLS, _NO_FLOATS, _STILL, None
+        if self.obstacles is not None:
+            node, omap = self.obstacles
+            Jc, Y = omap.spheres.columns(st)
+            query = omap.pair_query
+            packing = query.world.packed()
+            runs = query.candidates(packing, Y[0]) if packing.count and Y.shape[2] else []
+            if len(runs) > 1 or (runs and runs[0].kind is not None):
+                return None  # other kinds of obstacles within reach: their own pair terms, in Python
+            if runs:
+                run = runs[0]
+                cand, cols, radii = run.spheres, run.params, run.radii
+                if packing.moving:
+                    vo = query.obstacle_velocities(packing, run, Y)
+            self._grow(len(cand))
+        dims = self.dims
+        floor = k.evaluate(
+            self.steps,
+            self.leaves,
+            self.nodes,
+            self.fp,
+            self.ip,
+            q,
+            qd,
+            T,
+            K3,
+            BcV,
+            Jc,
+            Y,
+            cand,
+            cols,
+            radii,
+            vo,
+            self.keep,
+            dims,
+            self.xs,
+            self.xds,
+            self.As,
+            self.Js,
+            self.acc_M,
+            self.acc_f,
+        )
+        if self.obstacles is not None:
+            kept = dims[node]
+            if run is None:
+                omap.pairs = (_NO_INTS, _NO_INTS)
+            elif kept == len(cand):
+                omap.pairs = (run.spheres, run.pairs[1])
+            else:
+                pairs = run.pairs.take(self.keep[:kept], axis=1)
+                omap.pairs = (pairs[0], pairs[1])
+        n = self.n
+        return self.acc_M[: n * n].reshape(n, n).copy(), self.acc_f[:n].copy(), floor
