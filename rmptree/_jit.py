@@ -47,15 +47,16 @@ def contiguous(signature):
     return c(signature.return_type)(*map(c, signature.args))
 
 
-def kernel(signature, inline: bool = False, fast: bool = False):
+def kernel(signature, inline: bool = False, fast: bool = False, parallel: bool = False):
     """Compile the decorated function now (or read it from the cache) for ``signature`` (numba's types, e.g.
     ``f8(In1, f8)``; inputs read-only so that kept, read-only arrays pass). With ``fast``, also for its
-    :func:`contiguous` form, which numba picks when every array is C-contiguous (the common case)."""
+    :func:`contiguous` form, which numba picks when every array is C-contiguous (the common case). With
+    ``parallel``, its ``numba.prange`` loops run on every core."""
 
     def compile_(fn):
         start = time.perf_counter()
         signatures = [contiguous(signature), signature] if fast else signature
-        options = dict(cache=True, error_model="numpy", inline="always" if inline else "never")
+        options = dict(cache=True, error_model="numpy", inline="always" if inline else "never", parallel=parallel)
         compiled = njit(signatures, **options)(fn)
         _compiled["seconds"] += time.perf_counter() - start
         if _compiled["seconds"] > NOTICE_AFTER and not _compiled["told"]:

@@ -109,3 +109,26 @@ class NaturalGradient:
     def states(self, paths=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Every node's (x, ẋ = 0) by path (or only those of ``paths``)."""
         return self.evaluation.states(paths) if self.evaluation is not None else {}
+
+
+@dataclass(slots=True)
+class ResolvedMany:
+    """``Tree.resolve_many``'s answer at B states: each array has the states on its first axis.
+
+    ``q``, ``qd`` (B, n) the states; ``metric`` (B, n, n) and ``force`` (B, n) the root's M and f;
+    ``unconstrained_qdd`` (B, n) M⁺f; ``qdd`` (B, n) the resolved acceleration (the feasible one with limits);
+    ``sides`` (B, n) each joint's bound in the projection: +1 on its upper bound, −1 on its lower, 0 free;
+    ``python`` (B,) bool: the states resolved by ``Tree.resolve`` one by one (a tree or a world the compiled
+    kernel does not take, a metric whose conditioning it cannot certify, an empty limit box)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    metric: np.ndarray
+    force: np.ndarray
+    unconstrained_qdd: np.ndarray
+    qdd: np.ndarray
+    sides: np.ndarray
+    python: np.ndarray
+
+    def __len__(self) -> int:
+        return self.q.shape[0]

@@ -269,7 +269,7 @@ class Tree:
         h = self.limits_dt if dt is None else dt
         box = self._box
         if box is None or box.limits is not limits or box.h != h:
-            box = self._box = self._step_box(limits, h)
+            box = self._box = self.limits_box(limits, h)
         raw, inside = box.check(q, qd, qdd)
         if inside:  # the common case: M⁺f keeps every limit as it is
             return Resolved(q, qd, M, f, qdd, singular, method, evaluation, clamped, qdd)
@@ -279,8 +279,9 @@ class Tree:
             q, qd, M, f, projected.qdd, singular, method, evaluation, clamped, qdd, projected.active, bounds
         )
 
-    def _compiled_terms(self, q: np.ndarray, qd: np.ndarray):
-        """(M, f, λ) from the compiled plan, or None when the tree (or this call) needs the Python passes."""
+    def compiled_plan(self):
+        """The tree's :class:`~rmptree.compiled.CompiledPlan` (made at the first use after a change), or None
+        when some part of it is not a built-in the compiled kernel evaluates."""
         plan = self._plan if self._plan is not None else self.plan()
         kept = self._compiled
         if kept is None or kept[0] is not plan:
@@ -289,9 +290,24 @@ class Tree:
             from .compiled import compile_plan
 
             kept = self._compiled = (plan, compile_plan(self, plan))
-        return None if kept[1] is None else kept[1].evaluate(q, qd)
+        return kept[1]
 
-    def _step_box(self, limits, h) -> StepBox:
+    def _compiled_terms(self, q: np.ndarray, qd: np.ndarray):
+        """(M, f, λ) from the compiled plan, or None when the tree (or this call) needs the Python passes."""
+        compiled = self.compiled_plan()
+        return None if compiled is None else compiled.evaluate(q, qd)
+
+    def resolve_many(self, Q, QD, *, limits: Limits | bool | None = None, dt: float | None = None):
+        """:meth:`resolve` at B states at once: Q, QD (B, n) → :class:`~rmptree.results.ResolvedMany` (the
+        same answers as B calls of ``resolve``, to rounding). A tree the compiled plan takes, on a robot of
+        revolute and prismatic joints, among static spheres, boxes and capsules, is evaluated by one kernel
+        call across the cores (``rmptree.compiled.many``); the states it cannot settle, and every state of
+        other trees, go through ``resolve``. For sampling: a planner's checks, MPC rollouts, benchmarks."""
+        from .compiled.many import resolve_many
+
+        return resolve_many(self, Q, QD, limits, dt)
+
+    def limits_box(self, limits, h) -> StepBox:
         """The checked box of a step of h s for ``limits`` (kept while a control loop uses the same two)."""
         if not isinstance(limits, Limits):
             raise LimitError(f"resolve: limits must be an rmptree Limits (Limits.of(robot)), got {limits!r}")

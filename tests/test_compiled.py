@@ -150,3 +150,89 @@ def test_a_non_finite_term_is_diagnosed_as_on_the_python_passes(panda):
     tree.leaves_by_name["target"].gain = 1e308  # finite, but its force overflows
     with pytest.raises(NonFiniteError, match="target"):
         tree.resolve(panda.q0, np.zeros(panda.dof))
+
+
+def states_many(robot, rng, B):
+    Q = np.clip(robot.q0 + 0.4 * rng.normal(size=(B, robot.dof)), robot.lower, robot.upper)
+    return Q, 0.8 * rng.normal(size=(B, robot.dof))
+
+
+def same_as_one_by_one(tree, Q, QD, **kw):
+    many = tree.resolve_many(Q, QD, **kw)
+    assert len(many) == Q.shape[0]
+    for b in range(Q.shape[0]):
+        one = tree.resolve(Q[b], QD[b], **kw)
+        scale = float(np.abs(one.metric).max())
+        np.testing.assert_allclose(many.metric[b], one.metric, rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            many.force[b], one.force, rtol=1e-12, atol=1e-12 * float(np.abs(one.force).max())
+        )
+        # M⁺f of (nearly) the same M and f: equal to what the conditioning allows
+        cond = np.linalg.cond(one.metric)
+        tol = 1e-13 * cond * max(1.0, float(np.abs(one.unconstrained_qdd).max()))
+        np.testing.assert_allclose(many.unconstrained_qdd[b], one.unconstrained_qdd, atol=tol)
+        np.testing.assert_allclose(many.qdd[b], one.qdd, atol=max(tol, 1e-9))
+        sides = np.zeros(Q.shape[1])
+        for bound in one.active:
+            sides[bound.index] = 1.0 if bound.side == "upper" else -1.0
+        assert np.array_equal(many.sides[b], sides)
+    return many
+
+
+def test_resolve_many_is_resolve_state_by_state(panda):
+    rng = np.random.default_rng(5)
+    world = cases.random_world(panda, panda.q0, 20, 6, seed=4)
+    tree = presets.reach(panda, cases.panda_target(panda), world=world)
+    Q, QD = states_many(panda, rng, 40)
+    many = same_as_one_by_one(tree, Q, QD)
+    assert not many.python.any()  # the kernel settled every state
+    same_as_one_by_one(tree, Q[:5], QD[:5], limits=False)
+    tree2, q, qd = cases.point_example()
+    same_as_one_by_one(tree2, q + rng.normal(size=(8, 2)), rng.normal(size=(8, 2)))
+
+
+def test_resolve_many_takes_resolve_for_what_the_kernel_does_not(panda):
+    rng = np.random.default_rng(6)
+    world = World([Sphere([0.45, 0.1, 0.5], 0.08, velocity=[0.0, 0.1, 0.0])])  # moving: state by state
+    tree = presets.reach(panda, [0.5, 0.0, 0.4], world=world)
+    Q, QD = states_many(panda, rng, 4)
+    assert same_as_one_by_one(tree, Q, QD).python.all()
+    lula = presets.reach(panda, [0.5, 0.0, 0.4], family="lula")
+    assert same_as_one_by_one(lula, Q, QD).python.all()
+
+
+def test_resolve_many_refuses_bad_input_naming_it(panda):
+    tree = presets.reach(panda, [0.5, 0.0, 0.4])
+    Q = np.tile(panda.q0, (3, 1))
+    with pytest.raises(rt.errors.ShapeError, match="B ≥ 1"):
+        tree.resolve_many(np.zeros((0, 7)), np.zeros((0, 7)))
+    with pytest.raises(rt.errors.ShapeError, match="same shape"):
+        tree.resolve_many(Q, np.zeros((2, 7)))
+    with pytest.raises(rt.errors.ShapeError, match=r"\(B, 7\)"):
+        tree.resolve_many(panda.q0, np.zeros(7))
+    bad = Q.copy()
+    bad[2, 3] = np.nan
+    with pytest.raises(NonFiniteError, match="state 2"):
+        tree.resolve_many(bad, np.zeros((3, 7)))
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "planar3"])
+def test_the_kernels_kinematic_state_is_pinocchios(name):
+    """rmptree.compiled.kinematics (joint poses, J, J̇ and the stacked terms) against Robot.kinematics."""
+    from rmptree.compiled.kinematics import joint_table, robot_state
+
+    robot = rt.robots.load(name)
+    frames = joint_table(robot)
+    assert frames is not None
+    rng = np.random.default_rng(7)
+    nj, dof = robot.model.njoints, robot.dof
+    for _ in range(20):
+        q = np.clip(robot.q0 + rng.normal(size=dof), robot.lower, robot.upper)
+        qd = rng.normal(size=dof)
+        st = robot.kinematics(q, qd)
+        T, J, dJ = np.empty((nj, 4, 4)), np.empty((6, dof)), np.empty((6, dof))
+        sums, BcV, K = np.empty((nj, 12)), np.empty((nj, 6, 4)), np.empty((4, 3, dof))
+        robot_state(q, qd, frames, robot.support, T, J, dJ, sums, BcV, K)
+        for ours, theirs in ((T, st.T), (J, robot.data.J), (dJ, robot.data.dJ), (sums, st.sums), (BcV, st.BcV)):
+            np.testing.assert_allclose(ours, theirs, atol=1e-12)
+        np.testing.assert_allclose(K.reshape(4, -1), st.K, atol=1e-12)

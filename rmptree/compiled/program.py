@@ -141,7 +141,7 @@ class CompiledPlan:
         if self.obstacles is not None and self.obstacles[0] in parents:
             raise Unsupported("a node below the obstacle pairs")
         self._fixed_end = len(fixed)
-        self._ends = (x_end, j_end, m_end)
+        self.ends = (x_end, j_end, m_end)
         leaves, self._leaves = [], []
         offset = self._fixed_end
         for _, i, leaf in plan.own_leaves:
@@ -167,11 +167,17 @@ class CompiledPlan:
         self._capacity = -1
         self._grow(0)
 
+    def joint_frames(self, make):
+        """The robot's joint table for the batch kernel (``make(robot)``, kept), or None."""
+        if not hasattr(self, "_frames"):
+            self._frames = make(self.robot)
+        return self._frames
+
     def _grow(self, capacity: int) -> None:
         """Buffers for ``capacity`` candidate pairs on the obstacle node (its rows come last)."""
         if capacity <= self._capacity:
             return
-        x_end, j_end, m_end = self._ends
+        x_end, j_end, m_end = self.ends
         dof = self.robot.dof if self.robot is not None else 0
         self.xs, self.xds, self.As = (
             np.empty(x_end + capacity),
@@ -183,7 +189,8 @@ class CompiledPlan:
         self.keep = np.empty(capacity, dtype=np.int64)
         self._capacity = capacity
 
-    def _pack(self) -> None:
+    def pack(self) -> bool:
+        """Write the current parameters into the float table; False when one changed size (re-plan)."""
         fp = self.fp
         for entry in self._versioned:
             m, offset, seen = entry
@@ -205,7 +212,7 @@ class CompiledPlan:
     def evaluate(self, q: np.ndarray, qd: np.ndarray):
         """(M (n, n), f (n,), λ) at (q, q̇), or None when this call needs the Python passes (obstacles of
         other kinds near the arm, a parameter whose size changed)."""
-        if not self._pack():
+        if not self.pack():
             return None
         robot = self.robot
         if robot is not None:
