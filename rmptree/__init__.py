@@ -3,10 +3,11 @@
 A task tree's root is the configuration space; its edges are smooth maps (``rmptree.maps``), its nodes carry
 leaves (``rmptree.leaves``) holding a metric and a policy. One pushforward/pullback pass gives the root metric
 and the first-order natural-gradient step (``Tree.natural_gradient``) or the second-order RMPflow
-acceleration (``Tree.resolve``).
+acceleration (``Tree.resolve``). The hot path is compiled (numba, ``rmptree.compiled``): the first import
+after installing compiles it (seconds, once), later imports read the cache.
 """
 
-from . import errors, interop, leaves, linalg, maps, plan, presets, robots, surfaces, world
+from . import compiled, errors, interop, leaves, linalg, maps, plan, presets, robots, surfaces, world
 from ._version import __version__ as __version__
 from .check import MapCheck, check_map
 from .command import Command, CommandStage
@@ -34,6 +35,7 @@ __all__ = [
     "robots",
     "presets",
     "plan",
+    "compiled",
     "world",
     "World",
     "interop",

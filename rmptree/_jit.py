@@ -8,7 +8,8 @@ numba's user cache folder when that is not writable).
 Kernels are plain loops that read like their formulas; numba does not check bounds, so every caller checks
 shapes before the call (the library's own errors, where the input enters). ``error_model="numpy"``: a
 division by zero gives inf or NaN as numpy would (the tree's finiteness check names where), never a Python
-exception from inside a kernel.
+exception from inside a kernel. Kernels release the GIL, so ``Tree.resolve_many`` runs its batch kernel on
+every core from a few threads (numba's own parallel loops took ~25 s more to compile).
 """
 
 from __future__ import annotations
@@ -47,18 +48,23 @@ def contiguous(signature):
     return c(signature.return_type)(*map(c, signature.args))
 
 
-def kernel(signature, inline: bool = False, fast: bool = False, parallel: bool = False):
+def kernel(signature, inline: bool = False, fast: bool = False):
     """Compile the decorated function now (or read it from the cache) for ``signature`` (numba's types, e.g.
-    ``f8(In1, f8)``; inputs read-only so that kept, read-only arrays pass). With ``fast``, also for its
-    :func:`contiguous` form, which numba picks when every array is C-contiguous (the common case). With
-    ``parallel``, its ``numba.prange`` loops run on every core."""
+    ``f8(In1, f8)``; inputs read-only so that kept, read-only arrays pass); an ``inline`` one is compiled into
+    the kernels that call it (its signature documents it). With ``fast``, also for its
+    :func:`contiguous` form, which numba picks when every array is C-contiguous (the common case). Kernels
+    release the GIL (``nogil``): threads may run them side by side."""
 
     def compile_(fn):
         start = time.perf_counter()
-        signatures = [contiguous(signature), signature] if fast else signature
-        options = dict(cache=True, error_model="numpy", inline="always" if inline else "never", parallel=parallel)
-        compiled = njit(signatures, **options)(fn)
-        _compiled["seconds"] += time.perf_counter() - start
+        options = dict(cache=True, error_model="numpy", inline="always" if inline else "never", nogil=True)
+        if inline:  # compiled into each kernel that calls it (and on its own only if called from Python)
+            compiled = njit(**options)(fn)
+        else:
+            compiled = njit([contiguous(signature), signature] if fast else signature, **options)(fn)
+        took = time.perf_counter() - start
+        _compiled["seconds"] += took
+        _compiled.setdefault("each", []).append((fn.__module__ + "." + fn.__name__, took))
         if _compiled["seconds"] > NOTICE_AFTER and not _compiled["told"]:
             _compiled["told"] = True
             print(
@@ -74,3 +80,8 @@ def kernel(signature, inline: bool = False, fast: bool = False, parallel: bool =
 def compile_seconds() -> float:
     """Seconds this process spent compiling or loading kernels so far."""
     return _compiled["seconds"]
+
+
+def compile_times() -> list[tuple[str, float]]:
+    """(kernel, seconds) of every kernel compiled or loaded in this process, in order."""
+    return list(_compiled.get("each", []))

@@ -4,7 +4,7 @@
 
 (Nocedal & Wright, *Numerical Optimization*, Alg. 16.3, specialised to bounds). From x = clip(x*, l, u), the
 bounds it clipped at form the working set W; each iteration minimises over the free coordinates F with W
-held, M_FF p_F = −g_F (g = M(x − x*), a Cholesky of at most n × n), steps as far along p as the box allows
+held, M_FF p_F = −g_F (g = M(x − x*), by :func:`cholesky_solve`, at most n × n), steps as far along p as the box allows
 (adding the bound it meets to W), and at a minimiser of the subspace reads the multipliers: a coordinate on
 its upper bound needs gᵢ ≤ 0, on its lower one gᵢ ≥ 0; the one violating most leaves W. For a strictly
 convex QP this ends in finitely many iterations at the unique minimiser (the KKT conditions hold exactly, up
@@ -15,12 +15,45 @@ reference).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import types
 
 from ._jit import In1, In2, Out1, i8, kernel
 from .errors import ShapeError
 
 TOLERANCE = 1e-12  # relative: a multiplier counts as violated beyond this times the gradient's scale
+
+
+@kernel(types.boolean(In2, In1, Out1), inline=True)
+def cholesky_solve(M, f, x):
+    """x = M⁻¹f by Cholesky, M symmetric (n, n) (False, x unwritten, if M is not positive definite)."""
+    n = f.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            t = M[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+    for i in range(n):
+        t = f[i]
+        for k in range(i):
+            t -= L[i, k] * x[k]
+        x[i] = t / L[i, i]
+    for i in range(n - 1, -1, -1):
+        t = x[i]
+        for k in range(i + 1, n):
+            t -= L[k, i] * x[k]
+        x[i] = t / L[i, i]
+    return True
 
 
 @kernel(i8(In2, In1, In1, In1, Out1, Out1))
@@ -66,12 +99,13 @@ def solve_box_qp(M, star, lower, upper, x, sides):
         if k == 0:  # every coordinate on a bound: a minimiser over no free coordinates
             minimiser = True
             continue
-        A, b = np.empty((k, k)), np.empty(k)
+        A, b, p = np.empty((k, k)), np.empty(k), np.empty(k)
         for a in range(k):
             b[a] = -g[free[a]]
             for c in range(k):
                 A[a, c] = M[free[a], free[c]]
-        p = np.linalg.solve(A, b)
+        if not cholesky_solve(A, b, p):  # M_FF of a positive definite M: only round-off can refuse it
+            return -1
         alpha, block = 1.0, -1
         for a in range(k):
             i = free[a]

@@ -107,6 +107,35 @@ def random_world(robot, q, n_obstacles: int, n_near: int, seed: int = 0):
     return World(obstacles)
 
 
+def sphere_world(robot, q, n: int, seed: int = 0):
+    """A World of ``n`` spheres of radius 3-15 cm, each 2-20 cm from a collision sphere of the robot at q (all
+    within a 0.3 m influence), seeded: the setup of the compiled-fabrics comparison (N spheres as obstacles)."""
+    from ..world import Sphere, World
+
+    rng = np.random.default_rng(seed)
+    centres = maps.LinkSpheres(robot).value(q).reshape(-1, 3)
+    radii = robot.spheres.radii
+    obstacles = []
+    for _ in range(n):
+        size, direction = rng.uniform(0.03, 0.15), rng.normal(size=3)
+        i = rng.integers(len(radii))
+        centre = centres[i] + direction / np.linalg.norm(direction) * (
+            radii[i] + size + rng.uniform(0.02, 0.2)
+        )
+        obstacles.append(Sphere(centre, size))
+    return World(obstacles)
+
+
+def panda_sphere_world_tree(n: int, seed: int = 0):
+    """The Panda reach tree avoiding :func:`sphere_world` (n spheres near the arm): (tree, robot, q, q̇)."""
+    from .. import presets, robots
+
+    robot = robots.load("panda")
+    q, qd = panda_state(robot)
+    world = sphere_world(robot, q, n, seed)
+    return presets.reach(robot, panda_target(robot), world=world, influence=WORLD_INFLUENCE), robot, q, qd
+
+
 def panda_world_tree(n_obstacles: int | None, n_near: int, seed: int = 0):
     """The Panda ``presets.reach`` tree avoiding a :func:`random_world` (its ``obstacles`` node and leaf; no
     world for ``n_obstacles=None``), at the configuration of :func:`panda_reach_tree`: (tree, robot, q, q̇)."""

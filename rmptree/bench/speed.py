@@ -30,14 +30,14 @@ from .timing import spread_us
 
 OBSTACLES = (0, 10, 30, 100, 300, 1000)  # world sizes of the scaling rows, 3 obstacles near the arm
 SPHERES = (12, 25, 49, 98, 196)  # collision-sphere counts of the scaling rows (the Panda has 49)
-WORLD_TARGETS = {10: 150.0, 100: 300.0, 1000: 2000.0}  # µs, by world size
+WORLD_TARGETS = {10: 50.0, 100: 300.0, 1000: 60.0}  # µs, by world size
 
 
 def cases() -> list[dict]:
     """Every case: {name, group, median, low, high, target (µs or None), size (obstacles or spheres)}."""
     rows = []
     for label, build, target in (
-        ("core (a): 2-D example, 1 goal, 1 obstacle, damper", point_example, 25.0),
+        ("core (a): 2-D example, 1 goal, 1 obstacle, damper", point_example, 11.0),
         ("core (b): 10-robot formation, 20-D root, 45 pairs", formation, 400.0),
     ):
         tree, q, qd = build()
@@ -45,7 +45,7 @@ def cases() -> list[dict]:
         rows.append(dict(name=label, group="core", target=target, **timing))
     tree, robot, q, qd = panda_reach_tree()
     timing = spread_us(resolve_step(tree, robot, q, qd))
-    rows.append(dict(name="robot: Panda reach tree + 49 spheres", group="robot", target=100.0, **timing))
+    rows.append(dict(name="robot: Panda reach tree + 49 spheres", group="robot", target=40.0, **timing))
     for n in OBSTACLES:
         tree, robot, q, qd = panda_world_tree(n if n else None, min(3, n), seed=n + 3)
         pairs = active_pairs(tree, q, qd) if n else 0

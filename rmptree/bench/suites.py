@@ -4,17 +4,26 @@ rows ``(label, median µs, reference µs, target µs)`` (NaN where a case has no
 - ``core``: (a) the RMPflow 2-D example (1 goal, 1 obstacle, 1 damper) and (b) a 10-robot formation (a
   20-D root, a 2-D node per robot with a GoalAttractor, one node per robot pair (45) with a
   CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1). The reference numpy RMPflow takes 113 µs and 4.3 ms.
-- ``robot``: the Panda ``presets.reach`` tree plus its ~50 collision spheres (no obstacles), with the
-  breakdown: kinematics, sphere map, leaves, solve.
+- ``robot``: the Panda ``presets.reach`` tree plus its ~50 collision spheres (no obstacles), through the
+  compiled plan (``rmptree.compiled``) and through the Python passes, with the kinematics and the solve.
 - ``world``: the Panda reach tree avoiding worlds of 10, 100 and 1000 random spheres and boxes (influence
-  0.3 m), most far from the arm and a few within reach; then the growth with obstacles near the arm.
+  0.3 m), most far from the arm and a few within reach; then the growth with obstacles near the arm; then
+  ``Tree.resolve_many`` at 1000 states (wall time per state: its kernel runs on every core).
 """
 
 from __future__ import annotations
 
 from .. import maps
 from .breakdown import resolve_breakdown
-from .cases import active_pairs, formation, panda_reach_tree, panda_world_tree, point_example, resolve_step
+from .cases import (
+    active_pairs,
+    formation,
+    panda_reach_tree,
+    panda_sphere_world_tree,
+    panda_world_tree,
+    point_example,
+    resolve_step,
+)
 from .timing import median_us
 
 Row = tuple[str, float, float, float]  # (label, median µs, reference µs, target µs)
@@ -25,7 +34,7 @@ def bench_core() -> list[Row]:
     """One resolve of the 2-D example and of the 10-robot formation, against the reference numpy RMPflow."""
     rows = []
     for label, build, reference, target in (
-        ("(a) 2-D example: 1 goal, 1 obstacle, damper", point_example, 113.0, 25.0),
+        ("(a) 2-D example: 1 goal, 1 obstacle, damper", point_example, 113.0, 11.0),
         ("(b) 10-robot formation: 20-D, 10 goals, 45 pairs", formation, 4300.0, 400.0),
     ):
         tree, q, qd = build()
@@ -34,34 +43,45 @@ def bench_core() -> list[Row]:
 
 
 def bench_robot() -> list[Row]:
-    """One resolve on the Panda reach tree with ~50 spheres, and where its time goes."""
+    """One resolve on the Panda reach tree with ~50 spheres, compiled and on the Python passes, and two of
+    its parts."""
     tree, robot, q, qd = panda_reach_tree()
     spheres = next(n.map for n in tree.nodes() if isinstance(n.map, maps.LinkSpheres))
     total = median_us(resolve_step(tree, robot, q, qd))
+    python = median_us(resolve_step(python_passes(tree), robot, q, qd))
     part = resolve_breakdown(tree, robot, q, qd, spheres)
-    rest = total - part["kinematics"] - part["spheres"] - part["leaves"] - part["solve"]
     label = f"Panda reach tree + {len(spheres.radii)} spheres"
     return [
-        (f"{label}: resolve", total, NAN, 100.0),
+        (f"{label}: resolve", total, NAN, 40.0),
+        ("  the same on the Python passes (compiled=False)", python, NAN, NAN),
         ("  kinematics (pinocchio + shared state)", part["kinematics"], NAN, NAN),
-        ("  LinkSpheres map (batched, state cached)", part["spheres"], NAN, NAN),
-        ("  leaves", part["leaves"], NAN, NAN),
         ("  metric solve", part["solve"], NAN, NAN),
-        ("  the rest: other maps, pullback, checks", rest, NAN, NAN),
     ]
+
+
+def python_passes(tree):
+    """``tree`` set to resolve through the Python passes (its own object: the bench builds one per case)."""
+    tree.compiled = False
+    return tree
 
 
 # (label, obstacles, of which near the arm, target µs) of the world suite's rows after the reference
 WORLD_CASES = (
-    ("(a)", 10, 3, 150.0),
+    ("(a)", 10, 3, 50.0),
     ("(b)", 100, 3, 300.0),
-    ("(c)", 1000, 3, 2000.0),
+    ("(c)", 1000, 3, 60.0),
     ("", 100, 0, NAN),
     ("", 100, 10, NAN),
     ("", 100, 30, NAN),
     ("", 1000, 30, NAN),
-    ("", 1000, 100, NAN),
+    ("", 1000, 100, 150.0),
 )
+MANY = 1000  # states of the resolve_many row
+# Geometric fabrics (tud-amr fabrics 0.10) exported to C and compiled, same Panda and goal, N spheres as
+# obstacles: µs per step, measured side by side on this machine when issue 17 was filed (12 s to 11 min of
+# gcc per obstacle count); the reference column of the rows below. Its casadi interpreter: 460 / 1340 / 2390 /
+# 3760 µs.
+FABRICS_COMPILED = {1: 14.0, 5: 65.0, 10: 142.0, 20: 249.0}
 
 
 def bench_world() -> list[Row]:
@@ -74,4 +94,45 @@ def bench_world() -> list[Row]:
         name = f"{n} obstacles, {near} near: {active_pairs(tree, q, qd)} pairs"
         timed = median_us(resolve_step(tree, robot, q, qd))
         rows.append((f"{label} {name}" if label else f"  {name}", timed, NAN, target))
+        if label == "(a)":
+            python = median_us(resolve_step(python_passes(tree), robot, q, qd))
+            rows.append(("    the same on the Python passes (compiled=False)", python, NAN, NAN))
+    for n, reference in FABRICS_COMPILED.items():
+        tree, robot, q, qd = panda_sphere_world_tree(n)
+        label = f"  fabrics setup: {n} spheres near the arm, {active_pairs(tree, q, qd)} pairs"
+        rows.append((label, median_us(resolve_step(tree, robot, q, qd)), reference, NAN))
+    rows.append(
+        (
+            f"resolve_many, {MANY} states, 10 obstacles: per state (wall, {cores()} cores)",
+            many_us(),
+            NAN,
+            10.0,
+        )
+    )
     return rows
+
+
+def cores() -> int:
+    import numba
+
+    return numba.get_num_threads()
+
+
+def many_us() -> float:
+    """µs of wall time per state of one ``resolve_many`` at :data:`MANY` seeded states of case (a)'s world:
+    the median of 7 calls."""
+    import time
+
+    import numpy as np
+
+    tree, robot, q, qd = panda_world_tree(10, 3, seed=13)
+    rng = np.random.default_rng(0)
+    Q = np.clip(q + 0.3 * rng.normal(size=(MANY, robot.dof)), robot.lower, robot.upper)
+    QD = 0.3 * rng.normal(size=(MANY, robot.dof))
+    tree.resolve_many(Q, QD)
+    times = []
+    for _ in range(7):
+        start = time.perf_counter()
+        tree.resolve_many(Q, QD)
+        times.append(time.perf_counter() - start)
+    return sorted(times)[3] / MANY * 1e6

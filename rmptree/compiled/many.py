@@ -1,5 +1,5 @@
 """One tree at many states in one call (``Tree.resolve_many``): the compiled plan's kernel over a batch axis,
-the states spread over the cores (``numba.prange``), each with its own kinematic state
+the states split over the cores (a kernel call per thread, the GIL released), each with its own kinematic state
 (:mod:`rmptree.compiled.kinematics`), its own obstacle pairs (every sphere against every obstacle's bounding
 sphere, obstacle by obstacle as the world's query orders them), the metric solve (Cholesky, when the root's
 own leaves certify the conditioning as ``rmptree.solve`` does) and the limit-aware projection
@@ -13,12 +13,13 @@ is empty, a projection past its iteration cap) is marked, and ``resolve_many`` r
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import prange, types
 
-from .._jit import In1, In2, Ints, Out1, Out2, Out3, OutInts, contiguous, i8, inputs, kernel
-from ..boxqp import solve_box_qp
+from .._jit import In1, In2, Ints, Out2, Out3, OutInts, contiguous, i8, inputs, kernel
+from ..boxqp import cholesky_solve, solve_box_qp
 from ..feasible import step_box
 from ..maps.kinematics import point_columns
 from ..solve import TINY
@@ -27,36 +28,6 @@ from .kinematics import robot_state
 
 Tables = inputs(2, i8)
 PYTHON = 1  # a state's status: left to Tree.resolve
-
-
-@kernel(types.boolean(In2, In1, Out1), inline=True)
-def cholesky_solve(M, f, x):
-    """x = M⁻¹f by Cholesky (False if M is not positive definite)."""
-    n = f.shape[0]
-    L = np.zeros((n, n))
-    for j in range(n):
-        s = M[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            return False
-        L[j, j] = math.sqrt(s)
-        for i in range(j + 1, n):
-            t = M[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / L[j, j]
-    for i in range(n):
-        t = f[i]
-        for k in range(i):
-            t -= L[i, k] * x[k]
-        x[i] = t / L[i, i]
-    for i in range(n - 1, -1, -1):
-        t = x[i]
-        for k in range(i + 1, n):
-            t -= L[k, i] * x[k]
-        x[i] = t / L[i, i]
-    return True
 
 
 @kernel(
@@ -91,9 +62,10 @@ def cholesky_solve(M, f, x):
             Out2,
             Out2,
             OutInts,
+            i8,
+            i8,
         )
-    ),
-    parallel=True,
+    )
 )
 def evaluate_many(
     steps,
@@ -125,115 +97,117 @@ def evaluate_many(
     force,
     sides,
     status,
+    start,
+    stop,
 ):
-    """Every state b of Q, QD (B, n): its metric and force, M⁺f, and (``box`` (1/h, h) non-empty) the feasible
-    acceleration with each joint's bound side, or ``status[b] = PYTHON``. ``numbers`` = (influence of the
-    obstacle pairs, rcond); the spheres (``offsets``, ``joints``, ``masks``, ``radii``) and the rounded
-    obstacles (``cols`` (16, F), bounding ``centres`` (F, 3) and ``reach`` (F,)) serve the obstacle node."""
+    """Every state b in [start, stop) of Q, QD (B, n): its metric and force, M⁺f, and (``box`` (1/h, h)
+    non-empty) the feasible acceleration with each joint's bound side, or ``status[b] = PYTHON``. ``numbers``
+    = (influence of the obstacle pairs, rcond); the spheres (``offsets``, ``joints``, ``masks``, ``radii``)
+    and the rounded obstacles (``cols`` (16, F), bounding ``centres`` (F, 3), ``reach`` (F,)) serve the
+    obstacle node."""
     B, n = Q.shape
     nj, dof = support.shape
     N, F = joints.shape[0], cols.shape[1]
     influence, rcond = numbers[0], numbers[1]
     x_end, j_end, m_end = ends[0], ends[1], ends[2]
     P = N * F  # the most pairs a state can have
-    chunks = min(B, 64)
-    for chunk in prange(chunks):  # each chunk its own buffers, its states one after another
-        T, J, dJ = np.empty((nj, 4, 4)), np.empty((6, dof)), np.empty((6, dof))
-        sums, BcV, K = np.empty((nj, 12)), np.empty((nj, 6, 4)), np.empty((4, 3, dof))
-        Jc, Y = np.empty((3, N, dof)), np.empty((3, 3, N))
-        cand, slot = np.empty(P, dtype=np.int64), np.empty(P, dtype=np.int64)
-        params, pair_radii = np.empty((16, P)), np.empty(P)
-        keep, dims = np.empty(P, dtype=np.int64), np.empty(nodes.shape[0], dtype=np.int64)
-        xs, xds, As, acc_f = (
-            np.empty(x_end + P),
-            np.empty(x_end + P),
-            np.empty(x_end + P),
-            np.empty(x_end + P),
+    # the buffers once, then the states one after another
+    T, J, dJ = np.empty((nj, 4, 4)), np.empty((6, dof)), np.empty((6, dof))
+    sums, BcV, K = np.empty((nj, 12)), np.empty((nj, 6, 4)), np.empty((4, 3, dof))
+    Jc, Y = np.empty((3, N, dof)), np.empty((3, 3, N))
+    cand, slot = np.empty(P, dtype=np.int64), np.empty(P, dtype=np.int64)
+    params, pair_radii = np.empty((16, P)), np.empty(P)
+    keep, dims = np.empty(P, dtype=np.int64), np.empty(nodes.shape[0], dtype=np.int64)
+    xs, xds, As, acc_f = (
+        np.empty(x_end + P),
+        np.empty(x_end + P),
+        np.empty(x_end + P),
+        np.empty(x_end + P),
+    )
+    Js, acc_M = np.empty(j_end + P * dof), np.empty(m_end + P)
+    x, raw, lower, upper, y, side = (
+        np.empty(n),
+        np.empty((2, n)),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+    )
+    for b in range(start, stop):
+        q, qd = Q[b], QD[b]
+        robot_state(q, qd, frames, support, T, J, dJ, sums, BcV, K)
+        count = 0
+        if N > 0 and F > 0:
+            point_columns(T, K, BcV, offsets, joints, masks, Jc, Y)
+            for o in range(F):  # obstacle-major, as the world's query orders the pairs
+                for i in range(N):
+                    d0, d1, d2 = (
+                        Y[0, 0, i] - centres[o, 0],
+                        Y[0, 1, i] - centres[o, 1],
+                        Y[0, 2, i] - centres[o, 2],
+                    )
+                    bound = reach[o] + influence + radii[i]
+                    if d0 * d0 + d1 * d1 + d2 * d2 < bound * bound:
+                        cand[count], slot[count] = i, o
+                        count += 1
+        for m in range(count):
+            for r in range(16):
+                params[r, m] = cols[r, slot[m]]
+            pair_radii[m] = radii[cand[m]]
+        floor = evaluate(
+            steps,
+            leaves,
+            nodes,
+            fp,
+            ip,
+            q,
+            qd,
+            T,
+            K,
+            BcV,
+            Jc,
+            Y,
+            cand[:count],
+            np.ascontiguousarray(params[:, :count]),
+            pair_radii[:count],
+            np.zeros((3, 0)),
+            keep[:count],
+            dims,
+            xs,
+            xds,
+            As,
+            Js,
+            acc_M,
+            acc_f,
         )
-        Js, acc_M = np.empty(j_end + P * dof), np.empty(m_end + P)
-        x, raw, lower, upper, y, side = (
-            np.empty(n),
-            np.empty((2, n)),
-            np.empty(n),
-            np.empty(n),
-            np.empty(n),
-            np.empty(n),
-        )
-        for b in range(chunk * B // chunks, (chunk + 1) * B // chunks):
-            q, qd = Q[b], QD[b]
-            robot_state(q, qd, frames, support, T, J, dJ, sums, BcV, K)
-            count = 0
-            if N > 0 and F > 0:
-                point_columns(T, K, BcV, offsets, joints, masks, Jc, Y)
-                for o in range(F):  # obstacle-major, as the world's query orders the pairs
-                    for i in range(N):
-                        d0, d1, d2 = (
-                            Y[0, 0, i] - centres[o, 0],
-                            Y[0, 1, i] - centres[o, 1],
-                            Y[0, 2, i] - centres[o, 2],
-                        )
-                        bound = reach[o] + influence + radii[i]
-                        if d0 * d0 + d1 * d1 + d2 * d2 < bound * bound:
-                            cand[count], slot[count] = i, o
-                            count += 1
-            for m in range(count):
-                for r in range(16):
-                    params[r, m] = cols[r, slot[m]]
-                pair_radii[m] = radii[cand[m]]
-            floor = evaluate(
-                steps,
-                leaves,
-                nodes,
-                fp,
-                ip,
-                q,
-                qd,
-                T,
-                K,
-                BcV,
-                Jc,
-                Y,
-                cand[:count],
-                np.ascontiguousarray(params[:, :count]),
-                pair_radii[:count],
-                np.zeros((3, 0)),
-                keep[:count],
-                dims,
-                xs,
-                xds,
-                As,
-                Js,
-                acc_M,
-                acc_f,
-            )
-            M = acc_M[: n * n].reshape(n, n)
-            f = acc_f[:n]
-            largest = 0.0
-            for r in range(n):
-                force[b, r] = f[r]
-                largest = max(largest, M[r, r])
-                for k in range(n):
-                    metric[b, r, k] = M[r, k]
-            certified = floor > TINY and floor > rcond * math.sqrt(n) * n * largest
-            if not (certified and cholesky_solve(M, f, x)):
-                status[b] = PYTHON
-                continue
-            status[b] = 0
-            for r in range(n):
-                unconstrained[b, r], qdd[b, r], sides[b, r] = x[r], x[r], 0.0
-            if box.shape[0] == 0 or step_box(q, qd, x, edge, accel, c, v, box[0], raw):
-                continue
-            for r in range(n):
-                lower[r], upper[r] = -raw[1, r], raw[0, r]
-                if lower[r] > upper[r]:  # an empty box: brake (rmptree.feasible's rule), within ±a
-                    a = accel[r]
-                    brake = -a if upper[r] < -a else (a if lower[r] > a else -qd[r] / box[1])
-                    lower[r] = upper[r] = min(max(brake, -a), a)
-            if solve_box_qp(M, x, lower, upper, y, side) < 0:
-                status[b] = PYTHON
-                continue
-            for r in range(n):
-                qdd[b, r], sides[b, r] = y[r], side[r]
+        M = acc_M[: n * n].reshape(n, n)
+        f = acc_f[:n]
+        largest = 0.0
+        for r in range(n):
+            force[b, r] = f[r]
+            largest = max(largest, M[r, r])
+            for k in range(n):
+                metric[b, r, k] = M[r, k]
+        certified = floor > TINY and floor > rcond * math.sqrt(n) * n * largest
+        if not (certified and cholesky_solve(M, f, x)):
+            status[b] = PYTHON
+            continue
+        status[b] = 0
+        for r in range(n):
+            unconstrained[b, r], qdd[b, r], sides[b, r] = x[r], x[r], 0.0
+        if box.shape[0] == 0 or step_box(q, qd, x, edge, accel, c, v, box[0], raw):
+            continue
+        for r in range(n):
+            lower[r], upper[r] = -raw[1, r], raw[0, r]
+            if lower[r] > upper[r]:  # an empty box: brake (rmptree.feasible's rule), within ±a
+                a = accel[r]
+                brake = -a if upper[r] < -a else (a if lower[r] > a else -qd[r] / box[1])
+                lower[r] = upper[r] = min(max(brake, -a), a)
+        if solve_box_qp(M, x, lower, upper, y, side) < 0:
+            status[b] = PYTHON
+            continue
+        for r in range(n):
+            qdd[b, r], sides[b, r] = y[r], side[r]
     return B
 
 
@@ -268,7 +242,7 @@ def resolve_many(tree, Q, QD, limits=None, dt=None):
     status = np.ones(B, dtype=np.int64)
     args = _kernel_arguments(tree, limits, dt)
     if args is not None:
-        evaluate_many(
+        run_split(
             *args[:6],
             Q,
             QD,
@@ -293,6 +267,31 @@ def resolve_many(tree, Q, QD, limits=None, dt=None):
             out.sides[b, bound.index] = 1.0 if bound.side == "upper" else -1.0
     out.python = status == PYTHON
     return out
+
+
+def run_split(*args) -> None:
+    """:func:`evaluate_many` on every state, the states split into one span per core, each span a kernel call
+    on its own thread (kernels release the GIL)."""
+    B = args[6].shape[0]
+    spans = min(B, _workers())
+    if spans == 1:
+        evaluate_many(*args, 0, B)
+        return
+    bounds = [B * k // spans for k in range(spans + 1)]
+    list(_pool().map(lambda k: evaluate_many(*args, bounds[k], bounds[k + 1]), range(spans)))
+
+
+_POOL: list = []
+
+
+def _workers() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _pool():
+    if not _POOL:
+        _POOL.append(ThreadPoolExecutor(max_workers=_workers(), thread_name_prefix="rmptree-many"))
+    return _POOL[0]
 
 
 def _states(tree, X, name: str) -> np.ndarray:

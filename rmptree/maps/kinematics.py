@@ -12,7 +12,7 @@ import abc
 
 import numpy as np
 
-from .._jit import In2, In3, Ints, Out3, i8, kernel
+from .._jit import In2, In3, Ints, Out3, contiguous, i8, kernel
 from .._pinocchio import pinocchio
 from .._validate import vector
 from ..errors import ShapeError
@@ -121,7 +121,7 @@ class _Points(RobotMap):
         return J, Y
 
 
-@kernel(i8(In3, In3, In3, In2, Ints, In2, Out3, Out3), fast=True)
+@kernel(contiguous(i8(In3, In3, In3, In2, Ints, In2, Out3, Out3)))  # its callers' arrays are all C-contiguous
 def point_columns(T, K, BcV, offsets, joints, mask, J, Y):
     """Points rigidly on joints (``joints`` (N,), ``offsets`` (N, 4) = [P_joint, 1]) from the state's joint
     poses T (nj, 4, 4), Jacobian factor K (4, 3, dof) and [B | c] over [[w]× | v0] (nj, 6, 4): with

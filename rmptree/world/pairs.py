@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .._jit import In1, In2, In3, Ints, Out2, OutInts, f8, i8, kernel
+from .._jit import In1, In2, In3, Ints, Out2, OutInts, contiguous, f8, i8, kernel
 from ..errors import ShapeError
 from ._numeric import dot, pairs_of, reduce_max, reduce_sum
 from .errors import WorldError
@@ -225,6 +225,7 @@ class SpherePairQuery:
         kind, pi = run.kind, run.spheres
         vo = self.obstacle_velocities(packing, run, xv) if packing.moving else _STILL
         if kind is None:  # one compiled loop: the terms, the pairs within reach, their Jacobian rows
+            xv = np.ascontiguousarray(xv)  # (the kernel's arrays are C-contiguous; ours already are)
             M = len(pi)
             keep, block = np.empty(M, dtype=np.int64), np.empty((7, M))
             rows = np.empty((M, 0 if jacobians is None else jacobians.shape[2]))
@@ -270,7 +271,9 @@ _STILL = np.zeros((3, 0))  # obstacles at rest: no velocity to subtract
 _NO_JACOBIANS = np.zeros((3, 0, 0))
 
 
-@kernel(i8(In3, In3, Ints, In2, In1, f8, In2, OutInts, Out2, Out2), fast=True)
+@kernel(
+    contiguous(i8(In3, In3, Ints, In2, In1, f8, In2, OutInts, Out2, Out2))
+)  # its callers' arrays are all C-contiguous
 def near_rounded(xv, jacobians, spheres, cols, radii, influence, vo, keep, block, rows):
     """The candidate pairs (sphere ``spheres[m]``, rounded box m of ``cols``) whose surface distance
     d = sd − r_m is below ``influence`` [m]: their candidate indices into ``keep``, their terms into

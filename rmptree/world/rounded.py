@@ -13,9 +13,9 @@ Rounding shifts d and leaves the normal field, and so its curvature, unchanged; 
 (:mod:`rmptree.world.shapes`) give the same values, and a test checks that they do. Evaluating the three kinds as one
 costs a World one kernel call instead of one per kind.
 
-The formulas are compiled (``rmptree._jit``): :func:`pair` for one point and one rounded box, :func:`terms` over
-columns of pairs, and ``rmptree.world.pairs``' kernel, which gathers the pairs, drops those beyond reach and
-gives their Jacobian rows in the same loop.
+The formulas are compiled (``rmptree._jit``): :func:`pair` for one point and one rounded box, called by
+``rmptree.world.pairs``' kernel, which gathers the pairs, drops those beyond reach and gives their Jacobian
+rows in the same loop (:func:`terms` applies it to columns of pairs from Python).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import types
 
-from .._jit import In1, In2, In3, Out2, f8, i8, kernel
+from .._jit import In1, In2, f8, i8, kernel
 
 WIDTH = 16  # a packed column: p (3), R (9, row-major), h (3), r (1)
 
@@ -81,16 +81,15 @@ def pair(x, v, a, cols, m):
     return d, n0, n1, n2, curvature, nv, acc
 
 
-@kernel(Out2(In3, In2))
-def terms(xv, cols):
+def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
     """The block (7, M) [d [m], n (3), vᵀ(∇n)v, ḋ = n·v [m/s], d̈ = n·a + vᵀ(∇n)v [m/s²]] of points moving
-    relative to rounded boxes, pair by pair: ``xv`` (3, 3, M) the points' positions, velocities and
-    accelerations [m, m/s, m/s²], ``cols`` (16, M) the boxes' packed parameters (:func:`row`), both
-    component-major. (The boxes' own acceleration is left out of d̈.)"""
-    M = xv.shape[2]
-    block = np.empty((7, M))
-    for m in range(M):
-        out = pair(xv[0, :, m], xv[1, :, m], xv[2, :, m], cols, m)
-        for k in range(7):
-            block[k, m] = out[k]
-    return block
+    relative to rounded boxes, pair by pair (:func:`pair` per column, from Python: for checks and tools; the
+    hot path calls ``pair`` inside ``rmptree.world.pairs``' kernel): ``xv`` (3, 3, M) the points' positions,
+    velocities and accelerations [m, m/s, m/s²], ``cols`` (16, M) the boxes' packed parameters (:func:`row`),
+    both component-major. (The boxes' own acceleration is left out of d̈.)"""
+    xv, cols = np.asarray(xv, dtype=float), np.asarray(cols, dtype=float)
+    return (
+        np.array([pair(xv[0, :, m], xv[1, :, m], xv[2, :, m], cols, m) for m in range(xv.shape[2])])
+        .reshape(-1, 7)
+        .T
+    )
