@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import In1, In2, Out1, Out2, i8, kernel
+from ._jit import In1, In2, Out1, Out2, f8, i8, kernel
 
 
 def add_to_diagonal(A: np.ndarray, d: np.ndarray) -> None:
@@ -177,12 +177,45 @@ def pull_dense(J, M, f, curvature, out_M, out_f):
     return n
 
 
+@kernel(f8(In1, In1), inline=True)
+def dot4(x, y):
+    """Σ xᵢyᵢ with four partial sums (independent chains the processor overlaps; a single running sum waits
+    on each add, and the compiler may not reorder it)."""
+    m = x.shape[0]
+    s0 = s1 = s2 = s3 = 0.0
+    a = 0
+    while a + 4 <= m:
+        s0 += x[a] * y[a]
+        s1 += x[a + 1] * y[a + 1]
+        s2 += x[a + 2] * y[a + 2]
+        s3 += x[a + 3] * y[a + 3]
+        a += 4
+    while a < m:
+        s0 += x[a] * y[a]
+        a += 1
+    return (s0 + s1) + (s2 + s3)
+
+
 @kernel(i8(In2, In1, In1, In1, Out2, Out1), fast=True)
 def pull_diagonal(J, d, f, curvature, out_M, out_f):
     """out_M = Jᵀ diag(d) J, out_f = Jᵀ(f − d ⊙ J̇ẋ) for J (m, n), ``curvature`` J̇ẋ (m,) or (0,): none.
-    Returns n."""
+    Many rows (a node of obstacle pairs) go column by column: each entry a dot product over the rows
+    (:func:`dot4`). Returns n."""
     m, n = J.shape
     curving = curvature.shape[0] > 0
+    if m > 32:
+        Jt, Wt = np.empty((n, m)), np.empty((n, m))  # Jᵀ and (dJ)ᵀ, rows contiguous
+        g = np.empty(m)
+        for a in range(m):
+            g[a] = f[a] - d[a] * curvature[a] if curving else f[a]
+            for k in range(n):
+                Jt[k, a] = J[a, k]
+                Wt[k, a] = d[a] * J[a, k]
+        for k in range(n):
+            out_f[k] = dot4(Jt[k], g)
+            for c in range(k, n):
+                out_M[k, c] = out_M[c, k] = dot4(Wt[k], Jt[c])
+        return n
     for k in range(n):
         out_f[k] = 0.0
         for c in range(k, n):

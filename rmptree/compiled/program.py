@@ -167,6 +167,26 @@ class CompiledPlan:
         self._capacity = -1
         self._grow(0)
 
+    def _state(self, q: np.ndarray, qd: np.ndarray):
+        """The robot's kinematic state at (q, q̇): from the compiled kinematics (``rmptree.compiled.kinematics``,
+        pinocchio's to 1e-14) into buffers kept by this plan, or ``Robot.kinematics`` for a robot of other
+        joints."""
+        from ..robot import KinematicState
+        from .kinematics import joint_table, robot_state
+
+        frames = self.joint_frames(joint_table)
+        if frames is None:
+            return self.robot.kinematics(q, qd)
+        if not hasattr(self, "_kin"):
+            nj, dof = self.robot.model.njoints, self.robot.dof
+            self._kin = tuple(
+                np.empty(shape)
+                for shape in ((nj, 4, 4), (6, dof), (6, dof), (nj, 12), (nj, 6, 4), (4, 3, dof))
+            )
+        T, J, dJ, sums, BcV, K = self._kin
+        robot_state(q, qd, frames, self.robot.support, T, J, dJ, sums, BcV, K)
+        return KinematicState(T, sums, BcV, K.reshape(4, -1))
+
     def joint_frames(self, make):
         """The robot's joint table for the batch kernel (``make(robot)``, kept), or None."""
         if not hasattr(self, "_frames"):
@@ -216,7 +236,7 @@ class CompiledPlan:
             return None
         robot = self.robot
         if robot is not None:
-            st = robot.kinematics(q, qd)
+            st = self._state(q, qd)
             T, K3, BcV = st.T, st.K.reshape(4, 3, robot.dof), st.BcV
         else:
             T = K3 = BcV = _NO_KINEMATICS
