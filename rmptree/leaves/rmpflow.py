@@ -57,24 +57,8 @@ class GoalAttractor(Leaf):
         )
 
     def evaluate(self, x, xd):
-        if xd.shape != x.shape:
-            raise ShapeError(f"GoalAttractor: x {x.shape} and ẋ {xd.shape} differ in shape")
-        w, f = np.empty(1), np.empty(x.shape[0])
-        attract(
-            x.reshape(1, -1),
-            xd.reshape(1, -1),
-            False,
-            self.w_u,
-            self.w_l,
-            self.sigma,
-            self.alpha,
-            self.eta,
-            self.gain,
-            self.tol,
-            w,
-            f.reshape(1, -1),
-        )
-        return self._identity(x.shape[0]) * w[0], f
+        w, F = self.stacked(x.reshape(1, -1), xd.reshape(1, -1))
+        return self._identity(x.shape[0]) * w[0], F[0]
 
     def evaluate_first_order(self, x):
         x = np.asarray(x, dtype=float)
