@@ -15,9 +15,9 @@ numpy path's.
 
 numba is a dependency of rmptree (its hot path is compiled too, ``rmptree._jit``); should this module fail to
 import, the validity stays on its numpy path, as it does for worlds with other kinds of obstacles (meshes,
-kinds of the user's). These kernels are compiled at their first call and cached on disk (``cache=True``, in ``__pycache__`` or numba's user cache folder): ~5 s of CPU
-once (5-11 s of wall time on a busy 2-core machine), then ~0.4 s of CPU per process (the import of numba
-and of the cache; 0.7-1.3 s of wall time there).
+kinds of the user's). These kernels are compiled at their first call and cached on disk (``cache=True``, in
+``__pycache__`` or numba's user cache folder): ~5 s of CPU once (5-11 s of wall time on a busy 2-core
+machine), then ~0.4 s of CPU per process (the import of numba and of the cache; 0.7-1.3 s of wall time there).
 
 Layouts (float64; the indices they hold are read as ints):
 
