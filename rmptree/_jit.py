@@ -14,8 +14,10 @@ every core from a few threads (numba's own parallel loops took ~25 s more to com
 
 from __future__ import annotations
 
+import hashlib
 import sys
 import time
+from pathlib import Path
 
 from numba import njit, types
 
@@ -35,6 +37,34 @@ def outputs(ndim: int, dtype=f8):
 In1, In2, In3, Out1, Out2, Out3 = inputs(1), inputs(2), inputs(3), outputs(1), outputs(2), outputs(3)
 Ints, OutInts = inputs(1, i8), outputs(1, i8)
 
+
+def refresh_stale_caches(root: Path = Path(__file__).parent) -> bool:
+    """Delete the package's numba cache files when any module defining kernels changed since they were made.
+
+    numba keys a cached kernel on its own file only, so a kernel compiled into another (the compiled plan
+    calls the leaves' kernels) would keep an edited callee's old code. The fingerprint of every such
+    module's source lives in ``__pycache__/kernels.sha1``; an unwritable folder (an installed package:
+    reinstalling renews every file anyway) is left as it is. Returns whether caches were deleted."""
+    try:
+        sources = sorted(
+            p for p in root.rglob("*.py") if "@kernel(" in (text := p.read_text()) or "@njit" in text
+        )
+        digest = hashlib.sha1()
+        for path in sources:
+            digest.update(str(path.relative_to(root)).encode() + path.read_bytes())
+        stamp = root / "__pycache__" / "kernels.sha1"
+        if stamp.is_file() and stamp.read_text() == digest.hexdigest():
+            return False
+        for stale in [*root.rglob("*.nbi"), *root.rglob("*.nbc")]:
+            stale.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(digest.hexdigest())
+        return True
+    except OSError:
+        return False
+
+
+refresh_stale_caches()
 _compiled = {"seconds": 0.0, "told": False}
 NOTICE_AFTER = 1.0  # s of compiling in one process before the message
 

@@ -231,6 +231,8 @@ class Tree:
     # --- input ------------------------------------------------------------------------------------------
     def _state(self, value, name: str) -> np.ndarray:
         arr = value if type(value) is np.ndarray and value.dtype == np.float64 else np.asarray(value, float)
+        if not arr.flags.c_contiguous:  # a strided view: the compiled kernels read contiguous arrays
+            arr = np.ascontiguousarray(arr)
         if arr.shape != (self.dim,):
             raise ShapeError(f"{name}: expected shape ({self.dim},) for this tree's root, got {arr.shape}")
         return arr

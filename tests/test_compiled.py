@@ -31,14 +31,14 @@ def both(tree, q, qd):
 
 
 def same(a, b, rtol=1e-12):
-    for x, y in (
-        (a.metric, b.metric),
-        (a.force, b.force),
-        (a.qdd, b.qdd),
-        (a.unconstrained_qdd, b.unconstrained_qdd),
-    ):
+    """Equal metrics and forces (to ``rtol``), and accelerations equal to what the metric's conditioning
+    allows (the compiled kinematics is pinocchio's to 1e-14, so a badly conditioned M amplifies that)."""
+    for x, y in ((a.metric, b.metric), (a.force, b.force)):
         np.testing.assert_allclose(x, y, rtol=rtol, atol=rtol * max(1.0, float(np.abs(y).max())))
-    assert a.active == b.active and a.singular == b.singular
+    tol = max(rtol, 1e-14 * np.linalg.cond(b.metric))
+    for x, y in ((a.qdd, b.qdd), (a.unconstrained_qdd, b.unconstrained_qdd)):
+        np.testing.assert_allclose(x, y, rtol=tol, atol=tol * max(1.0, float(np.abs(y).max())))
+    assert [c.index for c in a.active] == [c.index for c in b.active] and a.singular == b.singular
 
 
 def states(robot, rng, k=6):
@@ -236,3 +236,20 @@ def test_the_kernels_kinematic_state_is_pinocchios(name):
         for ours, theirs in ((T, st.T), (J, robot.data.J), (dJ, robot.data.dJ), (sums, st.sums), (BcV, st.BcV)):
             np.testing.assert_allclose(ours, theirs, atol=1e-12)
         np.testing.assert_allclose(K.reshape(4, -1), st.K, atol=1e-12)
+
+
+def test_self_collision_resolves_alike_compiled_or_not(panda):
+    rng = np.random.default_rng(8)
+    world = cases.random_world(panda, panda.q0, 10, 3, seed=5)
+    tree = presets.reach(panda, cases.panda_target(panda), world=world, self_collision=True)
+    assert compile_plan(tree, tree.plan()) is not None
+    for q, qd in states(panda, rng, 5):
+        a, b, was = both(tree, q, qd)
+        assert was
+        same(a, b)
+    node = tree.nodes_by_name["self_collision"]
+    node.map.influence = 0.05  # read at the next call
+    a, b, _ = both(tree, *states(panda, rng, 1)[0])
+    same(a, b)
+    Q, QD = states_many(panda, rng, 6)
+    same_as_one_by_one(tree, Q, QD)

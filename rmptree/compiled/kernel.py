@@ -21,10 +21,11 @@ from ..leaves.barrier import evaluate as barrier
 from ..leaves.rmpflow import attract, collision_avoidance
 from ..maps.distance import distances
 from ..maps.kinematics import point_columns
+from ..maps.self_collision import sphere_pairs
 from ..terms import pull_dense, pull_diagonal
 from ..world.pairs import near_rounded
 
-POINTS, AFFINE, OBSTACLES, DISTANCE = 1, 2, 3, 4  # maps
+POINTS, AFFINE, OBSTACLES, DISTANCE, SELF = 1, 2, 3, 4, 5  # maps
 GOAL, POSTURE, BARRIER, CAP, DAMPER, COLLISION = 1, 2, 3, 4, 5, 6  # leaves
 DIAGONAL, MATRIX = 1, 2
 Tables = inputs(2, i8)
@@ -138,6 +139,29 @@ def evaluate(
             dim = near_rounded(Y, Jc, cand, cols, radii, fp[po], vo, keep, block, rows)
             for r in range(dim):
                 xs[xo + r], xds[xo + r], As[xo + r] = block[0, r], block[5, r], block[6, r]
+        elif kind == SELF:  # sphere pairs of the robot itself: N spheres, M candidates
+            count, M = ip[io], ip[io + 1]
+            J3, Y3 = np.empty((3, count, pdim)), np.empty((3, 3, count))
+            offsets = fp[po : po + 4 * count].reshape(count, 4)
+            mask = fp[po + 4 * count : po + 4 * count + count * pdim].reshape(count, pdim)
+            point_columns(T, K, BcV, offsets, ip[io + 2 : io + 2 + count], mask, J3, Y3)
+            rsum = fp[po + 4 * count + count * pdim : po + 4 * count + count * pdim + M]
+            pairs = ip[io + 2 + count : io + 2 + count + 2 * M]
+            found = np.empty(M, dtype=np.int64)
+            dim = sphere_pairs(
+                J3,
+                Y3,
+                xd,
+                pairs[:M],
+                pairs[M:],
+                rsum,
+                fp[po + 4 * count + count * pdim + M],
+                found,
+                xs[xo : xo + M],
+                Js[jo : jo + M * pdim].reshape(M, pdim),
+                As[xo : xo + M],
+                xds[xo : xo + M],
+            )
         elif kind == DISTANCE:
             J3 = Js[jo : jo + pdim].reshape(1, 1, pdim)
             distances(

@@ -87,12 +87,15 @@ class CompiledPlan:
         parents = {s.parent for s in plan.steps}
         steps, fixed, ints = [], [], []
         self._versioned = []  # (map, offset, last version): offsets and centres re-read after a change
+        self._influences = []  # (self-distance map, offset of its influence)
         x_end, j_end, m_end = n, 0, n * n  # the root first: x at 0, its metric sum a matrix at 0
         table = {0: (0, 0, 0, k.MATRIX)}
-        ordered = [s for s in plan.steps if nodes[s.index].dim is not None]
-        varying = [s for s in plan.steps if nodes[s.index].dim is None]
+        # Nodes of fixed dimension first, then self-distances (their capacity fixed: the candidate pairs), then
+        # the one node of obstacle pairs, whose capacity (the candidates of this call) varies.
+        ordered = [s for s in plan.steps if nodes[s.index].dim is not None or type(s.map) is mp.SelfDistances]
+        varying = [s for s in plan.steps if s not in ordered]
         if len(varying) > 1:
-            raise Unsupported("more than one node of varying dimension")
+            raise Unsupported("more than one node of obstacle pairs")
         for step in ordered + varying:
             i, p, m = step.index, step.parent, step.map
             pdim = nodes[p].dim
@@ -121,6 +124,16 @@ class CompiledPlan:
                 kind, dim = k.OBSTACLES, 0
                 fixed += [m.influence]
                 self.obstacles = (i, m)
+            elif t is mp.SelfDistances:
+                offsets, masks = m.spheres.table()
+                ci, cj = m.candidate_pairs
+                kind, dim = k.SELF, len(ci)  # dim: the capacity; the kernel gives the pairs kept
+                fixed += offsets.reshape(-1).tolist() + masks.reshape(-1).tolist() + m.rsum.tolist()
+                self._influences.append((m, len(fixed)))  # re-read at every call, like the leaves
+                fixed += [m.influence]
+                ints += (
+                    [len(m.spheres.joints), len(ci)] + m.spheres.joints.tolist() + ci.tolist() + cj.tolist()
+                )
             elif t is mp.Distance:
                 kind, dim = k.DISTANCE, 1
                 fixed += m.center.tolist() + [m.radius]
@@ -128,6 +141,8 @@ class CompiledPlan:
             else:
                 raise Unsupported(t.__name__)
             form = k.MATRIX if i in parents else k.DIAGONAL
+            if form == k.MATRIX and kind in (k.SELF, k.OBSTACLES):
+                raise Unsupported("a node below pairs")
             if kind == k.OBSTACLES:
                 table[i] = (x_end, j_end, m_end, form)  # last: its capacity varies per call
             else:
@@ -220,6 +235,8 @@ class CompiledPlan:
                 entry[2] = m.version
         if self.obstacles is not None:
             fp[self.steps[-1, 5]] = self.obstacles[1].influence
+        for m, offset in self._influences:
+            fp[offset] = m.influence
         values = []
         for leaf, dim, _, size in self._leaves:
             part = _leaf_params(leaf, dim if dim is not None else 1)

@@ -7,11 +7,13 @@ robot's SRDF disables the pair (``<disable_collisions link1=… link2=…/>``, M
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
+from .._jit import In1, In3, Ints, Out1, Out2, OutInts, contiguous, f8, i8, kernel
 from .._pinocchio import pinocchio
 from .._validate import positive
 from ..errors import RobotError
@@ -121,12 +123,7 @@ class SelfDistances(PairDistances):
 
     With n = (c_i − c_j)/‖c_i − c_j‖ and v = ċ_i − ċ_j: J_k = nᵀ(J_i − J_j), and
     J̇q̇ = nᵀ(a_i − a_j) + (‖v‖² − (nᵀv)²)/‖c_i − c_j‖, a = J̇q̇ of the centres (the normal's turning).
-    All pairs at once in numpy, no loop per pair.
-
-    Cost on the Panda (49 spheres, 438 candidate pairs, 7-DOF), median of 20000 ``evaluate`` calls, one
-    core: 58 µs at q0 (88 pairs active) and 72 µs folded onto itself (197 active) with the robot's kinematic
-    state already computed at (q, q̇) by another map (the case in a tree; ``LinkSpheres`` is 22 µs of it);
-    90 µs and 104 µs with a new (q, q̇) each call (the pinocchio call, 27 µs, included).
+    All pairs in one compiled loop (:func:`sphere_pairs`).
     """
 
     def __init__(self, robot, spheres=None, influence: float = 0.2, srdf=None, name: str | None = None):
@@ -164,32 +161,24 @@ class SelfDistances(PairDistances):
             "overlapping at q0": self.dropped_at_q0,
         }
         ci, cj = self.candidate_pairs
-        self._rsum = self.radii[ci] + self.radii[cj]
-        self._flat_i = (3 * ci[:, None] + np.arange(3)).ravel()  # the candidates' coordinates in (3N,)
-        self._flat_j = (3 * cj[:, None] + np.arange(3)).ravel()
+        self.rsum = self.radii[ci] + self.radii[cj]
         self._no_pairs(name)
 
     def evaluate_from(self, st, x, xd):
-        N, dof = len(self.radii), self.robot.dof
-        P, Js, As, _ = self.spheres.evaluate_from(st, x, xd)
-        # Centre differences of every candidate by flat takes (3x faster than fancy-indexing (N, 3) rows).
-        diff = (P.take(self._flat_i) - P.take(self._flat_j)).reshape(-1, 3)
-        dist = np.sqrt(np.einsum("kc,kc->k", diff, diff))
-        d = dist - self._rsum
-        keep = np.flatnonzero(d < self.influence)
+        xd = np.ascontiguousarray(xd, dtype=float)
+        Jc, Y = self.spheres.columns(st)
         ci, cj = self.candidate_pairs
-        i, j = ci[keep], cj[keep]
-        self.pairs = (i, j)
-        dist = np.maximum(dist[keep], 1e-12)  # coincident centres: any normal (never at a candidate's q0)
-        n = diff[keep] / dist[:, None]
-        J3, A3 = Js.reshape(N, 3, dof), As.reshape(N, 3)
-        J_rel = J3.take(i, axis=0) - J3.take(j, axis=0)  # (K, 3, dof): J_i − J_j
-        J = np.einsum("kc,kcd->kd", n, J_rel)
-        v = J_rel @ xd  # ċ_i − ċ_j
-        a = A3.take(i, axis=0) - A3.take(j, axis=0)
-        nv = J @ xd  # nᵀv
-        jdx = np.einsum("kc,kc->k", n, a) + (np.einsum("kc,kc->k", v, v) - nv * nv) / dist
-        return d[keep], J, jdx, nv
+        M = len(ci)
+        keep, d, J, jdx, rate = (
+            np.empty(M, dtype=np.int64),
+            np.empty(M),
+            np.empty((M, self.robot.dof)),
+            np.empty(M),
+            np.empty(M),
+        )
+        K = sphere_pairs(Jc, Y, xd, ci, cj, self.rsum, self.influence, keep, d, J, jdx, rate)
+        self.pairs = (ci.take(keep[:K]), cj.take(keep[:K]))
+        return d[:K], J[:K], jdx[:K], rate[:K]
 
     def __repr__(self) -> str:
         return (
@@ -203,3 +192,36 @@ class SelfDistances(PairDistances):
 
         # Every candidate active: a fixed output for the check (the tiny arm has 7 candidate pairs).
         return cls(tiny_robot(), influence=50.0), 4
+
+
+@kernel(contiguous(i8(In3, In3, In1, Ints, Ints, In1, f8, OutInts, Out1, Out2, Out1, Out1)))
+def sphere_pairs(Jc, Y, qd, ci, cj, rsum, influence, keep, d, J, jdx, rate):
+    """The candidate sphere pairs (ci[m], cj[m]) of centres Y[0] (3, N) with Jacobians Jc (3, N, dof) and
+    J̇q̇ Y[2] whose surface distance d = ‖c_i − c_j‖ − r_i − r_j (``rsum`` the radii's sums) is below
+    ``influence``: their indices into ``keep``, d, J = nᵀ(J_i − J_j), J̇q̇ = nᵀ(a_i − a_j) + (‖v‖² − (nᵀv)²)/‖c_i −
+    c_j‖ and ḋ = nᵀv (v = (J_i − J_j) q̇) into the outputs. Returns how many are kept."""
+    dof = Jc.shape[2]
+    kept = 0
+    for m in range(ci.shape[0]):
+        i, j = ci[m], cj[m]
+        d0, d1, d2 = Y[0, 0, i] - Y[0, 0, j], Y[0, 1, i] - Y[0, 1, j], Y[0, 2, i] - Y[0, 2, j]
+        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if not dist - rsum[m] < influence:
+            continue
+        keep[kept] = m
+        d[kept] = dist - rsum[m]
+        dist = max(dist, 1e-12)  # coincident centres: any normal (never at a candidate's q0)
+        n0, n1, n2 = d0 / dist, d1 / dist, d2 / dist
+        v0 = v1 = v2 = nv = 0.0
+        for k in range(dof):
+            r0, r1, r2 = Jc[0, i, k] - Jc[0, j, k], Jc[1, i, k] - Jc[1, j, k], Jc[2, i, k] - Jc[2, j, k]
+            J[kept, k] = n0 * r0 + n1 * r1 + n2 * r2
+            v0 += r0 * qd[k]
+            v1 += r1 * qd[k]
+            v2 += r2 * qd[k]
+            nv += J[kept, k] * qd[k]
+        a = n0 * (Y[2, 0, i] - Y[2, 0, j]) + n1 * (Y[2, 1, i] - Y[2, 1, j]) + n2 * (Y[2, 2, i] - Y[2, 2, j])
+        jdx[kept] = a + (v0 * v0 + v1 * v1 + v2 * v2 - nv * nv) / dist
+        rate[kept] = nv
+        kept += 1
+    return kept
