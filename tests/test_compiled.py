@@ -216,12 +216,17 @@ def test_resolve_many_refuses_bad_input_naming_it(panda):
         tree.resolve_many(bad, np.zeros((3, 7)))
 
 
-@pytest.mark.parametrize("name", ["panda", "ur5", "planar3"])
+@pytest.mark.parametrize("name", ["panda", "ur5", "planar3", "kinova_description/robots/kinova.urdf"])
 def test_the_kernels_kinematic_state_is_pinocchios(name):
-    """rmptree.compiled.kinematics (joint poses, J, J̇ and the stacked terms) against Robot.kinematics."""
+    """rmptree.compiled.kinematics (joint poses, J, J̇ and the stacked terms) against Robot.kinematics, on the
+    catalogue and on a URDF of example-robot-data without collision spheres."""
     from rmptree.compiled.kinematics import joint_table, robot_state
+    from rmptree.packages import share_dirs
 
-    robot = rt.robots.load(name)
+    if name.endswith(".urdf"):
+        robot = rt.Robot.from_urdf(share_dirs()[0] / "example-robot-data" / "robots" / name)
+    else:
+        robot = rt.robots.load(name)
     frames = joint_table(robot)
     assert frames is not None
     rng = np.random.default_rng(7)

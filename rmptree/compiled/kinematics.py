@@ -68,14 +68,22 @@ def robot_state(q, qd, frames, support, T, J, dJ, sums, BcV, K):
 
 def joint_table(robot):
     """The robot's joint table (nj, 18) for :func:`robot_state`, or None when some joint is not a revolute
-    or prismatic joint of one coordinate (then ``resolve_many`` uses pinocchio state by state)."""
-    from ..plan.kernels import kinematics as tables
-    from ..plan.validity import SphereKinematics
+    or prismatic joint of one coordinate (then the state comes from pinocchio, ``Robot.kinematics``)."""
+    from ..plan.kernels import frames_table
+    from ..plan.validity import joint_motion
 
+    model = robot.model
+    if model.nq != model.nv:
+        return None
+    kinds, axes = ["universe"], [np.zeros(3)]
     try:
-        if robot.spheres is None or robot.model.nq != robot.model.nv:
-            return None
-        frames = tables(SphereKinematics(robot))[0][0]
+        for j in range(1, model.njoints):
+            kind, axis = joint_motion(model.joints[j])
+            kinds.append(kind)
+            axes.append(axis)
     except Exception:  # a joint of another kind: its motion subspace is not one column
         return None
-    return frames
+    placements = [np.array(model.jointPlacements[j].homogeneous) for j in range(model.njoints)]
+    parents = [int(model.parents[j]) for j in range(model.njoints)]
+    index = [int(model.joints[j].idx_q) for j in range(model.njoints)]
+    return np.ascontiguousarray(frames_table(placements, axes, parents, kinds, index))

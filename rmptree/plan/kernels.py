@@ -313,17 +313,23 @@ def motion(a, b, coarse, joint_rows, params, frames, spheres, groups, obstacles,
     return 0
 
 
+def frames_table(placements, axes, parents, kinds, index) -> np.ndarray:
+    """The joint table ``frames`` (J, 18) (see the module docstring) from each joint's placement (4x4), unit
+    axis, parent, kind ("universe", "revolute" or "prismatic") and q index."""
+    frames = np.zeros((len(placements), 18))
+    codes = {"universe": 0, "revolute": 1, "prismatic": 2}
+    for j in range(len(placements)):
+        frames[j, :12] = placements[j][:3, :4].reshape(-1)
+        frames[j, 12:15] = axes[j]
+        frames[j, 15:] = (max(parents[j], 0), codes[kinds[j]], max(index[j], 0))
+    return frames
+
+
 def kinematics(spheres):
     """(frames, spheres, groups) of a :class:`~rmptree.plan.validity.SphereKinematics` in the kernels' layout
     (see the module docstring), and ``order`` (N,): the spheres' own indices in the kernels' order (by group,
     a group a link)."""
-    J = spheres.njoints
-    frames = np.zeros((J, 18))
-    codes = {"universe": 0, "revolute": 1, "prismatic": 2}
-    for j in range(J):
-        frames[j, :12] = spheres.placements[j][:3, :4].reshape(-1)
-        frames[j, 12:15] = spheres.axes[j]
-        frames[j, 15:] = (max(spheres.parents[j], 0), codes[spheres.kinds[j]], max(spheres.index[j], 0))
+    frames = frames_table(spheres.placements, spheres.axes, spheres.parents, spheres.kinds, spheres.index)
     keys = [(int(j), link) for j, link in zip(spheres.joints, spheres.links)]
     firsts: dict = {}
     for i, key in enumerate(keys):

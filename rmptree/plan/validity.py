@@ -61,7 +61,7 @@ def load_kernels():
     return kernels
 
 
-def _joint_motion(joint) -> tuple[str, np.ndarray]:
+def joint_motion(joint) -> tuple[str, np.ndarray]:
     """("revolute" or "prismatic", unit axis (3,)) of a 1-DOF pinocchio joint, from its motion subspace S =
     [v; ω] at q = 0 (revolute about ω through the joint origin, or prismatic along v)."""
     data = joint.createData()
@@ -97,7 +97,7 @@ class SphereKinematics:
         self.index = [int(model.joints[j].idx_q) for j in range(model.njoints)]  # the q entry of joint j
         self.kinds, self.axes = ["universe"], [np.zeros(3)]
         for j in range(1, model.njoints):
-            kind, axis = _joint_motion(model.joints[j])
+            kind, axis = joint_motion(model.joints[j])
             self.kinds.append(kind)
             self.axes.append(axis)
         self._skews = [_skew(a) for a in self.axes]
