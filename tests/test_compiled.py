@@ -109,15 +109,40 @@ def test_changes_between_calls_take_effect(panda):
     assert n > 0 and a.evaluation.outputs is not None
 
 
-def test_other_obstacle_kinds_near_the_arm_take_the_python_passes_for_that_call(panda):
+def test_cylinders_and_planes_are_compiled_and_a_mesh_near_the_arm_takes_the_python_passes(panda):
+    import trimesh
+
+    from rmptree.world import Mesh, Plane
+
+    rng = np.random.default_rng(9)
     world = World([Sphere([2.0, 2.0, 2.0], 0.1)])
     tree = presets.reach(panda, [0.5, 0.0, 0.4], world=world)
-    q, qd = panda.q0, np.zeros(panda.dof)
+    q, qd = panda.q0, 0.3 * np.ones(panda.dof)
     assert both(tree, q, qd)[2]
-    world.add(Cylinder([0.4, 0.0, 0.45], 0.05, 0.2))  # near the hand: its own pair terms, in Python
-    a, b, was = both(tree, q, qd)
-    assert not was and len(tree.nodes_by_name["obstacles"].map.pairs[0]) > 0
+    world.add(Cylinder([0.4, 0.0, 0.45], 0.05, 0.2, velocity=[0.0, 0.1, 0.0], angular_velocity=[0.3, 0.0, 0.2]))
+    world.add(Plane([0.0, 0.0, -0.05], [0.0, 0.1, 1.0]))
+    world.add(Box([0.3, 0.3, 0.4], [0.1, 0.1, 0.1]))
+    for q, qd in [(panda.q0, 0.3 * np.ones(panda.dof))] + states(panda, rng, 4):
+        a, b, was = both(tree, q, qd)
+        assert was  # rounded boxes, cylinders and planes: one compiled loop
+        same(a, b)
+    kinds = {type(world[o]).__name__ for o in tree.nodes_by_name["obstacles"].map.pairs[1]}
+    assert {"Cylinder", "Plane"} <= kinds
+    Q, QD = states_many(panda, rng, 5)
+    assert same_as_one_by_one(tree, Q, QD).python.all()  # a moving cylinder: state by state
+    still = World([Cylinder([0.4, 0.0, 0.45], 0.05, 0.2), Plane([0.0, 0.0, -0.05], [0.0, 0.1, 1.0])])
+    static = presets.reach(panda, [0.5, 0.0, 0.4], world=still)
+    assert not same_as_one_by_one(static, Q, QD).python.any()  # the batch kernel takes both kinds
+    world.add(Mesh(trimesh.creation.box(extents=[0.1, 0.1, 0.1]), _at([0.45, 0.1, 0.5])))
+    a, b, was = both(tree, panda.q0, np.zeros(panda.dof))
+    assert not was  # a mesh within reach: its own pair terms, in Python, for this call
     same(a, b)
+
+
+def _at(p):
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
 
 
 def test_a_users_leaf_keeps_the_tree_on_the_python_passes(panda):

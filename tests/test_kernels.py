@@ -125,3 +125,32 @@ def test_kernels_load_from_numbas_cache_in_a_new_process():
     code = "import rmptree, rmptree._jit as j; print(j.compile_seconds())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert float(out.stdout) < 5.0 and "compiling" not in out.stderr
+
+
+@pytest.mark.parametrize("kind", ["cylinder", "plane"])
+def test_compiled_cylinder_and_plane_pairs_are_their_shapes_formulas(kind):
+    """rmptree.world.primitive_pairs against the shapes' own numpy distance, normal and curvature."""
+    from rmptree.world import Cylinder, Plane
+    from rmptree.world.primitive_pairs import code, pair, table
+
+    rng = np.random.default_rng(3)
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q if np.linalg.det(Q) > 0 else -Q
+    shape = (
+        Cylinder([0.1, -0.2, 0.3], 0.15, 0.4, rotation=Q)
+        if kind == "cylinder"
+        else Plane([0.1, 0, 0.2], [0.3, -0.2, 1.0])
+    )
+    params = {k: np.asarray(v)[None] for k, v in shape.parameters().items()}
+    cols = table(kind, params)
+    x = np.concatenate([0.5 * rng.normal(size=(400, 3)), shape.position + 0.02 * rng.normal(size=(20, 3))])
+    v, a = rng.normal(size=x.shape), rng.normal(size=x.shape)
+    d_ref, n_ref = type(shape).distance(x, shape.parameters())
+    c_ref = type(shape).curvature(x, shape.parameters(), v)
+    for k in range(len(x)):
+        d, n0, n1, n2, c, rate, acc = pair(x[k], v[k], a[k], cols, 0, code(kind))
+        n = np.array([n0, n1, n2])
+        assert d == pytest.approx(d_ref[k], abs=1e-13)
+        np.testing.assert_allclose(n, n_ref[k], atol=1e-12)
+        assert c == pytest.approx(c_ref[k], rel=1e-9, abs=1e-9)
+        assert rate == pytest.approx(n @ v[k], abs=1e-12) and acc == pytest.approx(n @ a[k] + c, abs=1e-9)

@@ -23,7 +23,7 @@ from ..maps.distance import distances
 from ..maps.kinematics import point_columns
 from ..maps.self_collision import sphere_pairs
 from ..terms import pull_dense, pull_diagonal
-from ..world.pairs import near_rounded
+from ..world.pairs import near_pairs
 
 POINTS, AFFINE, OBSTACLES, DISTANCE, SELF = 1, 2, 3, 4, 5  # maps
 GOAL, POSTURE, BARRIER, CAP, DAMPER, COLLISION = 1, 2, 3, 4, 5, 6  # leaves
@@ -48,6 +48,7 @@ Tables = inputs(2, i8)
             In3,
             Ints,
             In2,
+            Ints,
             In1,
             In2,
             OutInts,
@@ -76,6 +77,7 @@ def evaluate(
     Y,
     cand,
     cols,
+    codes,
     radii,
     vo,
     keep,
@@ -90,9 +92,10 @@ def evaluate(
     """The two passes at (q, q̇): every node's x, ẋ, J, J̇ẋ into the buffers, every leaf's term summed per
     node, every node's sum pulled up to the root (its metric at ``acc_M[nodes[0, 2]:]`` (n, n), its force at
     ``acc_f[:n]``). Robot maps read the kinematic state (T, K, BcV) of ``Robot.kinematics``; the obstacle
-    node the spheres' columns (Jc, Y) and the candidate pairs (``cand``, ``cols``, ``radii``, ``vo``), keeping
-    the pairs within reach in ``keep``. Returns λ, a lower bound of λ_min(M) from the root's own leaves
-    (0 without one); ``dims`` gets each node's dimension."""
+    node the spheres' columns (Jc, Y) and the candidate pairs (``cand``, ``cols``, ``codes`` their kinds as
+    ``rmptree.world.primitive_pairs`` has them, ``radii``, ``vo``), keeping the pairs within reach in ``keep``.
+    Returns λ, a lower bound of λ_min(M) from the root's own leaves (0 without one); ``dims`` gets each node's
+    dimension."""
     n = q.shape[0]
     for k in range(n):
         xs[k], xds[k] = q[k], qd[k]
@@ -136,7 +139,7 @@ def evaluate(
             M = cand.shape[0]
             block = np.empty((7, M))
             rows = Js[jo : jo + M * pdim].reshape(M, pdim)
-            dim = near_rounded(Y, Jc, cand, cols, radii, fp[po], vo, keep, block, rows)
+            dim = near_pairs(Y, Jc, cand, cols, codes, radii, fp[po], vo, keep, block, rows)
             for r in range(dim):
                 xs[xo + r], xds[xo + r], As[xo + r] = block[0, r], block[5, r], block[6, r]
         elif kind == SELF:  # sphere pairs of the robot itself: N spheres, M candidates

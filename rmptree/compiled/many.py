@@ -48,6 +48,7 @@ PYTHON = 1  # a state's status: left to Tree.resolve
             In2,
             In1,
             In2,
+            Ints,
             In2,
             In1,
             In1,
@@ -83,6 +84,7 @@ def evaluate_many(
     masks,
     radii,
     cols,
+    kinds,
     centres,
     reach,
     numbers,
@@ -103,8 +105,8 @@ def evaluate_many(
     """Every state b in [start, stop) of Q, QD (B, n): its metric and force, M⁺f, and (``box`` (1/h, h)
     non-empty) the feasible acceleration with each joint's bound side, or ``status[b] = PYTHON``. ``numbers``
     = (influence of the obstacle pairs, rcond); the spheres (``offsets``, ``joints``, ``masks``, ``radii``)
-    and the rounded obstacles (``cols`` (16, F), bounding ``centres`` (F, 3), ``reach`` (F,)) serve the
-    obstacle node."""
+    and the obstacles (``cols`` (16, F) and ``kinds`` (F,) as ``rmptree.world.primitive_pairs`` has them,
+    bounding ``centres`` (F, 3), ``reach`` (F,)) serve the obstacle node."""
     B, n = Q.shape
     nj, dof = support.shape
     N, F = joints.shape[0], cols.shape[1]
@@ -116,7 +118,7 @@ def evaluate_many(
     sums, BcV, K = np.empty((nj, 12)), np.empty((nj, 6, 4)), np.empty((4, 3, dof))
     Jc, Y = np.empty((3, N, dof)), np.empty((3, 3, N))
     cand, slot = np.empty(P, dtype=np.int64), np.empty(P, dtype=np.int64)
-    params, pair_radii = np.empty((16, P)), np.empty(P)
+    params, pair_radii, codes = np.empty((16, P)), np.empty(P), np.empty(P, dtype=np.int64)
     keep, dims = np.empty(P, dtype=np.int64), np.empty(nodes.shape[0], dtype=np.int64)
     xs, xds, As, acc_f = (
         np.empty(x_end + P),
@@ -153,6 +155,7 @@ def evaluate_many(
         for m in range(count):
             for r in range(16):
                 params[r, m] = cols[r, slot[m]]
+            codes[m] = kinds[slot[m]]
             pair_radii[m] = radii[cand[m]]
         floor = evaluate(
             steps,
@@ -169,6 +172,7 @@ def evaluate_many(
             Y,
             cand[:count],
             np.ascontiguousarray(params[:, :count]),
+            codes[:count],
             pair_radii[:count],
             np.zeros((3, 0)),
             keep[:count],
@@ -294,6 +298,24 @@ def _pool():
     return _POOL[0]
 
 
+def obstacle_tables(packing):
+    """(cols (16, K), kinds (K,)) of every packed obstacle in slot order, as ``rmptree.world.primitive_pairs``
+    reads them, or None when some kind has no compiled pair terms."""
+    from ..world.pairs import COMPILED_KINDS
+    from ..world.primitive_pairs import code, table
+
+    cols = [packing.rounded_columns]
+    kinds = [np.zeros(packing.rounded_end, dtype=np.int64)]
+    for kind in packing.kinds:
+        if kind.start < packing.rounded_end:
+            continue
+        if kind.cls not in COMPILED_KINDS:
+            return None
+        cols.append(table(kind.cls.kind, kind.columns))
+        kinds.append(np.full(kind.end - kind.start, code(kind.cls.kind), dtype=np.int64))
+    return np.ascontiguousarray(np.hstack(cols)), np.concatenate(kinds)
+
+
 def _states(tree, X, name: str) -> np.ndarray:
     from ..errors import ShapeError
 
@@ -328,15 +350,16 @@ def _kernel_arguments(tree, limits, dt):
     else:
         frames, support = np.zeros((1, 18)), np.zeros((1, 0))
     offsets, joints, masks, radii = np.zeros((0, 4)), _NO_INTS, np.zeros((0, support.shape[1])), _NONE1
-    cols, centres, reach, influence = np.zeros((16, 0)), np.zeros((0, 3)), _NONE1, 0.0
+    cols, kinds, centres, reach, influence = np.zeros((16, 0)), _NO_INTS, np.zeros((0, 3)), _NONE1, 0.0
     if cp.obstacles is not None:
         omap = cp.obstacles[1]
         packing = omap.world.packed()
-        if packing.moving or packing.rounded_end != packing.count:
-            return None  # moving obstacles, or other kinds: Tree.resolve state by state
+        tables = obstacle_tables(packing)
+        if packing.moving or tables is None:
+            return None  # moving obstacles, or meshes and kinds of the user's: Tree.resolve state by state
         offsets, masks = omap.spheres.table()
         joints, radii = omap.spheres.joints.astype(np.int64), omap.radii
-        cols = np.ascontiguousarray(packing.rounded_columns)
+        cols, kinds = tables
         centres = np.ascontiguousarray(packing.bounding_center[: packing.count])
         reach, influence = np.ascontiguousarray(packing.bounding_radius[: packing.count]), omap.influence
     edge, accel, c, v, box = _NONE2, _NONE1, _NONE1, _NONE1, _NONE1
@@ -360,6 +383,7 @@ def _kernel_arguments(tree, limits, dt):
         masks,
         radii,
         cols,
+        kinds,
         centres,
         reach,
         numbers,

@@ -258,20 +258,25 @@ class CompiledPlan:
         else:
             T = K3 = BcV = _NO_KINEMATICS
         Jc = Y = _NO_KINEMATICS
-        cand, cols, radii, vo, run = _NO_INTS, _NO_COLS, _NO_FLOATS, _STILL, None
+        cand, cols, codes, radii, vo, pairs = _NO_INTS, _NO_COLS, _NO_INTS, _NO_FLOATS, _STILL, None
         if self.obstacles is not None:
             node, omap = self.obstacles
             Jc, Y = omap.spheres.columns(st)
             query = omap.pair_query
             packing = query.world.packed()
             runs = query.candidates(packing, Y[0]) if packing.count and Y.shape[2] else []
-            if len(runs) > 1 or (runs and runs[0].kind is not None):
-                return None  # other kinds of obstacles within reach: their own pair terms, in Python
-            if runs:
+            if any(r.codes is None for r in runs):
+                return None  # meshes or kinds of the user's within reach: their own pair terms, in Python
+            if len(runs) == 1:
                 run = runs[0]
-                cand, cols, radii = run.spheres, run.params, run.radii
-                if packing.moving:
-                    vo = query.obstacle_velocities(packing, run, Y)
+                cand, cols, codes, radii, pairs = run.spheres, run.params, run.codes, run.radii, run.pairs
+            elif runs:  # rounded boxes, cylinders and planes within reach: one candidate list
+                cand, codes, radii = (
+                    np.concatenate([getattr(r, f) for r in runs]) for f in ("spheres", "codes", "radii")
+                )
+                cols, pairs = np.hstack([r.params for r in runs]), np.hstack([r.pairs for r in runs])
+            if runs and packing.moving:
+                vo = np.hstack([query.obstacle_velocities(packing, r, Y) for r in runs])
             self._grow(len(cand))
         dims = self.dims
         floor = k.evaluate(
@@ -289,6 +294,7 @@ class CompiledPlan:
             Y,
             cand,
             cols,
+            codes,
             radii,
             vo,
             self.keep,
@@ -302,12 +308,12 @@ class CompiledPlan:
         )
         if self.obstacles is not None:
             kept = dims[node]
-            if run is None:
+            if pairs is None:
                 omap.pairs = (_NO_INTS, _NO_INTS)
             elif kept == len(cand):
-                omap.pairs = (run.spheres, run.pairs[1])
-            else:
-                pairs = run.pairs.take(self.keep[:kept], axis=1)
                 omap.pairs = (pairs[0], pairs[1])
+            else:
+                found = pairs.take(self.keep[:kept], axis=1)
+                omap.pairs = (found[0], found[1])
         n = self.n
         return self.acc_M[: n * n].reshape(n, n).copy(), self.acc_f[:n].copy(), floor

@@ -19,7 +19,9 @@ from ..errors import ShapeError
 from ._numeric import dot, pairs_of, reduce_max, reduce_sum
 from .errors import WorldError
 from .packing import COARSE_FROM, PRUNE_SLACK, REACH_CAP, PackedKind
-from .rounded import pair as rounded_pair
+from .primitive_pairs import code as kind_code
+from .primitive_pairs import pair as primitive_pair
+from .primitive_pairs import table as primitive_table
 
 if TYPE_CHECKING:
     from .packing import Packing
@@ -69,6 +71,7 @@ class _Run(NamedTuple):
     params: object  # the obstacles' packed parameters: the kernel's columns (16, M), or a kind's rows
     radii: np.ndarray  # (M,) the spheres' radii
     pairs: np.ndarray  # (2, M) the spheres, and the obstacles' indices in the world: one take keeps both
+    codes: np.ndarray | None  # (M,) the compiled kernel's kind codes (None: the kind's own pair_terms)
 
 
 class SpherePairQuery:
@@ -195,15 +198,21 @@ class SpherePairQuery:
                 if a == b:
                     continue
                 sl, pi = slots[a:b], ii[a:b]
+                codes = None
                 if kind is None:
-                    params = packing.rounded_columns.take(sl, axis=1)
+                    params, codes = packing.rounded_columns.take(sl, axis=1), np.zeros(b - a, dtype=np.int64)
                 else:
                     params = {c: col.take(sl - kind.start, axis=0) for c, col in kind.columns.items()}
+                    if kind.cls in COMPILED_KINDS:  # a cylinder or a plane: compiled formulas too
+                        params = primitive_table(kind.cls.kind, params)
+                        codes = np.full(b - a, kind_code(kind.cls.kind), dtype=np.int64)
                 obstacle = sl if packing.in_world_order else packing.world_of_slot.take(sl)
                 pairs = np.stack([pi, obstacle])
-                run = _Run(kind, sl, pairs[0], params, radii.take(pi), pairs)
-                for kept in (run.slots, run.pairs, run.radii, *(params.values() if kind else [params])):
-                    kept.flags.writeable = False  # kept between calls, and handed out as they are
+                run = _Run(kind, sl, pairs[0], params, radii.take(pi), pairs, codes)
+                kept = [run.slots, run.pairs, run.radii]
+                kept += [params, codes] if codes is not None else list(params.values())
+                for array in kept:
+                    array.flags.writeable = False  # kept between calls, and handed out as they are
                 runs.append(run)
         self._version, self._found_at, self._runs = version, x.copy(), runs
         self.searches += 1
@@ -224,30 +233,20 @@ class SpherePairQuery:
         of candidates whose surface distance is below the influence; see :meth:`query`."""
         kind, pi = run.kind, run.spheres
         vo = self.obstacle_velocities(packing, run, xv) if packing.moving else _STILL
-        if kind is None:  # one compiled loop: the terms, the pairs within reach, their Jacobian rows
+        if run.codes is not None:  # one compiled loop: the terms, the pairs within reach, their Jacobian rows
             xv = np.ascontiguousarray(xv)  # (the kernel's arrays are C-contiguous; ours already are)
             M = len(pi)
             keep, block = np.empty(M, dtype=np.int64), np.empty((7, M))
             rows = np.empty((M, 0 if jacobians is None else jacobians.shape[2]))
-            K = near_rounded(
-                xv,
-                _NO_JACOBIANS if jacobians is None else jacobians,
-                pi,
-                run.params,
-                run.radii,
-                self.influence,
-                vo,
-                keep,
-                block,
-                rows,
+            jac = _NO_JACOBIANS if jacobians is None else jacobians
+            K = near_pairs(
+                xv, jac, pi, run.params, run.codes, run.radii, self.influence, vo, keep, block, rows
             )
             if K < M:
                 pairs = run.pairs.take(keep[:K], axis=1)
                 return pairs[0], pairs[1], block[:, :K], None if jacobians is None else rows[:K]
             return pi, run.pairs[1], block, None if jacobians is None else rows
-        xu = xv.take(
-            pi, axis=2
-        )  # (3, 3, M): the pairs' centres, velocities (made relative) and accelerations
+        xu = xv.take(pi, axis=2)  # (3, 3, M): the pairs' centres, velocities (made relative), accelerations
         if packing.moving:
             xu[1] -= vo
         x, u = xu[0].T, xu[1].T
@@ -268,16 +267,23 @@ class SpherePairQuery:
 
 
 _STILL = np.zeros((3, 0))  # obstacles at rest: no velocity to subtract
+
+
+def _compiled_kinds() -> tuple[type, ...]:
+    from .shapes import Cylinder, Plane
+
+    return (Cylinder, Plane)
+
+
+COMPILED_KINDS = _compiled_kinds()  # besides the rounded boxes: kinds whose pair terms are compiled
 _NO_JACOBIANS = np.zeros((3, 0, 0))
 
 
-@kernel(
-    contiguous(i8(In3, In3, Ints, In2, In1, f8, In2, OutInts, Out2, Out2))
-)  # its callers' arrays are all C-contiguous
-def near_rounded(xv, jacobians, spheres, cols, radii, influence, vo, keep, block, rows):
-    """The candidate pairs (sphere ``spheres[m]``, rounded box m of ``cols``) whose surface distance
-    d = sd − r_m is below ``influence`` [m]: their candidate indices into ``keep``, their terms into
-    ``block`` (7, ·) (:func:`rmptree.world.rounded.pair`, d with the radius taken off) and, when
+@kernel(contiguous(i8(In3, In3, Ints, In2, Ints, In1, f8, In2, OutInts, Out2, Out2)))  # callers' arrays are C
+def near_pairs(xv, jacobians, spheres, cols, codes, radii, influence, vo, keep, block, rows):
+    """The candidate pairs (sphere ``spheres[m]``, obstacle m of ``cols`` of kind ``codes[m]``) whose surface
+    distance d = sd − r_m is below ``influence`` [m]: their candidate indices into ``keep``, their terms into
+    ``block`` (7, ·) (:func:`rmptree.world.primitive_pairs.pair`, d with the radius taken off) and, when
     ``jacobians`` (3, N, dof) has columns, their rows nᵀJ_i into ``rows``; ``vo`` (3, M) the obstacles'
     velocities at the centres ((3, 0): at rest). Returns how many pairs are kept."""
     kept = 0
@@ -288,7 +294,7 @@ def near_rounded(xv, jacobians, spheres, cols, radii, influence, vo, keep, block
         i = spheres[m]
         for c in range(3):
             v[c] = xv[1, c, i] - vo[c, m] if moving else xv[1, c, i]
-        terms = rounded_pair(xv[0, :, i], v, xv[2, :, i], cols, m)
+        terms = primitive_pair(xv[0, :, i], v, xv[2, :, i], cols, m, codes[m])
         d = terms[0] - radii[m]
         if d < influence:
             keep[kept] = m
