@@ -302,7 +302,7 @@ class Tree:
     def resolve_many(self, Q, QD, *, limits: Limits | bool | None = None, dt: float | None = None):
         """:meth:`resolve` at B states at once: Q, QD (B, n) → :class:`~rmptree.results.ResolvedMany` (the
         same answers as B calls of ``resolve``, to rounding). A tree the compiled plan takes, on a robot of
-        revolute and prismatic joints, among static spheres, boxes and capsules, is evaluated by one kernel
+        revolute and prismatic joints, among static primitives (no meshes), is evaluated by one kernel
         call across the cores (``rmptree.compiled.many``); the states it cannot settle, and every state of
         other trees, go through ``resolve``. For sampling: a planner's checks, MPC rollouts, benchmarks."""
         from .compiled.many import resolve_many
