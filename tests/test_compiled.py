@@ -283,3 +283,21 @@ def test_self_collision_resolves_alike_compiled_or_not(panda):
     same(a, b)
     Q, QD = states_many(panda, rng, 6)
     same_as_one_by_one(tree, Q, QD)
+
+
+@pytest.mark.parametrize("orientation", ["pose", "down"])
+def test_orientation_targets_resolve_alike_compiled_or_not(panda, orientation):
+    rng = np.random.default_rng(10)
+    world = cases.random_world(panda, panda.q0, 10, 3, seed=6)
+    T = panda.fk(panda.q0)
+    target = T if orientation == "pose" else T[:3, 3]
+    tree = presets.reach(panda, target, world=world, orientation=None if orientation == "pose" else "down")
+    assert compile_plan(tree, tree.plan()) is not None
+    for q, qd in states(panda, rng, 5):
+        a, b, was = both(tree, q, qd)
+        assert was
+        same(a, b)
+    tree.set_target(T[:3, 3] + 0.05, orientation=[0.0, 1.0, 0.0] if orientation == "down" else None)
+    same(*both(tree, *states(panda, rng, 1)[0])[:2])
+    Q, QD = states_many(panda, rng, 6)
+    assert not same_as_one_by_one(tree, Q, QD).python.any()

@@ -25,8 +25,8 @@ from ..maps.self_collision import sphere_pairs
 from ..terms import pull_dense, pull_diagonal
 from ..world.pairs import near_pairs
 
-POINTS, AFFINE, OBSTACLES, DISTANCE, SELF = 1, 2, 3, 4, 5  # maps
-GOAL, POSTURE, BARRIER, CAP, DAMPER, COLLISION = 1, 2, 3, 4, 5, 6  # leaves
+POINTS, AFFINE, OBSTACLES, DISTANCE, SELF, AXIS = 1, 2, 3, 4, 5, 6  # maps
+GOAL, POSTURE, BARRIER, CAP, DAMPER, COLLISION, AXIS_TARGET = 1, 2, 3, 4, 5, 6, 7  # leaves
 DIAGONAL, MATRIX = 1, 2
 Tables = inputs(2, i8)
 
@@ -165,6 +165,21 @@ def evaluate(
                 As[xo : xo + M],
                 xds[xo : xo + M],
             )
+        elif kind == AXIS:  # a frame's axis a = R_j e: J[:, k] = (Ja[:, k] × a)·mask, J̇q̇ = B_j a, ẏ = J q̇
+            j = ip[io]
+            for r in range(3):
+                xs[xo + r] = T[j, r, 0] * fp[po] + T[j, r, 1] * fp[po + 1] + T[j, r, 2] * fp[po + 2]
+            for r in range(3):
+                acc, v = 0.0, 0.0
+                for c in range(3):
+                    acc += BcV[j, r, c] * xs[xo + c]
+                for k in range(pdim):
+                    e = (xs[xo] * K[0, r, k] + xs[xo + 1] * K[1, r, k] + xs[xo + 2] * K[2, r, k]) * fp[
+                        po + 3 + k
+                    ]
+                    Js[jo + r * pdim + k] = e
+                    v += e * xd[k]
+                As[xo + r], xds[xo + r] = acc, v
         elif kind == DISTANCE:
             J3 = Js[jo : jo + pdim].reshape(1, 1, pdim)
             distances(
@@ -232,6 +247,9 @@ def evaluate(
         elif kind == DAMPER:
             for r in range(dim):
                 m[r], f[r] = fp[po], -(fp[po + 1] * fp[po]) * xd[r]
+        elif kind == AXIS_TARGET:  # M = w·I, f = −wk(x − t) − wd·ẋ
+            for r in range(dim):
+                m[r], f[r] = fp[po], -fp[po + 1] * (x[r] - fp[po + 3 + r]) - fp[po + 2] * xd[r]
         else:  # COLLISION
             collision_avoidance(x, xd, fp[po], fp[po + 1], fp[po + 2], m, f)
         for r in range(dim):

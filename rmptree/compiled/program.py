@@ -58,6 +58,9 @@ def _leaf_params(leaf, dim: int) -> list[float]:
         return [leaf.w, leaf.eta]
     if t is L.CollisionAvoidance:
         return [leaf.epsilon, leaf.alpha, leaf.eta]
+    if t is L.AxisTarget:
+        w = leaf.weight
+        return [w, w * leaf.gain, w * leaf.damping, *leaf.target.tolist()]
     raise Unsupported(t.__name__)
 
 
@@ -69,6 +72,7 @@ _LEAF_KINDS = {
     L.VelocityCap: k.CAP,
     L.Damper: k.DAMPER,
     L.CollisionAvoidance: k.COLLISION,
+    L.AxisTarget: k.AXIS_TARGET,
 }
 _POINT_MAPS = (mp.FramePosition, mp.LinkSpheres)
 
@@ -134,6 +138,10 @@ class CompiledPlan:
                 ints += (
                     [len(m.spheres.joints), len(ci)] + m.spheres.joints.tolist() + ci.tolist() + cj.tolist()
                 )
+            elif t is mp.FrameAxis:
+                kind, dim = k.AXIS, 3
+                fixed += m.joint_axis.tolist() + m.mask.tolist()
+                ints += [m.joint]
             elif t is mp.Distance:
                 kind, dim = k.DISTANCE, 1
                 fixed += m.center.tolist() + [m.radius]

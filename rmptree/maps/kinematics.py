@@ -236,6 +236,11 @@ class FrameAxis(RobotMap):
         self.output_dim = 3
         self.name = name
 
+    @property
+    def joint_axis(self) -> np.ndarray:
+        """The axis in its joint's frame (3,): a = R_joint · this."""
+        return self._e_joint
+
     def evaluate_from(self, st, q, qd):
         j = self.joint
         a = st.R[j] @ self._e_joint
