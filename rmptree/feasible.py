@@ -7,9 +7,12 @@ The RMP acceleration q̈* = M⁺f may ask more of a joint than it can give. Over
 - its velocity:      |q̇ᵢ + h q̈ᵢ| ≤ vᵢ
 - its position, viably: after the step it can still stop before its limit, braking at aᵢ after a reaction
   time τᵢ (the time a jerk-limited command needs to turn its acceleration around, 2aᵢ/jᵢ; 0 without a jerk
-  limit). With x the distance to the upper limit, stopping needs q̇'τ + q̇'²/(2a) ≤ x − h q̇', so
+  limit), plus h/2: stepped as above, braking from q̇' covers q̇'²/(2a) − q̇'h/2, while the command stage's
+  exact cubic (and the arm) covers q̇'²/(2a); the h/2 makes up the difference, which let a joint braking at
+  full acceleration end ~q̇'h/2 past its limit (1e-5 rad on the Panda at 1 kHz). With x the distance to the
+  upper limit, stopping needs q̇'(τ + h/2) + q̇'²/(2a) ≤ x − h q̇', so
 
-      q̇' ≤ −a(h + τ) + √(a²(h + τ)² + 2a x)
+      q̇' ≤ −a(3h/2 + τ) + √(a²(3h/2 + τ)² + 2a x)
 
   (and the mirror image at the lower limit). From a viable state the braking acceleration −a always meets
   all three, so the set never empties while the state is inside its limits.
@@ -133,7 +136,7 @@ class StepBox:
         self.edge = np.stack([limits.upper, -limits.lower])  # (2, n): the limits, the lower one mirrored
         self.a2 = two * a
         self.two_a = 2.0 * self.a2
-        self.c = two * (a * (self.h + limits.reaction))  # a(h + τ) [rad/s]
+        self.c = two * (a * (1.5 * self.h + limits.reaction))  # a(3h/2 + τ) [rad/s]
         self.c2 = self.c * self.c
         self.v2 = two * limits.velocity
         self.inv_h = np.array(1.0 / self.h)
@@ -182,7 +185,7 @@ _NO_QDD = np.zeros(0)
 def step_box(q, qd, qdd, edge, a, c, v, inv_h, raw):
     """The box of one step into ``raw`` (2, n): row 0 the upper bound, row 1 minus the lower one, each
     min(a, (min(v, √max(0, 2a·x + c²) − c) ∓ q̇)/h) with x the distance to the limit (``edge`` (2, n): the
-    upper limit and minus the lower one) and c = a(h + τ); returns whether q̈ (n,) lies in it (False when
+    upper limit and minus the lower one) and c = a(3h/2 + τ); returns whether q̈ (n,) lies in it (False when
     q̈ is empty)."""
     inside = qdd.shape[0] > 0
     for side in range(2):

@@ -93,7 +93,7 @@ def test_the_step_box_is_its_formula(seed):
     )
     box = rt.feasible.StepBox(limits, 1e-3)
     q, qd = rng.uniform(-2.2, 2.2, n), rng.uniform(-1.2, 1.2, n) * limits.velocity
-    a, v, h, c = limits.acceleration, limits.velocity, 1e-3, limits.acceleration * (1e-3 + limits.reaction)
+    a, v, h, c = limits.acceleration, limits.velocity, 1e-3, limits.acceleration * (1.5e-3 + limits.reaction)
     speed = lambda x: np.minimum(np.sqrt(np.maximum(2 * a * x + c * c, 0)) - c, v)  # noqa: E731
     expected = np.stack([np.minimum((speed(2 - q) - qd) / h, a), np.minimum((speed(q + 2) + qd) / h, a)])
     qdd = rng.normal(size=n) * 20
