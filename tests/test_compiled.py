@@ -119,7 +119,9 @@ def test_cylinders_and_planes_are_compiled_and_a_mesh_near_the_arm_takes_the_pyt
     tree = presets.reach(panda, [0.5, 0.0, 0.4], world=world)
     q, qd = panda.q0, 0.3 * np.ones(panda.dof)
     assert both(tree, q, qd)[2]
-    world.add(Cylinder([0.4, 0.0, 0.45], 0.05, 0.2, velocity=[0.0, 0.1, 0.0], angular_velocity=[0.3, 0.0, 0.2]))
+    world.add(
+        Cylinder([0.4, 0.0, 0.45], 0.05, 0.2, velocity=[0.0, 0.1, 0.0], angular_velocity=[0.3, 0.0, 0.2])
+    )
     world.add(Plane([0.0, 0.0, -0.05], [0.0, 0.1, 1.0]))
     world.add(Box([0.3, 0.3, 0.4], [0.1, 0.1, 0.1]))
     for q, qd in [(panda.q0, 0.3 * np.ones(panda.dof))] + states(panda, rng, 4):
@@ -263,7 +265,13 @@ def test_the_kernels_kinematic_state_is_pinocchios(name):
         T, J, dJ = np.empty((nj, 4, 4)), np.empty((6, dof)), np.empty((6, dof))
         sums, BcV, K = np.empty((nj, 12)), np.empty((nj, 6, 4)), np.empty((4, 3, dof))
         robot_state(q, qd, frames, robot.support, T, J, dJ, sums, BcV, K)
-        for ours, theirs in ((T, st.T), (J, robot.data.J), (dJ, robot.data.dJ), (sums, st.sums), (BcV, st.BcV)):
+        for ours, theirs in (
+            (T, st.T),
+            (J, robot.data.J),
+            (dJ, robot.data.dJ),
+            (sums, st.sums),
+            (BcV, st.BcV),
+        ):
             np.testing.assert_allclose(ours, theirs, atol=1e-12)
         np.testing.assert_allclose(K.reshape(4, -1), st.K, atol=1e-12)
 

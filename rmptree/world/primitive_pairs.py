@@ -16,6 +16,7 @@ import numpy as np
 from numba import types
 
 from .._jit import In1, In2, f8, i8, kernel
+from .rounded import local
 from .rounded import pair as rounded_pair
 
 ROUNDED, CYLINDER, PLANE = 0, 1, 2
@@ -55,16 +56,7 @@ def cylinder_pair(x, v, a, cols, m):
     """[d, n (3), vᵀ(∇n)v, ḋ, d̈] of a point (x, v, a) and cylinder m (``shapes.Cylinder``'s formulas):
     q = Rᵀ(x − p), ρ = ‖(q_x, q_y)‖, a_r = ρ − r, a_z = |q_z| − h/2, d = ‖max((a_r, a_z), 0)‖ + min(max(a_r, a_z), 0);
     the curvature (t·v)²/ρ beside the side, 0 past a cap, (‖v‖² − (n·v)² − (r/ρ)(t·v)²)/D off the rim."""
-    q0 = q1 = q2 = u0 = u1 = u2 = 0.0
-    for c in range(3):
-        dx, vc = x[c] - cols[c, m], v[c]
-        r0, r1, r2 = cols[3 + 3 * c, m], cols[4 + 3 * c, m], cols[5 + 3 * c, m]
-        q0 += dx * r0
-        q1 += dx * r1
-        q2 += dx * r2
-        u0 += vc * r0
-        u1 += vc * r1
-        u2 += vc * r2
+    q0, q1, q2, u0, u1, u2 = local(x, v, cols, m)
     radius, half = cols[12, m], cols[13, m]
     rho = math.hypot(q0, q1)
     ar, az = rho - radius, abs(q2) - half

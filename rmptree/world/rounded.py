@@ -35,12 +35,11 @@ def row(p: np.ndarray, R: np.ndarray, half: np.ndarray, radius: float) -> np.nda
     return np.concatenate([p, R.reshape(-1), half, [radius]])
 
 
-@kernel(types.UniTuple(f8, 7)(In1, In1, In1, In2, i8), inline=True)
-def pair(x, v, a, cols, m):
-    """[d, n (3), vᵀ(∇n)v, ḋ, d̈] of a point at x (3,) [m] moving at v (relative to the box) [m/s] with
-    acceleration a [m/s²] and rounded box m of ``cols`` (16, M) (:func:`row`); see the module docstring."""
-    q0 = q1 = q2 = 0.0  # Rᵀ(x − p)
-    u0 = u1 = u2 = 0.0  # Rᵀv
+@kernel(types.UniTuple(f8, 6)(In1, In1, In2, i8), inline=True)
+def local(x, v, cols, m):
+    """(Rᵀ(x − p), Rᵀv) of a point x and velocity v (3,) in the frame of obstacle m of a 16-row table (p its rows
+    0-2, R row-major its rows 3-11)."""
+    q0 = q1 = q2 = u0 = u1 = u2 = 0.0
     for c in range(3):
         dx, vc = x[c] - cols[c, m], v[c]
         r0, r1, r2 = cols[3 + 3 * c, m], cols[4 + 3 * c, m], cols[5 + 3 * c, m]  # row c of R
@@ -50,6 +49,14 @@ def pair(x, v, a, cols, m):
         u0 += vc * r0
         u1 += vc * r1
         u2 += vc * r2
+    return q0, q1, q2, u0, u1, u2
+
+
+@kernel(types.UniTuple(f8, 7)(In1, In1, In1, In2, i8), inline=True)
+def pair(x, v, a, cols, m):
+    """[d, n (3), vᵀ(∇n)v, ḋ, d̈] of a point at x (3,) [m] moving at v (relative to the box) [m/s] with
+    acceleration a [m/s²] and rounded box m of ``cols`` (16, M) (:func:`row`); see the module docstring."""
+    q0, q1, q2, u0, u1, u2 = local(x, v, cols, m)
     a0, a1, a2 = abs(q0) - cols[12, m], abs(q1) - cols[13, m], abs(q2) - cols[14, m]
     o0, o1, o2 = max(a0, 0.0), max(a1, 0.0), max(a2, 0.0)
     out = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
