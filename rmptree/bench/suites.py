@@ -99,7 +99,7 @@ def bench_world() -> list[Row]:
             rows.append(("    the same on the Python passes (compiled=False)", python, NAN, NAN))
     for n, reference in FABRICS_COMPILED.items():
         tree, robot, q, qd = panda_sphere_world_tree(n)
-        label = f"  fabrics setup: {n} spheres near the arm, {active_pairs(tree, q, qd)} pairs"
+        label = f"  fabrics setup: {n} sphere{'s' if n > 1 else ''} near the arm, {active_pairs(tree, q, qd)} pairs"
         rows.append((label, median_us(resolve_step(tree, robot, q, qd)), reference, NAN))
     rows.append(
         (
