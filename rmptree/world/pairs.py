@@ -22,6 +22,7 @@ from .packing import COARSE_FROM, PRUNE_SLACK, REACH_CAP, PackedKind
 from .primitive_pairs import code as kind_code
 from .primitive_pairs import pair as primitive_pair
 from .primitive_pairs import table as primitive_table
+from .rounded import pair as rounded_pair
 
 if TYPE_CHECKING:
     from .packing import Packing
@@ -294,7 +295,10 @@ def near_pairs(xv, jacobians, spheres, cols, codes, radii, influence, vo, keep, 
         i = spheres[m]
         for c in range(3):
             v[c] = xv[1, c, i] - vo[c, m] if moving else xv[1, c, i]
-        terms = primitive_pair(xv[0, :, i], v, xv[2, :, i], cols, m, codes[m])
+        if codes[m] == 0:  # a rounded box, the common kind: its formula without the dispatch
+            terms = rounded_pair(xv[0, :, i], v, xv[2, :, i], cols, m)
+        else:
+            terms = primitive_pair(xv[0, :, i], v, xv[2, :, i], cols, m, codes[m])
         d = terms[0] - radii[m]
         if d < influence:
             keep[kept] = m
