@@ -444,3 +444,51 @@ def test_leaves_below_distances_and_spheres_are_pulled_back_to_the_point(tmp_pat
         assert np.allclose(origin, point, atol=1e-6), entity
         away = (point - obstacle) / np.linalg.norm(point - obstacle)
         assert np.dot(vector, away) > 0.99 * np.linalg.norm(vector) > 0, entity
+
+
+def _blueprint_ranges(path) -> list:
+    """The vertical ranges (ScalarAxis) of the layouts saved in the recording at ``path`` (only the one sent at
+    close has any)."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(path)
+    ranges = []
+    for blueprint in reader.blueprints():
+        for chunk in reader.store(store=blueprint).stream().to_chunks():
+            batch = chunk.to_record_batch()
+            if "ScalarAxis:range" in batch.schema.names:
+                ranges += [tuple(r[0]) for r in batch.column("ScalarAxis:range").to_pylist()]
+    return ranges
+
+
+def test_plot_ranges_follow_the_data_and_keep_the_contact_line(tmp_path):
+    path = tmp_path / "ranges.rrd"
+    clearance = np.linspace(0.178, 0.014, 40)
+    with Recorder(path) as rec:
+        rec.send_layout(["plots/clearance", "plots/error"])
+        for k, c in enumerate(clearance):
+            rec.set_time(k, 0.01 * k)
+            rec.scalars({"clearance": c, "error": 10.0 + k}, prefix="plots")
+        ranges = rec.plot_ranges()
+    lo, hi = ranges["plots/clearance"]
+    assert lo < 0.0 < 0.014 and 0.178 < hi < 0.2  # 0 (contact) in view, and the data filling it
+    lo, hi = ranges["plots/error"]
+    assert 7.0 < lo < 10.0 and 49.0 < hi < 52.0  # not stretched to 0: no contact line there
+    assert np.allclose(sorted(_blueprint_ranges(path)), sorted(ranges.values()), rtol=1e-6)  # float32 in the file
+    contact = read(path)["/plots/clearance/contact"]
+    assert contact["steps"] == [0, 39] and contact["static"]  # a line at 0 over the run, named "contact"
+
+
+def test_a_recording_without_layout_gets_one_at_close(tmp_path):
+    from rerun.chunk import RrdReader
+
+    path = tmp_path / "own.rrd"
+    with Recorder(path) as rec:
+        for k in range(5):
+            rec.set_time(k, 0.1 * k)
+            rec.scalars({f"metric{i}": float(k * i) for i in range(7)}, prefix="mine")
+            rec.scalar("speed", float(k))
+        ranges = rec.plot_ranges()
+    assert list(ranges) == ["mine", "speed"]  # seven series under one parent: one plot of them, not seven
+    assert RrdReader(path).blueprints()
+    assert len(_blueprint_ranges(path)) == 2

@@ -116,50 +116,6 @@ class DrawingMixin:
                     ),
                 )
 
-    # How the viewer's timeline starts: None (the viewer's default: at the start, paused), "playing", or
-    # "following" (at the latest data: the end of a finished run; the screenshot tool uses it).
-    play_state: str | None = None
-    time_panel: str | None = None  # "collapsed" hides the time panel but its play controls (for pictures)
-
-    def send_layout(self, plots: Sequence[str] = (), *, eye=None, timeline: str = "sim_time") -> None:
-        """A viewer layout for a run: the scene in 3-D on the left (everything spatial: ``world/...`` and the
-        leaves' arrows and ellipses); on the right one plot of every leaf's weight (which leaf dominates,
-        when), one plot per entity in ``plots``, and tabs with the root state and the declared tree.
-
-        ``eye``: (camera position, look-at point) in scene units, z up; e.g. ((0, -4, 9), (0, 0, 0)) looks
-        down on a plane. Without a layout the viewer makes one plot per scalar entity.
-        """
-        self._check_open()
-        import rerun.blueprint as rrb
-
-        controls = None
-        if eye is not None:
-            position, target = eye
-            controls = rrb.EyeControls3D(
-                kind=rrb.Eye3DKind.Orbital,
-                position=lift3(position)[0],
-                look_target=lift3(target)[0],
-                eye_up=[0.0, 0.0, 1.0],
-            )
-        scene = rrb.Spatial3DView(origin="/", name="scene", eye_controls=controls)
-        weights = rrb.TimeSeriesView(origin="/tree", name="leaf weights (largest metric eigenvalue)")
-        views = [weights] + [
-            rrb.TimeSeriesView(origin=f"/{p.strip('/')}", name=p.split("/")[-1]) for p in plots
-        ]
-        state = rrb.Tabs(
-            rrb.TimeSeriesView(origin="/state/q", name="q"),
-            rrb.TimeSeriesView(origin="/state/qd", name="qd"),
-            rrb.TextDocumentView(origin="/tree", name="tree"),
-        )
-        right = rrb.Vertical(*views, state)
-        self.rec.send_blueprint(
-            rrb.Blueprint(
-                rrb.Horizontal(scene, right, column_shares=[3, 2]),
-                rrb.TimePanel(timeline=timeline, play_state=self.play_state, state=self.time_panel),
-                collapse_panels=True,
-            )
-        )
-
     def points(
         self, entity, positions, *, radii=0.03, colors=None, labels=None, static: bool = False
     ) -> None:

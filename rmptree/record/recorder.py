@@ -18,6 +18,7 @@ from .errors import RecorderError
 from .files import default_log_dir
 from .geometry import PALETTE
 from .guidance import GuidanceMixin
+from .layout import LayoutMixin
 from .robot import RobotMixin, RobotView
 from .task import TaskGeometryMixin
 from .world import WorldMixin
@@ -112,7 +113,7 @@ def display_every(dt: float, fps: float = DISPLAY_FPS) -> int:
     return max(1, round(1.0 / (fps * dt)))
 
 
-class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin, GuidanceMixin):
+class Recorder(DrawingMixin, LayoutMixin, RobotMixin, TaskGeometryMixin, WorldMixin, GuidanceMixin):
     """Record a run to a Rerun ``.rrd`` file.
 
     ``path``: the file (default ``default_log_dir() / f"{app_id}.rrd"``); its folder is created.
@@ -174,6 +175,10 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin, Guidance
         self._covering: dict = {}  # which of them give a robot's clearance (WorldMixin)
         self._task_plan: tuple | None = None
         self._guidance: dict[str, tuple[int, int]] = {}  # path → (plans drawn, events logged) (GuidanceMixin)
+        self._layout: tuple | None = None  # (plots, eye, timeline) of send_layout (LayoutMixin)
+        self._extents: dict[str, list[float]] = {}  # entity → [lo, hi] of its plotted values (LayoutMixin)
+        self._span: tuple | None = None  # the first and last recorded (step, time) (LayoutMixin)
+        self._timed = False
         self._closed = False
         self.steps_logged = 0
         # Buffered scalars live in Python until sent: make sure a script that never closes keeps them.
@@ -204,6 +209,7 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin, Guidance
         finally:
             try:
                 self._send_buffered()
+                self._final_layout()
             finally:
                 self._closed = True
                 atexit.unregister(self.close)
@@ -400,9 +406,11 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin, Guidance
                 else:
                     lam = np.linalg.eigvalsh(stacked)[..., -1]  # (frames, leaves)
                 for j, i in enumerate(idx):
+                    self._note_extent(entities[i], lam[:, j])
                     columns = rr.Scalars.columns(scalars=np.ascontiguousarray(lam[:, j]))
                     self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
             for j, i in enumerate(varying):
+                self._note_extent(entities[i], A[:, start + j])
                 columns = rr.Scalars.columns(scalars=np.ascontiguousarray(A[:, start + j]))
                 self.rec.send_columns(entities[i], indexes=indexes, columns=columns)
 
@@ -489,6 +497,8 @@ class Recorder(DrawingMixin, RobotMixin, TaskGeometryMixin, WorldMixin, Guidance
                 continue
             indexes = time_indexes(rr, s.steps, s.times)
             values = np.concatenate(s.values)
+            self._note_extent(key, values)
+            self._note_span(s.steps, s.times)
             columns = rr.Scalars.columns(scalars=values)
             if s.width > 1:
                 columns = columns.partition(lengths=[s.width] * len(s.steps))

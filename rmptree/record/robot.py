@@ -176,9 +176,11 @@ class RobotMixin:
                 rec.send_columns(f"{path}/spheres", indexes=indexes, columns=columns)
             margin = np.minimum(Q - lower, upper - Q)
             margin[:, unbounded] = np.nan
+            self._note_extent(f"{limits}/margin", margin)
             columns = rr.Scalars.columns(scalars=margin.ravel()).partition(lengths=[len(names)] * frames)
             rec.send_columns(f"{limits}/margin", indexes=indexes, columns=columns)
             active = np.count_nonzero(margin < view.limit_threshold, axis=1).astype(float)
+            self._note_extent(f"{limits}/active", active)
             rec.send_columns(f"{limits}/active", indexes=indexes, columns=rr.Scalars.columns(scalars=active))
 
         self._blocks[("robot", path)] = Block([0], send)

@@ -41,25 +41,40 @@ def _viewer() -> str:
 
 def screenshot(recording: str | Path, out: str | Path, *, size=SIZE, timeout: float = 120.0) -> Path:
     """Render ``recording`` (.rrd) in the headless viewer at ``size`` (width, height) px and save ``out``
-    (.png). The viewer shoots once the recording has loaded; record with ``Recorder.play_state =
-    "following"`` for a picture of the run's end. Raises ScreenshotError when no picture appears."""
-    recording, out = Path(recording), Path(out)
+    (.png). The viewer is driven over its control connection: it opens the file, the picture is taken once
+    everything has loaded and a few frames have been drawn (the viewer's ``--screenshot-to`` shoots before a
+    large recording's views are filled). Record with ``Recorder.play_state = "following"`` for a picture of
+    the run's end. Raises ScreenshotError when no picture appears."""
+    recording, out = Path(recording).resolve(), Path(out).resolve()
     if not recording.is_file():
         raise ScreenshotError(f"no recording at {recording}")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.unlink(missing_ok=True)
+    from rerun.experimental import ViewerClient
+
+    # RUST_LOG=error: the viewer turns its log lines into notification panels, which would sit over the plots.
     env = dict(os.environ, WGPU_BACKEND=os.environ.get("WGPU_BACKEND", "vulkan"), RERUN_ANALYTICS="0")
-    command = [_viewer(), "--headless", "--port", str(_free_port()), "--window-size", f"{size[0]}x{size[1]}"]
-    command += ["--screenshot-to", str(out), str(recording)]
+    env["RUST_LOG"] = "error"
+    port = _free_port()
+    command = [_viewer(), "--headless", "--port", str(port), "--window-size", f"{size[0]}x{size[1]}"]
     # The rerun script wraps a child binary: run it in its own process group and end the whole group.
     proc = subprocess.Popen(
         command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
     )
     deadline = time.monotonic() + timeout
+    problem = ""
     try:
-        while time.monotonic() < deadline and proc.poll() is None and not out.is_file():
-            time.sleep(0.2)
-        time.sleep(0.5)  # let the file be written completely
+        client = _connect(ViewerClient, port, proc, deadline)
+        client.open(str(recording))
+        while time.monotonic() < deadline:
+            state = client.get_state()
+            if state.recordings and not state.loading:
+                break
+            time.sleep(0.25)
+        time.sleep(2.0)  # frames for the views to fill (software rendering)
+        client.save_screenshot(str(out))
+    except Exception as e:  # the viewer's own errors come as RuntimeError or ConnectionError
+        problem = f"{type(e).__name__}: {e}"
     finally:
         try:
             os.killpg(proc.pid, signal.SIGTERM)
@@ -68,9 +83,24 @@ def screenshot(recording: str | Path, out: str | Path, *, size=SIZE, timeout: fl
         _, err = proc.communicate(timeout=10)
     if not out.is_file() or out.stat().st_size == 0:
         tail = (err or b"").decode(errors="replace").strip().splitlines()[-3:]
-        raise ScreenshotError(f"the headless viewer wrote no picture of {recording}: {' | '.join(tail)}")
+        raise ScreenshotError(f"the headless viewer wrote no picture of {recording}: {problem} {' | '.join(tail)}")
     _shrink(out, size[0])
     return out
+
+
+def _connect(ViewerClient, port: int, proc, deadline: float):
+    """A client of the viewer on ``port``, once it answers."""
+    while True:
+        if proc.poll() is not None:
+            raise ScreenshotError(f"the headless viewer exited with code {proc.returncode}")
+        try:
+            client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+            client.get_state()
+            return client
+        except Exception:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.25)
 
 
 def _shrink(path: Path, width: int) -> None:
