@@ -113,7 +113,7 @@ def _add_spheres_parser(sub) -> None:
         default=0.025,
         metavar="M",
         help="how far (m) a sphere may stick out of the mesh; exceeded only where the cap "
-        "binds (default 0.025)",
+        "binds, and then the summary says so (default 0.025)",
     )
     spheres.add_argument(
         "--samples",
@@ -190,6 +190,8 @@ def _spheres(args) -> int:
     spheres.save(out)
     print(report.table())
     print(f"wrote {out}: {len(spheres)} spheres on {len(report.links)} links")
+    for line in report.summary():
+        print(f"rmptree spheres: {line}", file=sys.stderr)
     if not report.ok():
         short = [name for name, r in report.links.items() if r.coverage < args.coverage]
         print(

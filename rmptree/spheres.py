@@ -7,8 +7,10 @@ A :class:`SphereSet` holds N spheres, each on a link: its centre in that link's 
 The fitter (:func:`fit_link`, :func:`fit_urdf`) covers the surface of each link's collision mesh with few
 spheres that bulge little out of it:
 
-1. The solid: the mesh's closed bodies, united (manifold3d booleans); a body that is not closed is replaced
-   by its convex hull (and the report says so).
+1. The solid: the mesh's closed bodies, united (manifold3d booleans), after merging the vertices that
+   loaders split by normal or texture coordinate (a COLLADA mesh is otherwise cut into open pieces along its
+   seams); a body that is still not closed is replaced by its convex hull (and the report says so when such
+   bodies hold 1 % of the surface or more), a flat one is left out.
 2. Surface samples P (seeded, area-uniform) of the link's collision mesh, the set that must be covered.
 3. Candidate centres c inside the solid: points half-way (and at random fractions) along the inward ray from
    surface samples to the opposite wall, an approximation of the medial axis, plus random interior points.
@@ -18,25 +20,29 @@ spheres that bulge little out of it:
    candidate covering the most uncovered samples until the coverage target is met.
    Picks made redundant by later ones are then dropped.
 5. δ is searched: the fewest spheres over a grid of δ up to ``max_bulge``, then the smallest δ that still
-   needs no more (bisection); if ``max_bulge`` needs more than ``max_spheres``, δ grows until they suffice.
+   needs no more (bisection); if ``max_bulge`` needs more than ``max_spheres``, δ grows until they suffice
+   (and the report says the bulge exceeds ``max_bulge`` because of the cap).
 6. Touch-up: each sample is assigned to the sphere it lies deepest in, and each sphere shrinks to the farthest
    of its samples plus half a sample spacing (so the gaps between samples stay covered), if that is smaller.
 7. Coverage is measured on independent samples; if it falls short of the target (greedy cover overfits its
    own samples by a few tenths of a percent), the fit is redone aiming higher.
 
 The report gives the coverage of an independent set of surface samples (another seed), and the bulge on
-points of the sphere surfaces outside the solid: their distance to the mesh (max and mean). Everything is
-seeded, so a fit is reproducible.
+points of the sphere surfaces outside the solid: their distance to the solid (max and mean), which is the
+distance to the mesh for a closed mesh, and at most δ. Where convex hulls stand for open parts the notes say
+so: the bulge is then measured to those hulls. Everything is seeded, so a fit is reproducible.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import re
 import shlex
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -359,9 +365,10 @@ class LinkReport:
     """How one link's spheres were fitted and how well they do. Lengths in m.
 
     ``coverage``: fraction of independent surface samples inside a sphere; ``bulge_max``/``bulge_mean``:
-    distance to the mesh of the points of the sphere surfaces that lie outside the solid; ``delta``: the
-    bulge allowance δ the search settled on; ``notes``: anything unusual (a mesh that is not closed, a cap
-    that bound)."""
+    distance to the solid (for a closed mesh, to the mesh) of the points of the sphere surfaces outside it;
+    ``delta``: the bulge allowance δ the search settled on; ``capped``: the cap on spheres made δ exceed
+    ``max_bulge``; ``notes``: anything that needs attention (a mesh that is not closed, a bulge over
+    ``max_bulge`` and why)."""
 
     spheres: int
     coverage: float
@@ -372,6 +379,7 @@ class LinkReport:
     watertight: bool
     seconds: float
     notes: tuple[str, ...] = ()
+    capped: bool = False  # the cap on spheres bound: more spheres would have allowed less bulge
 
     def as_dict(self) -> dict:
         return {
@@ -400,6 +408,32 @@ class FitReport:
         """Every link reaches the coverage target."""
         return all(r.coverage >= self.settings["coverage"] for r in self.links.values())
 
+    def over_bulge(self) -> list[str]:
+        """The links whose bulge exceeds ``max_bulge`` (their notes say why)."""
+        limit = self.settings["max_bulge"] + _BULGE_TOL
+        return [name for name, r in self.links.items() if r.bulge_max > limit]
+
+    def summary(self) -> list[str]:
+        """At most one line each on what needs the user's attention: links over the bulge limit (with the
+        option to raise), links whose solid a convex hull stands for (in part)."""
+        lines, cap = [], self.settings["max_spheres_per_link"]
+        over = {name: self.links[name] for name in self.over_bulge()}
+        if over:
+            each = ", ".join(
+                f"{name} {1e3 * r.bulge_max:.1f} mm"
+                + (f" ({r.spheres} spheres, cap {cap})" if r.capped else "")
+                for name, r in over.items()
+            )
+            capped = any(r.capped for r in over.values())
+            fix = "raise --max-spheres-per-link (or --max-bulge)" if capped else "raise --max-bulge"
+            lines.append(
+                f"bulge over the {1e3 * self.settings['max_bulge']:g} mm --max-bulge on {each}: {fix}"
+            )
+        hulled = [name for name, r in self.links.items() if any(n.startswith("not closed") for n in r.notes)]
+        if hulled:
+            lines.append(f"meshes not closed (convex hulls stand for their open parts): {', '.join(hulled)}")
+        return lines
+
     def table(self) -> str:
         """The per-link table the CLI prints."""
         width = max([len("link"), *map(len, self.links), *map(len, self.skipped)])
@@ -417,32 +451,83 @@ class FitReport:
         return "\n".join(rows)
 
 
+def _weld(mesh):
+    """The mesh's geometry alone (vertices and faces, in order) with coincident vertices merged. Loaders keep one
+    vertex per normal and texture coordinate (COLLADA, OBJ), which cuts a closed surface along its seams into
+    open pieces."""
+    import trimesh
+
+    return trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, process=True, validate=False)
+
+
+@contextlib.contextmanager
+def _trimesh_quiet():
+    """Silence trimesh's RuntimeWarnings (its centre of mass divides by a flat body's zero volume, e.g. in
+    convex_hull), which _solid judges by that volume itself; warnings from elsewhere still show."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"trimesh(\.|$)")
+        yield
+
+
+# Open parts with less than this fraction of a link's surface (stray triangles, slivers) change its solid too
+# little to mention.
+_OPEN_NOTE_FRACTION = 0.01
+
+
+def _hull(mesh):
+    """The convex hull of a body, or None where it is flat (no volume) or qhull fails."""
+    try:
+        hull = mesh.convex_hull
+    except Exception:  # qhull raises on collinear or too few points
+        return None
+    return hull if hull.is_volume and hull.volume > 1e-9 * float(mesh.extents.max()) ** 3 else None
+
+
+def _whole_hull(mesh):
+    """The mesh's convex hull, flat or not (a flat solid is fitted with spheres on its surface samples)."""
+    hull = _hull(mesh)
+    return mesh.convex_hull if hull is None else hull
+
+
 def _solid(mesh):
     """The closed solid bounded by ``mesh`` and notes: the union of its closed bodies (a body that is not
-    closed replaced by its convex hull); the hull of everything if the union fails."""
+    closed replaced by its convex hull, a flat one left out); the hull of everything if the union fails."""
+    with _trimesh_quiet():
+        return _solid_of(_weld(mesh))
+
+
+def _solid_of(mesh):
     import trimesh
 
     notes = []
-    split = mesh.split(only_watertight=False)  # trimesh fills holes of one triangle or quad on the way
     # One closed body is its own solid; several are united even when each is closed, because where closed
     # bodies overlap, ray parity calls the overlap outside and their inner faces pass for the surface.
-    if len(split) == 1 and mesh.is_watertight and mesh.is_volume:
+    if mesh.is_watertight and mesh.is_volume and mesh.body_count == 1:
         return mesh, notes
-    bodies = []
+    split = mesh.split(only_watertight=False)  # trimesh fills holes of one triangle or quad on the way
+    bodies, open_area = [], 0.0
     for body in split:
         if body.is_watertight:
             if body.volume < 0:  # inward-wound: fine for ray parity, but the union wants outward normals
                 body.invert()
             if body.volume > 1e-12:
                 bodies.append(body)
-        elif len(body.vertices) >= 4:
-            bodies.append(body.convex_hull)
-            notes.append("a body is not closed: its convex hull stands for it")
-    if not mesh.is_watertight and not notes:
-        notes.append("the mesh is not closed: its small holes were filled")
+            continue
+        open_area += body.area
+        hull = _hull(body) if len(body.vertices) >= 4 else None
+        if hull is not None:  # a flat open piece has no inside to add
+            bodies.append(hull)
+    hull_note = "not closed: its convex hull stands for the mesh (the bulge is measured to it)"
     if not bodies:
-        notes.append("no closed body: the convex hull stands for the mesh")
-        return mesh.convex_hull, notes
+        return _whole_hull(mesh), [hull_note]
+    if open_area >= _OPEN_NOTE_FRACTION * mesh.area:
+        share = open_area / mesh.area
+        notes.append(
+            "not closed: convex hulls stand for it (the bulge is measured to them)"
+            if share > 0.995
+            else f"not closed: convex hulls stand for its open parts ({100 * share:.0f} % of the surface; the "
+            "bulge is measured to them)"
+        )
     if len(bodies) == 1:
         return bodies[0], notes
     try:
@@ -450,9 +535,12 @@ def _solid(mesh):
     except Exception:  # manifold3d raises on degenerate input
         solid = None
     if solid is None or not solid.is_watertight:
-        notes.append("union of bodies failed: the convex hull stands for the mesh")
-        return mesh.convex_hull, notes
+        return _whole_hull(mesh), [hull_note]
     return solid, notes
+
+
+# A bulge within this of max_bulge is within it (the distances are float32).
+_BULGE_TOL = 1e-6
 
 
 # Three fixed, generic ray directions for inside tests (trimesh's own test retries unclear rays in a random
@@ -494,8 +582,9 @@ def evaluate_spheres(mesh, centers, radii, *, samples: int = 4000, seed: int = 1
 
     ``coverage``: the fraction of ``samples`` area-uniform surface samples (seeded) inside at least one
     sphere. ``bulge_max``/``bulge_mean`` (m): over points on the sphere surfaces (256 per sphere) that are on
-    the boundary of the spheres' union and outside the solid, their distance to the mesh; ``outside``: the
-    fraction of those boundary points outside the solid."""
+    the boundary of the spheres' union and outside the solid, their distance to it (for a closed mesh, to the
+    mesh); ``outside``: the fraction of those boundary points outside the solid. ``solid``: the one
+    :func:`fit_link` fitted to (by default the same, made from ``mesh``)."""
     import trimesh
 
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
@@ -517,7 +606,10 @@ def evaluate_spheres(mesh, centers, radii, *, samples: int = 4000, seed: int = 1
     outside = ~_contains(solid, Q)
     out["outside"] = float(outside.mean())
     if outside.any():
-        dist = trimesh.proximity.closest_point(mesh, Q[outside])[1]
+        # To the solid, not the mesh: the same for a closed mesh (the solid's surface is the outer part of the
+        # mesh), but over a filled hole or an open part's hull the mesh lies farther than the surface the
+        # spheres were fitted to, and that distance is a matter of the hole, not of the spheres.
+        dist = trimesh.proximity.closest_point(solid, Q[outside])[1]
         out["bulge_max"] = float(dist.max())
         out["bulge_mean"] = float(dist.mean())
     return out
@@ -575,9 +667,9 @@ def fit_link(
 
     ``coverage``: the fraction of independent surface samples the spheres must cover; ``max_spheres``: a cap
     per link; ``max_bulge`` (m): the bulge allowance δ the fewest spheres are sought at (exceeded only when
-    the cap binds, and then the report says so); ``samples``: surface samples to cover (and as many again to
-    check); ``candidates``: about how many candidate centres. Returns ``(centers (k, 3), radii (k,),
-    LinkReport)``."""
+    the cap binds, and then the notes say so); ``samples``: surface
+    samples to cover (and as many again to check); ``candidates``: about how many candidate centres. Returns
+    ``(centers (k, 3), radii (k,), LinkReport)``."""
     import trimesh
     from scipy.spatial.distance import cdist
 
@@ -592,6 +684,7 @@ def fit_link(
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or mesh.area <= 0:
         raise ParameterError(f"fit_link needs a trimesh.Trimesh with triangles, got {mesh!r}")
     start = time.perf_counter()
+    mesh = _weld(mesh)  # closed along its seams: the report's watertight then tells a truly open mesh
     solid, notes = _solid(mesh)
     rng = np.random.default_rng(seed + 2)
     P, faces = trimesh.sample.sample_surface(mesh, samples, seed=seed)
@@ -617,7 +710,6 @@ def fit_link(
             chosen, got = _greedy(slack_T, delta, target, best[0] if best else max_spheres)
             if got >= target and (best is None or len(chosen) <= best[0]):
                 best = (len(chosen), delta, chosen)
-        fit_notes = []
         if best is None:  # the cap binds: grow δ beyond max_bulge until max_spheres suffice
             best = (max_spheres, scale, _greedy(slack_T, scale, target, max_spheres)[0])
             lo = max_bulge
@@ -632,32 +724,39 @@ def fit_link(
                 delta, chosen, hi = mid, trial, mid
             else:
                 lo = mid
-        if delta > max_bulge:
-            fit_notes.append(
-                f"over {max_spheres} spheres needed at {1e3 * max_bulge:.0f} mm: bulge allowance "
-                f"raised to {1e3 * delta:.1f} mm"
-            )
-        return delta, chosen, fit_notes
+        return delta, chosen
 
     # Aim above the target on the fitting samples, and higher again if independent samples fall short.
     for target_fraction in (min(1.0, coverage + 0.004), min(1.0, coverage + 0.008), 1.0):
-        delta, chosen, fit_notes = fit(target_fraction)
+        delta, chosen = fit(target_fraction)
         centers, radii = _touch_up(
             D[chosen], C[chosen], inscribed[chosen] + delta, inscribed[chosen], 0.5 * spacing
         )
         check = evaluate_spheres(mesh, centers, radii, samples=samples, seed=seed + 1, solid=solid)
         if check["coverage"] >= coverage:
             break
+    # The bulge is at most δ, so it exceeds max_bulge only where the cap made δ grow.
+    bulge, capped = check["bulge_max"], bool(delta > max_bulge + _BULGE_TOL)
+    fit_notes = []
+    if bulge > max_bulge + _BULGE_TOL:
+        why = (
+            f"{max_spheres} spheres (the cap) are too few, bulge allowance raised to {1e3 * delta:.1f} mm; "
+            "raise --max-spheres-per-link"
+            if capped
+            else f"at a {1e3 * delta:.1f} mm allowance"
+        )
+        fit_notes.append(f"bulge {1e3 * bulge:.1f} mm over the {1e3 * max_bulge:g} mm limit: {why}")
     report = LinkReport(
         spheres=len(radii),
         coverage=check["coverage"],
-        bulge_max=check["bulge_max"],
+        bulge_max=bulge,
         bulge_mean=check["bulge_mean"],
         delta=float(delta),
         outside=check["outside"],
         watertight=bool(mesh.is_watertight),
         seconds=time.perf_counter() - start,
         notes=tuple(dict.fromkeys([*notes, *fit_notes])),
+        capped=capped,
     )
     return centers, radii, report
 

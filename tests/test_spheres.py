@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import sysconfig
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ from hypothesis import strategies as st
 
 from rmptree import cli
 from rmptree.errors import RobotError, SphereFileError
-from rmptree.spheres import SphereSet, evaluate_spheres, fit_link, link_collision_meshes
+from rmptree.spheres import SphereSet, _trimesh_quiet, evaluate_spheres, fit_link, link_collision_meshes
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 SHARE = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share"
@@ -98,12 +99,92 @@ def test_open_mesh_uses_its_hull_and_says_so():
     assert fresh_coverage(box, centers, radii) >= 0.975
 
 
-def test_small_holes_are_filled_and_said():
+def test_small_holes_are_filled_quietly():
     closed = trimesh.creation.box(extents=[0.1, 0.05, 0.05])
     box = trimesh.Trimesh(closed.vertices, closed.faces[2:])  # one side (a quad) removed
     centers, radii, report = fit_link(box, max_bulge=0.02, **FAST)
-    assert any("holes were filled" in note for note in report.notes)
+    # trimesh fills a hole of one quad: the solid is the box, nothing to report but the file's watertight flag.
+    assert not report.notes and not report.watertight
+    assert report.bulge_max <= 0.02 + 1e-6
     assert fresh_coverage(box, centers, radii) >= 0.975
+
+
+def ell(length=0.16, thick=0.04) -> trimesh.Trimesh:
+    """A closed L-shaped bar (concave: its convex hull is much bigger than it)."""
+    move = trimesh.transformations.translation_matrix
+    a = trimesh.creation.box(extents=[length, thick, thick], transform=move([(length - thick) / 2, 0, 0]))
+    b = trimesh.creation.box(extents=[thick, length, thick], transform=move([0, (length - thick) / 2, 0]))
+    return trimesh.boolean.union([a, b], engine="manifold")
+
+
+def seams(mesh) -> trimesh.Trimesh:
+    """The mesh with each flat side on its own vertices, as a COLLADA or OBJ loader gives it (one vertex per
+    normal): closed, but every side an open piece."""
+    return trimesh.util.concatenate(mesh.submesh([list(f) for f in mesh.facets], append=False, repair=False))
+
+
+def runtime_warnings(record) -> list[str]:
+    return [str(w.message) for w in record if issubclass(w.category, RuntimeWarning)]
+
+
+def test_loader_seams_are_closed_and_quiet():
+    # Like the Kinova's COLLADA meshes: the sides' convex hulls are flat, so their union failed, the hull of
+    # the whole L stood for it, and its spheres bulged more than max_bulge out of the L (22 mm of 20 mm).
+    shape = seams(ell())
+    assert not shape.is_watertight and len(shape.faces) == len(ell().faces)
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        centers, radii, report = fit_link(shape, max_bulge=0.02, **FAST)
+    assert not runtime_warnings(record)
+    assert report.watertight and not report.notes
+    assert report.bulge_max <= 0.02 + 1e-6
+    assert fresh_coverage(shape, centers, radii) >= 0.975
+
+
+def test_flat_open_pieces_leak_no_runtime_warning():
+    # A flat open piece's convex hull has no volume: trimesh's centre of mass divides by it.
+    box = trimesh.creation.box(extents=[0.1, 0.05, 0.05])
+    patch = trimesh.Trimesh(
+        [[0.1, 0, 0], [0.14, 0, 0], [0.14, 0.04, 0], [0.1, 0.04, 0]], [[0, 1, 2], [0, 2, 3]]
+    )
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        report = fit_link(trimesh.util.concatenate([box, patch]), max_bulge=0.02, **FAST)[2]
+    assert not runtime_warnings(record)
+    assert report.coverage >= 0.985
+
+
+def test_quieting_trimesh_keeps_other_warnings():
+    with pytest.warns(RuntimeWarning, match="not trimesh's"):
+        with _trimesh_quiet():
+            warnings.warn("not trimesh's", RuntimeWarning, stacklevel=1)
+
+
+def test_open_mesh_bulge_is_measured_to_its_hull_within_the_limit():
+    # Open at the top: the hull stands for the L. Points just outside the hull lie far from the mesh (34 mm of
+    # a 20 mm limit when measured to it), but the spheres were fitted to the hull and the note says so.
+    closed = ell()
+    shape = trimesh.Trimesh(closed.vertices, closed.faces[closed.face_normals[:, 2] < 0.5])
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        centers, radii, report = fit_link(shape, max_bulge=0.02, **FAST)
+    assert not runtime_warnings(record)
+    assert not report.watertight
+    [note] = report.notes
+    assert note.startswith("not closed: convex hulls stand for it") and "bulge is measured to them" in note
+    assert report.bulge_max <= 0.02 + 1e-6
+    assert fresh_coverage(shape, centers, radii) >= 0.975
+
+
+def test_thin_rod_within_the_limit_up_to_the_cap_and_said_beyond():
+    rod = trimesh.creation.cylinder(radius=0.005, height=0.4, sections=32)
+    report = fit_link(rod, max_bulge=0.02, **FAST)[2]
+    assert report.bulge_max <= 0.02 + 1e-6 and not report.notes and not report.capped
+    report = fit_link(rod, max_bulge=0.02, max_spheres=3, **FAST)[2]
+    assert report.capped and report.spheres <= 3 and report.bulge_max > 0.02
+    [note] = report.notes
+    assert f"bulge {1e3 * report.bulge_max:.1f} mm over the 20 mm limit" in note
+    assert "3 spheres (the cap)" in note and "raise --max-spheres-per-link" in note
 
 
 def test_fit_is_deterministic():
@@ -318,6 +399,38 @@ def test_cli_links_option_and_errors(tmp_path, capsys):
     assert cli.main(["spheres", "package://no-such-package/robot.urdf"]) == 2
     with pytest.raises(SystemExit):
         cli.main(["spheres", str(ROBOTS / "planar3.urdf"), "--coverage", "1.5"])
+
+
+def test_cli_summary_names_the_links_over_the_limit(tmp_path, capsys):
+    closed = ell()
+    seams(closed).export(tmp_path / "ell.obj")  # OBJ keeps a vertex per normal: the seams survive loading
+    trimesh.Trimesh(closed.vertices, closed.faces[closed.face_normals[:, 2] < 0.5]).export(
+        tmp_path / "open.stl"
+    )
+    (tmp_path / "r.urdf").write_text(
+        '<robot name="r">'
+        '<link name="ell"><collision><geometry><mesh filename="ell.obj"/></geometry></collision></link>'
+        '<link name="open"><collision><geometry><mesh filename="open.stl"/></geometry></collision></link>'
+        '<link name="rod"><collision><geometry><cylinder radius="0.005" length="0.8"/></geometry></collision></link>'
+        '<joint name="j1" type="fixed"><parent link="ell"/><child link="open"/></joint>'
+        '<joint name="j2" type="fixed"><parent link="ell"/><child link="rod"/></joint>'
+        "</robot>"
+    )
+    args = ["spheres", str(tmp_path / "r.urdf"), "--out", str(tmp_path / "r.json"), "--samples", "600"]
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        assert cli.main([*args, "--max-spheres-per-link", "6"]) == 0
+    assert not runtime_warnings(record)
+    printed = capsys.readouterr()
+    links = SphereSet.load(tmp_path / "r.json").meta["links"]
+    assert links["ell"]["watertight"] and not links["ell"]["notes"] and links["ell"]["bulge"]["max"] <= 0.025
+    assert links["open"]["bulge"]["max"] <= 0.025 and links["rod"]["bulge"]["max"] > 0.025
+    # One line per matter, naming the links, the bulge reached and the option to raise.
+    assert printed.err.splitlines() == [
+        f"rmptree spheres: bulge over the 25 mm --max-bulge on rod {1e3 * links['rod']['bulge']['max']:.1f} mm "
+        "(6 spheres, cap 6): raise --max-spheres-per-link (or --max-bulge)",
+        "rmptree spheres: meshes not closed (convex hulls stand for their open parts): open",
+    ]
 
 
 def test_missing_collision_mesh_is_an_error(tmp_path):
