@@ -421,7 +421,11 @@ class FitReport:
         if over:
             each = ", ".join(
                 f"{name} {1e3 * r.bulge_max:.1f} mm"
-                + (f" ({r.spheres} spheres, cap {cap})" if r.capped else "")
+                + (
+                    f" ({r.spheres} spheres: none of up to {cap} covered it within the limit)"
+                    if r.capped
+                    else ""
+                )
                 for name, r in over.items()
             )
             capped = any(r.capped for r in over.values())
@@ -740,7 +744,8 @@ def fit_link(
     fit_notes = []
     if bulge > max_bulge + _BULGE_TOL:
         why = (
-            f"{max_spheres} spheres (the cap) are too few, bulge allowance raised to {1e3 * delta:.1f} mm; "
+            f"no set of up to {max_spheres} spheres (the cap) covered it within the limit, bulge allowance "
+            f"raised to {1e3 * delta:.1f} mm; "
             "raise --max-spheres-per-link"
             if capped
             else f"at a {1e3 * delta:.1f} mm allowance"

@@ -184,7 +184,7 @@ def test_thin_rod_within_the_limit_up_to_the_cap_and_said_beyond():
     assert report.capped and report.spheres <= 3 and report.bulge_max > 0.02
     [note] = report.notes
     assert f"bulge {1e3 * report.bulge_max:.1f} mm over the 20 mm limit" in note
-    assert "3 spheres (the cap)" in note and "raise --max-spheres-per-link" in note
+    assert "up to 3 spheres (the cap)" in note and "raise --max-spheres-per-link" in note
 
 
 def test_fit_is_deterministic():
@@ -428,7 +428,7 @@ def test_cli_summary_names_the_links_over_the_limit(tmp_path, capsys):
     # One line per matter, naming the links, the bulge reached and the option to raise.
     assert printed.err.splitlines() == [
         f"rmptree spheres: bulge over the 25 mm --max-bulge on rod {1e3 * links['rod']['bulge']['max']:.1f} mm "
-        "(6 spheres, cap 6): raise --max-spheres-per-link (or --max-bulge)",
+        "(6 spheres: none of up to 6 covered it within the limit): raise --max-spheres-per-link (or --max-bulge)",
         "rmptree spheres: meshes not closed (convex hulls stand for their open parts): open",
     ]
 
