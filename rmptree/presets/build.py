@@ -181,6 +181,7 @@ def reach(
         influence=influence,
         params=params,
         grasp=grasped,
+        release=guided,
     )
 
     tree = (GuidedReachTree if guided else ReachTree)(robot, leaf_family, frame, position)

@@ -255,11 +255,16 @@ def _subset(spheres: SphereSet, keep) -> SphereSet:
 def obstacle_nodes(request) -> tuple[tuple[str, object], ...]:
     """The obstacle-avoidance nodes of a reach request, (name, ObstacleDistances), for one leaf each:
     ``obstacles`` (every sphere to the world, less the grasped obstacle with ``grasp=``) and, with a grasp
-    and spheres outside the hand, ``obstacles_grasped`` (those spheres to the grasped obstacle)."""
+    and spheres outside the hand, ``obstacles_grasped`` (those spheres to the grasped obstacle). With
+    ``request.release`` (a guided tree) the ``obstacles`` node is a
+    :class:`~rmptree.presets.release.GoalReleasedDistances`, let go near the goal configuration."""
+    from .release import GoalReleasedDistances
+
     robot, grasp, influence = request.robot, request.grasp, request.influence
+    distances = GoalReleasedDistances if request.release else ObstacleDistances
     if grasp is None:
-        return (("obstacles", ObstacleDistances(robot, request.world, influence=influence)),)
-    nodes = [("obstacles", ObstacleDistances(robot, grasp.others, influence=influence))]
+        return (("obstacles", distances(robot, request.world, influence=influence)),)
+    nodes = [("obstacles", distances(robot, grasp.others, influence=influence))]
     if grasp.arm is not None:
         arm = ObstacleDistances(robot, grasp.alone, influence=influence, spheres=grasp.arm)
         nodes.append(("obstacles_grasped", arm))

@@ -20,7 +20,12 @@ class GuidanceSettings:
     """The guided tree's settings (``reach(..., plan=True, plan_options={...})`` sets any of them).
 
     - ``planner``: OMPL's planner by name (``rmptree.plan.planner_names()``); ``time_limit`` s per attempt
-    - ``margin`` m: the clearance the planned states keep with the collision spheres
+    - ``margin`` m: the clearance the planned states keep with the collision spheres; ``funnel`` m: how far
+      (sphere travel) from the start and the goal the collision meshes decide instead of the spheres
+      (:class:`~rmptree.plan.FunnelValidity`; a grasp inside a cage sits closer to its bars than the spheres)
+    - ``tight_margin`` m: the margin of a last attempt when the others found no path (None: no such attempt);
+      the spheres stand 10-15 mm out of the meshes, so a path at 0 still clears them (MotionBenchMaker's cage
+      problems: 6 of 6 planned at 0 m that found no path at 0.01 m in 1.4 s)
     - ``approach`` m: the pre-grasp retreat of the second attempt (0: no second attempt)
     - ``ik_seeds``: seeds of the IK when no goal configuration is given
     - ``replans``: at most this many replans per goal; ``corridor`` rad: the distance from the path that makes
@@ -40,6 +45,8 @@ class GuidanceSettings:
     planner: str = "RRTConnect"
     time_limit: float = 1.4
     margin: float = 0.01
+    funnel: float = 0.3
+    tight_margin: float | None = 0.0
     approach: float = 0.12
     ik_seeds: int = 8
     replans: int = 3
@@ -71,6 +78,7 @@ class GuidanceSettings:
         check_planner(settings.planner)  # OmplMissingError here when OMPL is not installed
         for name in (
             "margin",
+            "funnel",
             "approach",
             "corridor",
             "horizon",
@@ -82,6 +90,8 @@ class GuidanceSettings:
             positive(getattr(settings, name), f"reach plan_options {name}", allow_zero=True)
         if settings.weight is not None:
             positive(settings.weight, "reach plan_options weight")
+        if settings.tight_margin is not None:
+            positive(settings.tight_margin, "reach plan_options tight_margin", allow_zero=True)
         if not 0.0 <= settings.end_weight <= 1.0:
             raise ParameterError(
                 f"reach plan_options end_weight must lie in [0, 1], got {settings.end_weight!r}"

@@ -72,6 +72,7 @@ from .families import RMPflowFamily
 from .guidance import Guidance, GuidanceSettings
 from .parts import Branch, ReachRequest
 from .reach_tree import ReachTree
+from .release import GoalReleasedDistances
 
 # The path leaf's weight w by family (GuidanceSettings.weight None): the RMPflow leaves' metrics are ~0.1-30,
 # the Lula ones' 50-10⁴ (the posture's 50 with the damping's inertia 100, the obstacles' up to 10⁴ within
@@ -168,6 +169,7 @@ class GuidedReachTree(ReachTree):
             self._pending = True
             guidance = self.guidance
             guidance.replans, guidance.status, guidance.goal_configuration = 0, "waiting", None
+            self._release_at(None)
             self.path_leaf.weight = 0.0
             for gated in self.gated:
                 gated.gate = 1.0
@@ -241,22 +243,18 @@ class GuidedReachTree(ReachTree):
             goal = guidance.goal_configuration
             if goal is None:
                 goal = guidance.goal_configuration = self.goal_for(q)
-            options = dict(planner=s.planner, time_limit=s.time_limit, margin=s.margin, seed=s.seed)
+                self._release_at(goal)
+            options = dict(
+                planner=s.planner, time_limit=s.time_limit, margin=s.margin, funnel=s.funnel, seed=s.seed
+            )
             result = plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
             if not result.success and s.approach > 0:
-                guidance.plans.append(result)
-                self._event(
-                    f"no path ({result.status}) in {result.planning_time:.2f} s: planning to the pre-grasp"
+                result = self._attempt(
+                    result, "planning to the pre-grasp", q, goal, approach=s.approach, **options
                 )
-                result = plan(
-                    self.robot,
-                    self.plan_world,
-                    q,
-                    goal,
-                    checker=self.checker(),
-                    approach=s.approach,
-                    **options,
-                )
+            if not result.success and s.tight_margin is not None and s.tight_margin < s.margin:
+                options["margin"] = s.tight_margin
+                result = self._attempt(result, f"planning at margin {s.tight_margin:g} m", q, goal, **options)
         except PlanningError as exc:
             guidance.planning_time += time.perf_counter() - began
             return self._fail(str(exc))
@@ -266,6 +264,18 @@ class GuidedReachTree(ReachTree):
             return self._fail(f"no path found ({result.status}, {result.planning_time:.2f} s)")
         self._follow(result)
         return True
+
+    def _attempt(self, failed: PlanResult, what: str, q, goal, **options) -> PlanResult:
+        """One more attempt after ``failed`` (kept in the guidance's plans, with an event saying ``what``)."""
+        self.guidance.plans.append(failed)
+        self._event(f"no path ({failed.status}) in {failed.planning_time:.2f} s: {what}")
+        return plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
+
+    def _release_at(self, goal) -> None:
+        """Let the obstacle distances go near the goal configuration (:mod:`~rmptree.presets.release`)."""
+        for node in self.nodes():
+            if isinstance(node.map, GoalReleasedDistances):
+                node.map.release_at(goal)
 
     def _follow(self, result: PlanResult) -> None:
         guidance = self.guidance

@@ -64,6 +64,7 @@ class ReachRequest(NamedTuple):
     influence: float | None
     params: dict[str, dict]
     grasp: Grasp | None = None
+    release: bool = False
 
     def overrides(self, part: str) -> dict:
         """The user's {leaf argument: value} for ``part`` ({} when none)."""
