@@ -474,7 +474,9 @@ def test_plot_ranges_follow_the_data_and_keep_the_contact_line(tmp_path):
     assert lo < 0.0 < 0.014 and 0.178 < hi < 0.2  # 0 (contact) in view, and the data filling it
     lo, hi = ranges["plots/error"]
     assert 7.0 < lo < 10.0 and 49.0 < hi < 52.0  # not stretched to 0: no contact line there
-    assert np.allclose(sorted(_blueprint_ranges(path)), sorted(ranges.values()), rtol=1e-6)  # float32 in the file
+    assert np.allclose(
+        sorted(_blueprint_ranges(path)), sorted(ranges.values()), rtol=1e-6
+    )  # float32 in the file
     contact = read(path)["/plots/clearance/contact"]
     assert contact["steps"] == [0, 39] and contact["static"]  # a line at 0 over the run, named "contact"
 
@@ -492,3 +494,17 @@ def test_a_recording_without_layout_gets_one_at_close(tmp_path):
     assert list(ranges) == ["mine", "speed"]  # seven series under one parent: one plot of them, not seven
     assert RrdReader(path).blueprints()
     assert len(_blueprint_ranges(path)) == 2
+
+
+def test_the_layout_made_at_close_plots_no_series_twice(tmp_path):
+    with Recorder(tmp_path / "nested.rrd") as rec:
+        rec.set_time(0, 0.0)
+        rec.scalars({"gap": 1.0, "drift/a": 2.0, "drift/b": 3.0, "psi/a": 4.0, "psi/b": 5.0}, prefix="plots")
+        rec.scalars({"norm/a": 1.0, "norm/b": 2.0}, prefix="plots")
+        plots = list(rec.plot_ranges())
+    assert plots == [
+        "plots/drift",
+        "plots/gap",
+        "plots/norm",
+        "plots/psi",
+    ]  # not "plots", which holds them all

@@ -90,7 +90,14 @@ class LayoutMixin:
         each, or one per parent entity when there are more than :data:`MAX_PLOTS`."""
         keys = sorted(k for k in self._extents if not _under(k, "tree") and not _under(k, "state"))
         if len(keys) > MAX_PLOTS:
-            keys = sorted({k.rpartition("/")[0] or k for k in keys})
+            parents = {k.rpartition("/")[0] or k for k in keys}
+            # a parent above another group would plot that group again: its own series stay plots of their own
+            keys = sorted(
+                {
+                    k if any(p != parent and _under(p, parent) for p in parents) else parent
+                    for k, parent in ((k, k.rpartition("/")[0] or k) for k in keys)
+                }
+            )
         return tuple(keys[:MAX_PLOTS])
 
     def _final_layout(self) -> None:
@@ -109,7 +116,9 @@ class LayoutMixin:
                     indexes.append(rr.TimeColumn("sim_time", duration=np.array([t0, t1])))
                 entity = f"{origin}/contact"
                 self.rec.log(entity, rr.SeriesLines(names=["contact"], colors=[_CONTACT_COLOR]), static=True)
-                self.rec.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=np.zeros(2)))
+                self.rec.send_columns(
+                    entity, indexes=indexes, columns=rr.Scalars.columns(scalars=np.zeros(2))
+                )
         self._send_blueprint(final=True)
 
     def _note_span(self, steps, times) -> None:
@@ -144,7 +153,11 @@ class LayoutMixin:
         scene = rrb.Spatial3DView(origin="/", name="scene", eye_controls=controls)
         weights = series("tree", "leaf weights (largest metric eigenvalue)")
         views = [series(p, p.split("/")[-1] + (" (m)" if _is_clearance(p) else "")) for p in plots]
-        tabs = [series("state/q", "q"), series("state/qd", "qd"), rrb.TextDocumentView(origin="/tree", name="tree")]
+        tabs = [
+            series("state/q", "q"),
+            series("state/qd", "qd"),
+            rrb.TextDocumentView(origin="/tree", name="tree"),
+        ]
         if tabbed:
             tabs.insert(0, weights)
         else:

@@ -83,7 +83,9 @@ def screenshot(recording: str | Path, out: str | Path, *, size=SIZE, timeout: fl
         _, err = proc.communicate(timeout=10)
     if not out.is_file() or out.stat().st_size == 0:
         tail = (err or b"").decode(errors="replace").strip().splitlines()[-3:]
-        raise ScreenshotError(f"the headless viewer wrote no picture of {recording}: {problem} {' | '.join(tail)}")
+        raise ScreenshotError(
+            f"the headless viewer wrote no picture of {recording}: {problem} {' | '.join(tail)}"
+        )
     _shrink(out, size[0])
     return out
 
