@@ -8,7 +8,7 @@ import pytest
 import rmptree as rt
 from rmptree.errors import ParameterError
 from rmptree.maps import ObstacleDistances, registered_maps
-from rmptree.presets.release import GoalReleasedDistances
+from rmptree.presets.release import ReleasedDistances
 from rmptree.world import Box
 
 # A wall 5 mm from the Panda's hand spheres at q_g: closer than the 2 cm the avoidance is easy at.
@@ -29,13 +29,13 @@ def wall_at(robot, gap: float) -> rt.World:
 
 
 def test_the_map_is_registered_for_the_jacobian_check():
-    assert GoalReleasedDistances in registered_maps()
+    assert ReleasedDistances in registered_maps()
 
 
 def test_near_the_goal_every_pair_reads_at_least_the_clearance_and_far_from_it_the_plain_distance(robot):
     world = wall_at(robot, 0.005)
     plain = ObstacleDistances(robot, world, influence=0.3)
-    released = GoalReleasedDistances(robot, world, influence=0.3, clearance=0.02, radius=0.4)
+    released = ReleasedDistances(robot, world, influence=0.3, clearance=0.02, radius=0.05)
     b = released.release_at(Q_GOAL)
     d_goal, *_ = plain.evaluate(Q_GOAL, np.zeros(robot.dof))
     assert 0.0 < d_goal.min() < 0.02 and b.max() == pytest.approx(0.02 - d_goal.min())
@@ -58,14 +58,15 @@ def test_the_guided_tree_releases_at_its_goal_configuration(robot):
     pose = robot.frame_pose(robot.ee_frame, Q_GOAL)
     tree = rt.presets.reach(robot, pose, world=world, plan=True, start=robot.q0, goal_configuration=Q_GOAL)
     distances = tree.nodes_by_name["obstacles"].map
-    assert isinstance(distances, GoalReleasedDistances)
-    assert distances.goal is not None and np.allclose(
-        distances.goal, np.clip(Q_GOAL, robot.lower, robot.upper)
-    )
+    assert isinstance(distances, ReleasedDistances)
+    goal = np.clip(Q_GOAL, robot.lower, robot.upper)
+    assert distances.reference is not None and np.allclose(distances.reference, goal)  # planned: the goal
+    tree.resolve(robot.q0, np.zeros(robot.dof))  # following the path: still the goal
+    assert np.allclose(distances.reference, goal)
     plain = rt.presets.reach(robot, pose, world=world)
     assert type(plain.nodes_by_name["obstacles"].map) is ObstacleDistances  # the reactive tree: unchanged
     tree.set_target(robot.frame_pose(robot.ee_frame, robot.q0))
-    assert distances.goal is None  # a new goal: released again once its configuration is known
+    assert distances.reference is None  # a new goal: released again once its configuration is known
 
 
 def _final_error(robot, world) -> float:
@@ -79,13 +80,13 @@ def _final_error(robot, world) -> float:
 def test_the_release_lets_the_guided_tree_reach_a_goal_whose_spheres_overlap_a_wall(robot, monkeypatch):
     world = wall_at(robot, -0.003)  # a hand sphere 3 mm into the wall at q_g; the meshes clear it
     released = _final_error(robot, world)
-    monkeypatch.setattr(GoalReleasedDistances, "release_at", lambda self, goal: None)
+    monkeypatch.setattr(ReleasedDistances, "release_at", lambda self, goal: None)
     held = _final_error(robot, world)
     assert released <= 0.01 < held  # measured: 7.6 mm, and 11.6 mm held back by the wall
 
 
 def test_bad_release_settings_are_refused(robot):
     with pytest.raises(ParameterError, match="clearance"):
-        GoalReleasedDistances(robot, rt.World(), clearance=-0.01)
+        ReleasedDistances(robot, rt.World(), clearance=-0.01)
     with pytest.raises(ParameterError, match="tight_margin"):
         rt.presets.GuidanceSettings.of({"tight_margin": -0.01})

@@ -257,11 +257,11 @@ def obstacle_nodes(request) -> tuple[tuple[str, object], ...]:
     ``obstacles`` (every sphere to the world, less the grasped obstacle with ``grasp=``) and, with a grasp
     and spheres outside the hand, ``obstacles_grasped`` (those spheres to the grasped obstacle). With
     ``request.release`` (a guided tree) the ``obstacles`` node is a
-    :class:`~rmptree.presets.release.GoalReleasedDistances`, let go near the goal configuration."""
-    from .release import GoalReleasedDistances
+    :class:`~rmptree.presets.release.ReleasedDistances`, let go near the goal configuration."""
+    from .release import ReleasedDistances
 
     robot, grasp, influence = request.robot, request.grasp, request.influence
-    distances = GoalReleasedDistances if request.release else ObstacleDistances
+    distances = ReleasedDistances if request.release else ObstacleDistances
     if grasp is None:
         return (("obstacles", distances(robot, request.world, influence=influence)),)
     nodes = [("obstacles", distances(robot, grasp.others, influence=influence))]

@@ -72,13 +72,16 @@ from .families import RMPflowFamily
 from .guidance import Guidance, GuidanceSettings
 from .parts import Branch, ReachRequest
 from .reach_tree import ReachTree
-from .release import GoalReleasedDistances
+from .release import ReleasedDistances
 
 # The path leaf's weight w by family (GuidanceSettings.weight None): the RMPflow leaves' metrics are ~0.1-30,
 # the Lula ones' 50-10⁴ (the posture's 50 with the damping's inertia 100, the obstacles' up to 10⁴ within
 # 0.5 m), so on MotionBenchMaker's box/0001 w = 100 and 300 leave the Lula tree 0.8 m short after 7 s and
-# w = 3000 follows the path in (4.2 s, no contact). Another family gets 1.
-PATH_WEIGHTS = {"rmpflow": 1.0, "lula": 3000.0}
+# w = 3000 follows the path in (4.2 s, no contact). The RMPflow obstacle leaf weighs ~9 within 2-3 cm of an
+# obstacle: with w = 1, 20 of MotionBenchMaker's guided runs stalled where the path ran that close (table_pick/0044
+# 45 cm short); on those 20, w = 3 reaches 17 with no contact, w = 5 reaches 14 and touches once. Another
+# family gets 1.
+PATH_WEIGHTS = {"rmpflow": 3.0, "lula": 3000.0}
 # The leaves the gate holds off until the path's end: the path stands in for the pose target and the posture.
 GATED_LEAVES = ("target", "axis_z", "axis_x", "axis_y", "posture")
 STILL = 0.01  # rad of progress: less than this over ``stall`` s is no progress
@@ -271,11 +274,12 @@ class GuidedReachTree(ReachTree):
         self._event(f"no path ({failed.status}) in {failed.planning_time:.2f} s: {what}")
         return plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
 
-    def _release_at(self, goal) -> None:
-        """Let the obstacle distances go near the goal configuration (:mod:`~rmptree.presets.release`)."""
+    def _release_at(self, reference) -> None:
+        """Let the obstacle distances go near ``reference`` (:mod:`~rmptree.presets.release`): the goal
+        configuration, or the path's point at the progress while it is followed."""
         for node in self.nodes():
-            if isinstance(node.map, GoalReleasedDistances):
-                node.map.release_at(goal)
+            if isinstance(node.map, ReleasedDistances):
+                node.map.release_at(reference)
 
     def _follow(self, result: PlanResult) -> None:
         guidance = self.guidance
@@ -295,6 +299,7 @@ class GuidedReachTree(ReachTree):
         if guidance.status == "following":
             return False
         guidance.status, guidance.reason = "reactive", reason
+        self._release_at(guidance.goal_configuration)  # None when no goal configuration was found
         self.path_leaf.weight = 0.0
         for gated in self.gated:
             gated.gate = 1.0
