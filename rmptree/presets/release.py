@@ -18,7 +18,8 @@ go only where it is within ρ of where the planned, mesh-checked goal has it, so
 where its distance is within ρ of the goal's (a gate on ‖q − q_g‖ let a hand sphere 2 cm into a shelf's leg
 elsewhere). The guided tree releases at its goal only: released at the path's point at its progress as well,
 so that the arm would follow a path that runs 1 cm from obstacles, 20 of the 700 MotionBenchMaker runs touched
-(0.1-1.9 mm: a pair at 1 cm on the path is let go to −1 cm). With g_i = c_i − c_i(q_g), v_i = J_i q̇, a_i = (J̇q̇)_i and k = s'(u)/u = −4(1 − u²/ρ²)/ρ²:
+(0.1-1.9 mm: a pair at 1 cm on the path is let go to −1 cm). With g_i = c_i − c_i(q_g), v_i = J_i q̇,
+a_i = (J̇q̇)_i and k = s'(u)/u = −4(1 − u²/ρ²)/ρ²:
 
     J_k = J_d,k + b_k·k·g_iᵀJ_i,   J̇q̇_k = J̇q̇_d,k + b_k·(k·(g_iᵀa_i + ‖v_i‖²) + 8(g_iᵀv_i)²/ρ⁴),
     ẏ_k = ḋ_k + b_k·k·g_iᵀv_i.
