@@ -303,3 +303,24 @@ def test_the_recording_shows_the_plan(robot, tmp_path):
     ):
         assert entity in entities, entity
     assert "/tree/root/path/path/weight" in entities
+
+
+def test_it_replans_when_held_short_of_the_goal_at_the_paths_end(robot):
+    world = table_world()
+    tree = rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, start=robot.q0, goal_configuration=GOAL)
+    zero = np.zeros(robot.dof)
+    for t in np.linspace(0.0, 1.0, 40):  # along the path to its end
+        world.update(float(t))
+        tree.resolve(tree.path_error.path.point(t * tree.path_error.path.length), zero)
+    guidance = tree.guidance
+    assert guidance.remaining <= tree.settings.blend and guidance.replans == 0
+    held = GOAL + np.r_[0.0, 0.15, np.zeros(robot.dof - 2)]  # the shoulder turned 0.15 rad: the hand cm off
+    assert tree.errors(held)[0] > 0.02
+    for t in np.arange(1.0, 4.0, 0.05):  # held there, the pose error not coming down
+        world.update(float(t))
+        tree.resolve(held, zero)
+        if guidance.replans:
+            break
+    assert guidance.replans == 1 and t - 1.0 >= tree.settings.stall - 0.1
+    assert any("at the path's end" in text for _, text in guidance.events)
+    np.testing.assert_allclose(guidance.path.start, held)

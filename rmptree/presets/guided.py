@@ -88,6 +88,8 @@ STILL = 0.01  # rad of progress: less than this over ``stall`` s is no progress
 # rad: the guidance advances when q has moved this far since it last did (a projection costs ~60 µs; at 1 kHz
 # and 1 rad/s every fifth resolve), a lag of the progress far below the look-ahead
 MOVE = 0.005
+CLOSING = 0.005  # m: at the path's end the position error must come down by this within ``stall`` s
+AT_GOAL = 0.02  # m: closer than this, the path's end is the pose target's to finish
 
 
 class GuidedReachTree(ReachTree):
@@ -130,6 +132,7 @@ class GuidedReachTree(ReachTree):
         self._pending = True  # plan at the next resolve
         self._watch: tuple[int, float] | None = None  # (world version, time) of the last blocked-path check
         self._moved: tuple[float, float] | None = None  # (time, progress) when the progress last moved
+        self._closing: tuple[float, float] | None = None  # (time, error) when the pose error last came down
         self._done = 0.0  # the progress of the paths followed before this one (rad)
         self._advanced_at: np.ndarray | None = None  # the q of the last advance
         if start is not None:
@@ -288,7 +291,7 @@ class GuidedReachTree(ReachTree):
         self.path_leaf.weight = self.path_weight
         guidance.status, guidance.reason = "following", None
         guidance.progress, guidance.remaining = 0.0, result.path.length
-        self._moved = self._advanced_at = None
+        self._moved = self._advanced_at = self._closing = None
         self._event(result.summary())
         self._set_gates()
 
@@ -341,6 +344,11 @@ class GuidedReachTree(ReachTree):
             self._replan(q, "an obstacle moved onto the path")
         elif self._stalled(guidance.progress):
             self._replan(q, f"no progress along the path for {settings.stall:g} s")
+        elif self._stuck_at_end(q):
+            self._replan(
+                q,
+                f"held {100 * self._closing[1]:.0f} cm from the goal at the path's end for {settings.stall:g} s",
+            )
 
     def _set_gates(self) -> None:
         settings = self.settings
@@ -371,6 +379,22 @@ class GuidedReachTree(ReachTree):
             return False
         arc = np.append(path.arc[(path.arc > s) & (path.arc < ahead)], ahead)
         return not self._blocked.path_valid(np.vstack([path.point(s), path.points(arc)]))
+
+    def _stuck_at_end(self, q) -> bool:
+        """Whether, on the path's last ``blend`` (the pose target in charge), the position error has not come
+        down by CLOSING for ``stall`` s while farther than AT_GOAL from the goal: the arm caught on an obstacle
+        beside the path's end (shelf-direct/57, 30 cm from a goal inside the shelf) plans again from there."""
+        now = self._now()
+        if now is None or self.path_error.remaining > self.settings.blend:
+            return False
+        error = self.errors(q)[0]
+        if error <= AT_GOAL or self._closing is None or error < self._closing[1] - CLOSING:
+            self._closing = (now, error)
+            return False
+        if now - self._closing[0] >= self.settings.stall:
+            self._closing = (now, error)
+            return True
+        return False
 
     def _stalled(self, s: float) -> bool:
         """Whether the progress has not moved by STILL for ``stall`` s of the world's time, before the end."""
