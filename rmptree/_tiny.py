@@ -49,3 +49,12 @@ def tiny_robot(base_pose=None):
     return Robot(
         model, name="tiny", q0=[0.2, -0.4, 0.1, 0.5], ee_frame="tip", spheres=spheres, base_pose=base_pose
     )
+
+
+def tiny_world(rng):
+    """A ball and a box around the tiny arm, the ball placed by ``rng``: the map examples' scene."""
+    from .world import Box, Sphere, World
+
+    return World(
+        [Sphere(rng.normal(size=3) * 0.3 + [0.4, 0, 0.6], 0.1), Box([0.2, 0.5, 0.3], [0.2, 0.3, 0.25])]
+    )

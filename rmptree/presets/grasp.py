@@ -162,13 +162,9 @@ class GraspDistances(ObstacleDistances):
 
     @classmethod
     def example(cls, rng):
-        from .._tiny import tiny_robot
-        from ..world import Box, Sphere
+        from .._tiny import tiny_robot, tiny_world
 
-        robot = tiny_robot()
-        world = World(
-            [Sphere(rng.normal(size=3) * 0.3 + [0.4, 0, 0.6], 0.1), Box([0.2, 0.5, 0.3], [0.2, 0.3, 0.25])]
-        )
+        robot, world = tiny_robot(), tiny_world(rng)
         # Every pair active (a fixed output for the check), and an approach radius beyond the arm's reach, so
         # the margin is being let go (0 < e < ρ) wherever the check's configurations put the tip.
         goal = rng.normal(size=3) * 0.3 + [0.3, 0.0, 0.4]

@@ -123,13 +123,9 @@ class ReleasedDistances(ObstacleDistances):
 
     @classmethod
     def example(cls, rng):
-        from .._tiny import tiny_robot
-        from ..world import Box, Sphere, World
+        from .._tiny import tiny_robot, tiny_world
 
-        robot = tiny_robot()
-        world = World(
-            [Sphere(rng.normal(size=3) * 0.3 + [0.4, 0, 0.6], 0.1), Box([0.2, 0.5, 0.3], [0.2, 0.3, 0.25])]
-        )
+        robot, world = tiny_robot(), tiny_world(rng)
         # Every pair active, each let go (a clearance beyond every pair's distance), and a radius beyond the
         # spheres' reach, so the release acts wherever the check evaluates it.
         m = cls(robot, world, influence=50.0, clearance=40.0, radius=20.0)
