@@ -23,10 +23,10 @@ class GuidanceSettings:
     - ``margin`` m: the clearance the planned states keep with the collision spheres; ``funnel`` m: how far
       (sphere travel) from the start and the goal the collision meshes decide instead of the spheres
       (:class:`~rmptree.plan.FunnelValidity`; a grasp inside a cage sits closer to its bars than the spheres)
-    - ``tight_margin`` m: the margin of a last attempt when the others found no path (None: no such attempt);
+    - ``tight_margin`` m: the margin of a second attempt when the first found no path (None: no such attempt);
       the spheres stand 10-15 mm out of the meshes, so a path at 0 still clears them (MotionBenchMaker's cage
       problems: 6 of 6 planned at 0 m that found no path at 0.01 m in 1.4 s)
-    - ``approach`` m: the pre-grasp retreat of the second attempt (0: no second attempt)
+    - ``approach`` m: the pre-grasp retreat of the last attempt (0: no such attempt)
     - ``ik_seeds``: seeds of the IK when no goal configuration is given
     - ``replans``: at most this many replans per goal; ``corridor`` rad: the distance from the path that makes
       one; ``horizon`` rad: how much of the path ahead must stay free in a moving world, checked every
@@ -38,7 +38,9 @@ class GuidanceSettings:
       along the path at about k·θ/d = 2 rad/s (the velocity cap and limits permitting); on MotionBenchMaker's
       first 3 box, table_under_pick and bookshelf_thin problems k = 50 reaches in a median 5.2 s, k = 30
       (1.2 rad/s) in 6.1 s, no contact either
-    - defaults: two attempts of 1.4 s (the second to the pre-grasp) keep a failed plan under 3 s
+    - defaults: up to three attempts of 1.4 s (at ``margin``, at ``tight_margin``, to the pre-grasp); the
+      margin-0 attempt second, before the pre-grasp, put MotionBenchMaker's 95th percentile of planning time
+      at 1.86 s (3.15 s the other way round) and its success at 98.4 % (98.1 %)
     - ``seed``: OMPL's random seed (once per process)
     """
 

@@ -254,13 +254,13 @@ class GuidedReachTree(ReachTree):
                 planner=s.planner, time_limit=s.time_limit, margin=s.margin, funnel=s.funnel, seed=s.seed
             )
             result = plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
+            if not result.success and s.tight_margin is not None and s.tight_margin < s.margin:
+                tight = dict(options, margin=s.tight_margin)
+                result = self._attempt(result, f"planning at margin {s.tight_margin:g} m", q, goal, **tight)
             if not result.success and s.approach > 0:
                 result = self._attempt(
                     result, "planning to the pre-grasp", q, goal, approach=s.approach, **options
                 )
-            if not result.success and s.tight_margin is not None and s.tight_margin < s.margin:
-                options["margin"] = s.tight_margin
-                result = self._attempt(result, f"planning at margin {s.tight_margin:g} m", q, goal, **options)
         except PlanningError as exc:
             guidance.planning_time += time.perf_counter() - began
             return self._fail(str(exc))
