@@ -90,3 +90,14 @@ def test_bad_release_settings_are_refused(robot):
         ReleasedDistances(robot, rt.World(), clearance=-0.01)
     with pytest.raises(ParameterError, match="tight_margin"):
         rt.presets.GuidanceSettings.of({"tight_margin": -0.01})
+
+
+def test_obstacles_added_after_the_release_are_avoided_as_before(robot):
+    world = rt.World()
+    released = ReleasedDistances(robot, world, influence=0.3)
+    released.release_at(Q_GOAL)  # nothing to let go in an empty world
+    world.add(wall_at(robot, 0.005)["wall"])
+    plain = ObstacleDistances(robot, world, influence=0.3)
+    np.testing.assert_array_equal(
+        released.evaluate(Q_GOAL, np.zeros(robot.dof))[0], plain.evaluate(Q_GOAL, np.zeros(robot.dof))[0]
+    )

@@ -83,7 +83,7 @@ class ReleasedDistances(ObstacleDistances):
 
     def evaluate_from(self, st, q, qd):
         d, J, a, rate = super().evaluate_from(st, q, qd)
-        if self.reference is None or not len(d):
+        if self.reference is None or not len(d) or not self.release.shape[1]:
             return d, J, a, rate
         spheres, obstacles = self.pairs
         known = obstacles < self.release.shape[1]  # an obstacle added since: not let go
