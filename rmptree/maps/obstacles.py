@@ -75,6 +75,7 @@ class ObstacleDistances(PairDistances):
         Jc, Y = self.spheres.columns(st)  # (3, N, dof) and centres, velocities, J̇q̇: a sphere a column
         near, J = self.pair_query.query(Y, Jc)  # d̈ at q̈ = 0 is the map's J̇q̇; J the rows nᵀJ_c
         self.pairs = (near.sphere, near.obstacle)
+        self.columns = (Jc, Y)  # the spheres' columns of this evaluation, for subclasses
         return near.distance, J, near.acceleration, near.rate
 
     def __repr__(self) -> str:

@@ -92,7 +92,7 @@ class ReleasedDistances(ObstacleDistances):
             return d, J, a, rate
         k = np.flatnonzero(b)
         i = spheres[k]
-        Jc, Y = self.spheres.columns(st)  # (3, N, dof), (3, 3, N): positions, velocities, J̇q̇
+        Jc, Y = self.columns  # this evaluation's (3, N, dof), (3, 3, N): positions, velocities, J̇q̇
         g = Y[0][:, i] - self.reference_centres[:, i]  # (3, K')
         rho2 = self.radius**2
         z = np.einsum("ck,ck->k", g, g) / rho2
