@@ -227,9 +227,23 @@ def test_it_replans_when_pushed_off_its_corridor_up_to_its_cap(robot):
     assert guidance.replans == 1 and len(guidance.plans) == 2
     assert any("corridor" in text for _, text in guidance.events)
     np.testing.assert_allclose(guidance.path.start, pushed)
-    pushed[0] += 1.2  # the other way: beyond the cap now
+    pushed[0] += 1.2  # the other way: beyond the cap now, so the reactive tree takes over
     tree.resolve(pushed, zero)
     assert guidance.replans == 1 and any(text.startswith("replan cap") for _, text in guidance.events)
+    assert guidance.status == "reactive" and guidance.reason.startswith("replan cap (1) reached")
+    assert tree.path_leaf.weight == 0.0 and all(gated.gate == 1.0 for gated in tree.gated)
+
+
+def test_a_replan_from_the_same_place_draws_a_new_path(robot):
+    # Plans are reproducible (OMPL reseeded before each), so a replan from where a path left the arm must move
+    # the seed on, or it would plan that same path again.
+    tree = rt.presets.reach(
+        robot, GOAL_POSE, world=table_world(), plan=True, start=robot.q0, goal_configuration=GOAL
+    )
+    tree.plan_from(robot.q0)
+    first, again = tree.guidance.plans
+    assert first.status != "direct" and again.success
+    assert first.raw.shape != again.raw.shape or not np.allclose(first.raw, again.raw)
 
 
 def test_it_replans_when_an_obstacle_moves_onto_the_path(robot):

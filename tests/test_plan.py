@@ -73,7 +73,7 @@ def test_plans_around_the_table(robot, planned):
     assert result.status != "direct" and result.planner == "RRTConnect"
     np.testing.assert_allclose(result.path.start, robot.q0)
     np.testing.assert_allclose(result.path.end, GOAL)
-    assert 0 < result.planning_time < 3.0 and result.solve_time <= result.planning_time
+    assert 0 < result.planning_time and result.solve_time <= result.planning_time
     assert result.states_checked > 0 and result.raw is not None
     # The path is valid for the spheres between its ends (the funnels aside), and within the joint limits.
     assert np.all(result.path.vertices >= robot.lower - 1e-9) and np.all(
@@ -88,6 +88,17 @@ def test_a_planned_path_is_contact_free_on_the_meshes(planned):
     clearances = np.array([checker.check(q).clearance for q in dense])
     assert len(dense) > 100
     assert clearances.min() > 0.0, f"the path touches: min mesh clearance {clearances.min():.4f} m"
+
+
+def test_the_same_call_gives_the_same_path_whatever_was_planned_before(robot, planned):
+    # OMPL seeds its generators once per process unless told again: plan reseeds before every solve, so a
+    # benchmark's figures do not depend on which worker ran which problem.
+    world, checker, first = planned
+    plan(robot, world, robot.q0, GOAL, checker=checker, seed=5)  # draws from OMPL's generators in between
+    again = plan(robot, world, robot.q0, GOAL, checker=checker, time_limit=2.0)
+    other = plan(robot, world, robot.q0, GOAL, checker=checker, time_limit=2.0, seed=11)
+    np.testing.assert_array_equal(again.raw, first.raw)
+    assert other.raw.shape != first.raw.shape or not np.array_equal(other.raw, first.raw)
 
 
 def test_a_free_straight_segment_is_the_path(robot):

@@ -25,9 +25,10 @@ the first-order ones before anything runs. Built in:
   ``presets.reach(..., plan=True)`` (OMPL's path from the scenario's start to its goal configuration, or to one
   found by IK, followed as one more leaf; see :mod:`rmptree.presets.guided`); the record adds the planning
   time (``planning_time``, s) and what the guidance did (``guidance``, ``plans``, ``replans``). Not in the
-  default methods: they need OMPL (``pip install 'rmptree[plan]'``). Their records are the exception to the
-  runner's "same figures whatever the workers": planning stops at a wall-clock time limit, and OMPL seeds its
-  sampler once per process, so a plan depends on the machine's load and on the plans made before it.
+  default methods: they need OMPL (``pip install 'rmptree[plan]'``). OMPL is reseeded before every plan, so a
+  run's plans do not depend on the runs before it in its process; the one exception to the runner's "same
+  figures whatever the workers" left is a plan that needs its whole wall-clock time limit (rare: the median
+  plan takes 0.04 s of its 1.4), which a loaded machine may cut short.
 
 The speed limit of the first-order methods (so their times to goal compare with the second-order ones): q̇ is
 scaled down, direction kept, until every joint is within the robot's ``velocity_limit`` and the end-effector

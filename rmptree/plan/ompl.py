@@ -196,7 +196,8 @@ def plan(
     - ``approach`` m: plan to the pre-grasp, ``frame`` (default the robot's ``ee_frame``) backed out of the
       goal by up to this along its −``axis``, and end with that straight retreat reversed (see
       :mod:`~rmptree.plan.approach`); 0 plans to the goal itself
-    - ``seed``: OMPL's random seed, set once per process (OMPL seeds its generators once; None leaves it);
+    - ``seed``: OMPL's random seed, set before each solve, so the same call gives the same path whatever was
+      planned before it in the process (None leaves OMPL's generators as they are);
       ``validity``: a validity object to use instead of one built from the arguments above;
       ``planner_range``: rad, the planner's step (``setRange``, for the planners that have one)
 
@@ -255,7 +256,7 @@ def plan(
                 vertices = np.concatenate([start[None], tail])
                 return finish(True, ConfigurationPath(vertices), "direct", vertices)
 
-    _seed_once(util, seed)
+    _seed(util, seed)
     setup = _setup(base, geometric, robot, validity, planner, start, target, planner_range)
     solved = time.perf_counter()
     status = setup.solve(time_limit)
@@ -281,13 +282,17 @@ def plan(
     return finish(True, ConfigurationPath(vertices), text, raw, solve_time, simplify_time, smooth_time)
 
 
-_SEEDED = []  # OMPL seeds its random generators once per process: the seed given first
-
-
-def _seed_once(util, seed) -> None:
-    if seed is not None and not _SEEDED:
+def _seed(util, seed) -> None:
+    """Seed the generator of OMPL's generators' seeds: the planner and sampler made next draw from it."""
+    if seed is None:
+        return
+    # OMPL logs an error when reseeding after its first draw, yet reseeds: the new planner's sequence then
+    # depends on the seed alone (checked in the tests), which is what a benchmark needs.
+    util.setLogLevel(util.LogLevel.LOG_NONE)
+    try:
         util.RNG.setSeed(int(seed) + 1)  # OMPL refuses seed 0
-        _SEEDED.append(int(seed))
+    finally:
+        util.setLogLevel(util.LogLevel.LOG_ERROR)
 
 
 def _setup(base, geometric, robot, validity, planner: str, start, goal, planner_range=None):

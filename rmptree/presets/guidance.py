@@ -28,9 +28,10 @@ class GuidanceSettings:
       problems: 6 of 6 planned at 0 m that found no path at 0.01 m in 1.4 s)
     - ``approach`` m: the pre-grasp retreat of the last attempt (0: no such attempt)
     - ``ik_seeds``: seeds of the IK when no goal configuration is given
-    - ``replans``: at most this many replans per goal; ``corridor`` rad: the distance from the path that makes
-      one; ``horizon`` rad: how much of the path ahead must stay free in a moving world, checked every
-      ``check_every`` s; ``stall`` s: no progress for this long makes one
+    - ``replans``: at most this many replans per goal (the next trigger hands over to the reactive tree);
+      ``corridor`` rad: the distance from the path that makes one; ``horizon`` rad: how much of the path ahead
+      must stay free in a moving world, checked every ``check_every`` s; ``stall`` s: no progress for this
+      long makes one
     - ``blend`` rad: the path's last stretch over which the pose target (and the posture) takes over;
       ``end_weight``: the share of the path leaf's weight left at the end
     - the path leaf's ``lookahead`` L rad, ``weight`` w, ``gain`` k [1/s²], ``damping`` d [1/s], ``threshold``
@@ -41,7 +42,8 @@ class GuidanceSettings:
     - defaults: up to three attempts of 1.4 s (at ``margin``, at ``tight_margin``, to the pre-grasp); the
       margin-0 attempt second, before the pre-grasp, put MotionBenchMaker's 95th percentile of planning time
       at 1.86 s (3.15 s the other way round) and its success at 98.4 % (98.1 %)
-    - ``seed``: OMPL's random seed (once per process)
+    - ``seed``: OMPL's random seed, set before each plan to ``seed`` + the plans made so far (a run's plans are
+      reproducible, and a replan from where a path left the arm is not that path again)
     """
 
     planner: str = "RRTConnect"

@@ -28,12 +28,14 @@ configuration). Avoidance, joint limits, the velocity cap and the limit-aware re
 the reactive tree. The path leaf's weight w is the family's (``PATH_WEIGHTS``: the Lula leaves weigh 10²-10⁴
 times the RMPflow ones).
 
-**Replanning**, from the current q to the same goal configuration, at most ``replans`` times (then the tree
-keeps following the last path): when q is more than ``corridor`` rad from the path's point at s (pushed off
-the path), when the world changed (``world.version``) and the next ``horizon`` rad of the path are no longer
-free (a moving obstacle; checked every ``check_every`` s of the world's time), and when the progress has not
-moved for ``stall`` s before the end. ``set_target`` moves the goal: the next resolve finds a new goal
-configuration by IK and plans again (the replan count starts afresh).
+**Replanning**, from the current q to the same goal configuration, at most ``replans`` times: when q is more
+than ``corridor`` rad from the path's point at s (pushed off the path), when the world changed
+(``world.version``) and the next ``horizon`` rad of the path are no longer free (a moving obstacle; checked
+every ``check_every`` s of the world's time), when the progress has not moved for ``stall`` s before the end,
+and when the arm is held farther than AT_GOAL from the goal for ``stall`` s on the path's end. The next such
+trigger after the last replan hands over to the reactive tree, as a failed plan does: the paths did not get
+the arm there, and the reactive tree may, from where they left it. ``set_target`` moves the goal: the next
+resolve finds a new goal configuration by IK and plans again (the replan count starts afresh).
 
 **Failure** to plan (no path in time, the start or goal in collision, no IK solution) is no exception: the tree
 falls back to the reactive tree (path leaf silent, gates 1) and ``guidance.status`` is "reactive" with the
@@ -250,8 +252,10 @@ class GuidedReachTree(ReachTree):
             if goal is None:
                 goal = guidance.goal_configuration = self.goal_for(q)
                 self._release_at(goal)
+            # A replan from where the last path left the arm must not draw that path again: the seed moves on.
+            seed = None if s.seed is None else s.seed + len(guidance.plans)
             options = dict(
-                planner=s.planner, time_limit=s.time_limit, margin=s.margin, funnel=s.funnel, seed=s.seed
+                planner=s.planner, time_limit=s.time_limit, margin=s.margin, funnel=s.funnel, seed=seed
             )
             result = plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
             if not result.success and s.tight_margin is not None and s.tight_margin < s.margin:
@@ -301,18 +305,24 @@ class GuidedReachTree(ReachTree):
         self._event(f"planning failed: {reason}")
         if guidance.status == "following":
             return False
+        self._go_reactive(reason)
+        return False
+
+    def _go_reactive(self, reason: str) -> None:
+        """The reactive tree alone from here: the path leaf silent, the gates 1, the release kept at the goal."""
+        guidance = self.guidance
         guidance.status, guidance.reason = "reactive", reason
         self._release_at(guidance.goal_configuration)  # None when no goal configuration was found
         self.path_leaf.weight = 0.0
         for gated in self.gated:
             gated.gate = 1.0
-        return False
 
     def _replan(self, q, why: str) -> None:
         guidance = self.guidance
-        if guidance.replans >= self.settings.replans:
-            if not any(text.startswith("replan cap") for _, text in guidance.events):
-                self._event(f"replan cap ({self.settings.replans}) reached; {why}: following the last path")
+        if guidance.replans >= self.settings.replans:  # the paths did not get the arm there: let the tree try
+            reason = f"replan cap ({self.settings.replans}) reached; {why}"
+            self._event(f"{reason}: reactive from here")
+            self._go_reactive(reason)
             return
         guidance.replans += 1
         self._event(f"replan {guidance.replans}: {why}")
