@@ -191,6 +191,27 @@ def _pieces(trimesh, vertices, faces):
     return mesh.split(only_watertight=False)
 
 
+# (hull, fcl.Convex, thickened, excess) per piece of a link's collision mesh, by the mesh (link_meshes caches
+# those per URDF): splitting and hulling the Panda's meshes took 0.4-0.6 s, paid by every checker built.
+_HULLS: dict[int, tuple[object, list]] = {}
+
+
+def _link_hulls(fcl, trimesh, robot_name: str, link: str, mesh) -> list:
+    """The convex pieces of one link's collision ``mesh`` (a LinkMesh), computed once per mesh."""
+    cached = _HULLS.get(id(mesh))
+    if cached is not None and cached[0] is mesh:
+        return cached[1]
+    out = []
+    for piece in _pieces(trimesh, mesh.vertices, mesh.triangles):
+        try:
+            hull, convex, thickened = _hull(fcl, piece)
+        except Exception as exc:  # qhull on a degenerate piece
+            raise RobotError(f"{robot_name}: link {link!r}: no convex hull of a collision piece: {exc}") from exc
+        out.append((hull, convex, thickened, 0.0 if thickened else _excess(piece, hull)))
+    _HULLS[id(mesh)] = (mesh, out)  # the mesh held, so its id is not reused
+    return out
+
+
 def _excess(piece, hull) -> float:
     """The hull's volume beyond the piece's, per hull area [m]: ~0 for a convex piece."""
     if not piece.is_watertight:
@@ -260,17 +281,10 @@ class ContactChecker:
         hulled: list[str] = []  # links with a non-convex piece
         for li, name in enumerate(self.links):
             frame = robot.frame_id(name)
-            pieces = _pieces(trimesh, meshes[name].vertices, meshes[name].triangles)
+            pieces = _link_hulls(fcl, trimesh, robot.name, name, meshes[name])
             loose: list[str] = []
             flat = 0
-            for piece in pieces:
-                try:
-                    hull, convex, thickened = _hull(fcl, piece)
-                except Exception as exc:  # qhull on a degenerate piece
-                    raise RobotError(
-                        f"{robot.name}: link {name!r}: no convex hull of a collision piece: {exc}"
-                    ) from exc
-                excess = 0.0 if thickened else _excess(piece, hull)
+            for hull, convex, thickened, excess in pieces:
                 flat += thickened
                 if excess > tol:
                     loose.append(f"{excess * 1e3:.2g} mm" if math.isfinite(excess) else "not watertight")

@@ -140,6 +140,21 @@ def test_poses_are_read_at_every_check_and_the_world_may_change(panda, hand):
     assert empty.clearance == np.inf and not empty.in_contact and empty.link is None
 
 
+def test_checkers_of_one_robot_share_its_hulls_not_their_poses(panda, hand):
+    # The link hulls are computed once per robot mesh; each checker places its own copies at each check.
+    _, hull, centroid, n = hand
+    world = rt.World([Box(centroid + 0.065 * n, [0.03] * 3, rotation=frame_with_z(n), name="box")])
+    a, b = rt.ContactChecker(panda, world), rt.ContactChecker(panda, world)
+    q = np.array(panda.q0, dtype=float)
+    moved = q + 0.4
+    far = a.check(moved).clearance
+    near = b.check(q).distance("panda_hand", "box")
+    assert near == pytest.approx(0.05, abs=1e-4) and abs(far - near) > 0.01
+    assert a.check(moved).clearance == pytest.approx(far, abs=1e-9)
+    assert b.check(q).distance("panda_hand", "box") == pytest.approx(near, abs=1e-9)
+    assert all(pa.obj is not pb.obj for pa, pb in zip(a._parts, b._parts))
+
+
 def test_a_convex_mesh_obstacle_is_a_solid_polytope(panda, hand):
     _, hull, centroid, n = hand
     pose = np.eye(4)

@@ -13,7 +13,7 @@ import pytest
 import rmptree as rt
 from rmptree.errors import ParameterError, ShapeError
 from rmptree.maps import registered_maps
-from rmptree.plan import ConfigurationPath, Gated, PathAttractor, PathError, blend
+from rmptree.plan import ConfigurationPath, Gated, PathAttractor, PathError, StateValidity, blend
 from rmptree.world import Box, Sphere
 
 # The scene of tests/test_plan.py: a table top in front of the Panda, the hand's goal under it.
@@ -246,6 +246,32 @@ def test_a_replan_from_the_same_place_draws_a_new_path(robot):
     assert first.raw.shape != again.raw.shape or not np.allclose(first.raw, again.raw)
 
 
+def test_it_slows_down_where_the_path_runs_near_an_obstacle(robot):
+    # The path goes under the table: its damping rises as the next two look-aheads come within 4 cm of it.
+    tree = rt.presets.reach(
+        robot, GOAL_POSE, world=table_world(), plan=True, start=robot.q0, goal_configuration=GOAL
+    )
+    settings, path = tree.settings, tree.guidance.path
+    arc = np.linspace(0.0, path.length, 200)
+    clearance = StateValidity(robot, table_world(), margin=0.0).clearances(path.points(arc))
+    near = arc[np.argmin(clearance)]
+    assert clearance.min() < settings.slow_within  # the point of the test: a stretch near the table
+    open_space = arc[(clearance > settings.slow_within) & (arc + 2 * settings.lookahead < near)]
+    assert len(open_space)  # and one far from it before
+    dampings = []
+    for s in (open_space[0], near):
+        q = path.point(s)
+        tree.path_error.progress = s
+        tree.update_guidance(q)
+        dampings.append(tree.path_leaf.damping)
+    slowest = settings.damping / settings.slowest
+    assert dampings[0] == pytest.approx(settings.damping)
+    assert settings.damping < dampings[1] <= slowest + 1e-9
+    c = max(0.0, clearance.min())  # the damping d/v at the nearest point, v = φ + (1 − φ)·c/c_s
+    v = settings.slowest + (1 - settings.slowest) * c / settings.slow_within
+    assert dampings[1] == pytest.approx(settings.damping / v, rel=0.15)  # sampled every 0.05 rad, not here
+
+
 def test_it_replans_when_an_obstacle_moves_onto_the_path(robot):
     world = table_world()
     ball = world.add(Sphere([0.0, 0.0, -3.0], 0.06, name="ball"))  # far away, under the floor
@@ -284,6 +310,10 @@ def test_bad_planning_arguments_are_refused(robot):
         rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, plan_options={"planner": "Dijkstra"})
     with pytest.raises(ShapeError, match="goal_configuration"):
         rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, goal_configuration=[0.0, 1.0])
+    with pytest.raises(ParameterError, match="slowest"):
+        rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, plan_options={"slowest": 0.0})
+    with pytest.raises(ParameterError, match="slow_within"):
+        rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, plan_options={"slow_within": -0.01})
 
 
 def test_set_target_plans_again_with_ik(robot):

@@ -39,6 +39,12 @@ class GuidanceSettings:
       along the path at about k·θ/d = 2 rad/s (the velocity cap and limits permitting); on MotionBenchMaker's
       first 3 box, table_under_pick and bookshelf_thin problems k = 50 reaches in a median 5.2 s, k = 30
       (1.2 rad/s) in 6.1 s, no contact either
+    - ``slow_within`` m, ``slowest``: the arm slows down where the path runs close to the obstacles. The path
+      leaf's damping is d/v, v = φ + (1 − φ)·min(1, c/c_s), φ = ``slowest``, c_s = ``slow_within``, c the
+      smallest sphere clearance of the path over the next two look-aheads (0: full speed everywhere): the
+      speed along the path is about v·k·θ/d, and the pull's saturation k·θ stays (a lower gain instead let the
+      avoidance push the hand off the path). At full speed, arms on paths that turn 1 cm from a shelf's board
+      cut the turn and ended under the shelf (shelf-direct 72 and 190); slowed, they follow it
     - defaults: up to three attempts of 1.4 s (at ``margin``, at ``tight_margin``, to the pre-grasp); the
       margin-0 attempt second, before the pre-grasp, put MotionBenchMaker's 95th percentile of planning time
       at 1.86 s (3.15 s the other way round) and its success at 98.4 % (98.1 %)
@@ -65,6 +71,8 @@ class GuidanceSettings:
     gain: float = 50.0
     damping: float = 5.0
     threshold: float = 0.2
+    slow_within: float = 0.04
+    slowest: float = 0.4
     seed: int | None = 0
 
     @classmethod
@@ -90,6 +98,7 @@ class GuidanceSettings:
             "stall",
             "blend",
             "lookahead",
+            "slow_within",
         ):
             positive(getattr(settings, name), f"reach plan_options {name}", allow_zero=True)
         if settings.weight is not None:
@@ -100,6 +109,8 @@ class GuidanceSettings:
             raise ParameterError(
                 f"reach plan_options end_weight must lie in [0, 1], got {settings.end_weight!r}"
             )
+        if not 0.0 < settings.slowest <= 1.0:  # 0 would stop the arm where the path touches
+            raise ParameterError(f"reach plan_options slowest must lie in (0, 1], got {settings.slowest!r}")
         for name in ("ik_seeds", "replans"):
             value = getattr(settings, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:

@@ -24,7 +24,10 @@ goal_configurations`, the RMPflow reach tree's first-order descent from ``ik_see
 pose and posture leaves is g = h((B − (S − s))/B) (off while more than B = ``blend`` rad of path remain, on at
 the end, :func:`~rmptree.plan.blend`) and the path leaf's weight is w·(1 − g·(1 − ``end_weight``)): the pose
 target takes over over the path's last B (the path stands in for the posture until then: its end is a goal
-configuration). Avoidance, joint limits, the velocity cap and the limit-aware resolve act all the way, as in
+configuration). The path leaf's damping slows the arm where the path runs near the obstacles: d/v, v = φ +
+(1 − φ)·min(1, c/c_s), c the smallest sphere clearance of the path's next 2L (sampled every CLEARANCE_STEP
+rad when the path is taken up), φ = ``slowest``, c_s = ``slow_within`` (the speed along the path is v times
+the open-space one). Avoidance, joint limits, the velocity cap and the limit-aware resolve act all the way, as in
 the reactive tree. The path leaf's weight w is the family's (``PATH_WEIGHTS``: the Lula leaves weigh 10²-10⁴
 times the RMPflow ones).
 
@@ -92,6 +95,7 @@ STILL = 0.01  # rad of progress: less than this over ``stall`` s is no progress
 MOVE = 0.005
 CLOSING = 0.005  # m: at the path's end the position error must come down by this within ``stall`` s
 AT_GOAL = 0.02  # m: closer than this, the path's end is the pose target's to finish
+CLEARANCE_STEP = 0.05  # rad of arc length between the path's clearance samples (the look-ahead's sixth)
 
 
 class GuidedReachTree(ReachTree):
@@ -296,8 +300,13 @@ class GuidedReachTree(ReachTree):
         guidance.status, guidance.reason = "following", None
         guidance.progress, guidance.remaining = 0.0, result.path.length
         self._moved = self._advanced_at = self._closing = None
+        path = result.path
+        arc = np.append(np.arange(0.0, path.length, CLEARANCE_STEP), path.length)
+        reach = max(self.settings.slow_within, 1e-3)
+        self._clearance = (arc, self._blocked.clearances(path.points(arc), reach=reach))
         self._event(result.summary())
         self._set_gates()
+        self._set_speed(0.0)
 
     def _fail(self, reason: str) -> bool:
         """Planning failed: keep following the old path if there is one (a failed replan), else go reactive."""
@@ -347,6 +356,7 @@ class GuidedReachTree(ReachTree):
             guidance.progress, guidance.remaining = s, self.path_error.remaining
             guidance.travelled = self._done + s
             self._set_gates()
+            self._set_speed(s)
             if d > settings.corridor:
                 self._replan(q, f"{d:.2f} rad from the path, beyond its corridor of {settings.corridor:g}")
                 return
@@ -367,6 +377,18 @@ class GuidedReachTree(ReachTree):
             for gated in self.gated:
                 gated.gate = g
             self.path_leaf.weight = self.path_weight * (1.0 - g * (1.0 - settings.end_weight))
+
+    def _set_speed(self, s: float) -> None:
+        """The path leaf's damping by the path's smallest sphere clearance over [s, s + 2L] (module docstring)."""
+        settings = self.settings
+        scale = 1.0
+        if settings.slow_within > 0:
+            arc, clearance = self._clearance
+            lo, hi = np.searchsorted(arc, (s, s + 2.0 * settings.lookahead))
+            c = float(clearance[lo : hi + 1].min()) if lo < len(arc) else float(clearance[-1])
+            slowest = settings.slowest
+            scale = slowest + (1.0 - slowest) * min(1.0, max(0.0, c / settings.slow_within))
+        self.path_leaf.damping = settings.damping / scale
 
     def _path_blocked(self, s: float) -> bool:
         """Whether the world changed since the last check (at most every ``check_every`` s) and the path's
@@ -398,26 +420,28 @@ class GuidedReachTree(ReachTree):
         if now is None or self.path_error.remaining > self.settings.blend:
             return False
         error = self.errors(q)[0]
-        if error <= AT_GOAL or self._closing is None or error < self._closing[1] - CLOSING:
-            self._closing = (now, error)
-            return False
-        if now - self._closing[0] >= self.settings.stall:
-            self._closing = (now, error)
-            return True
-        return False
+        closing = error <= AT_GOAL or self._closing is None or error < self._closing[1] - CLOSING
+        self._closing, held = self._held(self._closing, now, error, closing)
+        return held
 
     def _stalled(self, s: float) -> bool:
         """Whether the progress has not moved by STILL for ``stall`` s of the world's time, before the end."""
         now = self._now()
         if now is None or self.path_error.remaining <= self.settings.blend:
             return False
-        if self._moved is None or s - self._moved[1] >= STILL:
-            self._moved = (now, s)
-            return False
-        if now - self._moved[0] >= self.settings.stall:
-            self._moved = (now, s)
-            return True
-        return False
+        moving = self._moved is None or s - self._moved[1] >= STILL
+        self._moved, held = self._held(self._moved, now, s, moving)
+        return held
+
+    def _held(self, mark, now: float, value: float, moving: bool):
+        """(mark, held): ``mark`` (time, value) is where a quantity last moved on; it is moved to (now, value)
+        when the quantity is ``moving`` or has been held for ``stall`` s (held True: a trigger, then a fresh
+        count)."""
+        if moving:
+            return (now, value), False
+        if now - mark[0] >= self.settings.stall:
+            return (now, value), True
+        return mark, False
 
     # --- printing -----------------------------------------------------------------------------------------
     def _summary(self) -> str:
