@@ -206,7 +206,9 @@ def _link_hulls(fcl, trimesh, robot_name: str, link: str, mesh) -> list:
         try:
             hull, convex, thickened = _hull(fcl, piece)
         except Exception as exc:  # qhull on a degenerate piece
-            raise RobotError(f"{robot_name}: link {link!r}: no convex hull of a collision piece: {exc}") from exc
+            raise RobotError(
+                f"{robot_name}: link {link!r}: no convex hull of a collision piece: {exc}"
+            ) from exc
         out.append((hull, convex, thickened, 0.0 if thickened else _excess(piece, hull)))
     _HULLS[id(mesh)] = (mesh, out)  # the mesh held, so its id is not reused
     return out
