@@ -368,3 +368,40 @@ def test_it_replans_when_held_short_of_the_goal_at_the_paths_end(robot):
     assert guidance.replans == 1 and t - 1.0 >= tree.settings.stall - 0.1
     assert any("at the path's end" in text for _, text in guidance.events)
     np.testing.assert_allclose(guidance.path.start, held)
+
+
+@pytest.mark.parametrize("tight_planner", ["LBKPIECE1", None])
+def test_a_failed_first_attempt_plans_again_at_the_tight_margin_with_its_planner(
+    robot, monkeypatch, tight_planner
+):
+    from rmptree.presets import guided
+
+    calls, real = [], guided.plan
+
+    def spy(*args, **options):
+        calls.append(options)
+        if len(calls) == 1:
+            options = dict(options, time_limit=1e-4)  # s: too short to find the way round the table
+        return real(*args, **options)
+
+    monkeypatch.setattr(guided, "plan", spy)
+    settings = {"tight_planner": tight_planner}
+    tree = rt.presets.reach(
+        robot,
+        GOAL_POSE,
+        world=table_world(),
+        plan=True,
+        start=robot.q0,
+        goal_configuration=GOAL,
+        plan_options=settings,
+    )
+    second = tight_planner or "RRTConnect"
+    assert [c["planner"] for c in calls] == ["RRTConnect", second]
+    assert calls[1]["margin"] == 0.0 < calls[0]["margin"]
+    assert [p.success for p in tree.guidance.plans] == [False, True]
+    assert tree.guidance.status == "following" and tree.guidance.plans[-1].planner == second
+
+
+def test_an_unknown_tight_planner_is_refused(robot):
+    with pytest.raises(rt.plan.UnknownPlannerError, match="LBKPIECE1"):
+        rt.presets.GuidanceSettings.of({"tight_planner": "Dijkstra"})

@@ -53,24 +53,30 @@ def table_world():
     return rt.World([Box(TABLE["center"], TABLE["size"], name="table")])
 
 
-@pytest.fixture(scope="module")
-def planned(robot):
+# plan's default, and the guided tree's (presets.GuidanceSettings.planner).
+PLANNERS = ("RRTConnect", "LBKPIECE1")
+
+
+@pytest.fixture(scope="module", params=PLANNERS)
+def planned(robot, request):
     world = table_world()
     checker = rt.ContactChecker(robot, world)
-    return world, checker, plan(robot, world, robot.q0, GOAL, checker=checker, time_limit=2.0)
+    options = dict(checker=checker, time_limit=2.0, planner=request.param)
+    return world, checker, plan(robot, world, robot.q0, GOAL, **options), options
 
 
-def test_ompl_offers_rrt_connect():
+def test_ompl_offers_the_default_planners():
     names = planner_names()
-    assert "RRTConnect" in names and "PRM" in names
+    assert set(PLANNERS) <= set(names) and "PRM" in names
+    assert rt.presets.GuidanceSettings().planner in PLANNERS  # so the tests over PLANNERS cover it
 
 
 def test_plans_around_the_table(robot, planned):
-    world, _, result = planned
+    world, _, result, options = planned
     validity = StateValidity(robot, world)
     assert not validity.motion_valid(robot.q0, GOAL), "the straight segment should go through the table"
     assert result.success, result.summary()
-    assert result.status != "direct" and result.planner == "RRTConnect"
+    assert result.status != "direct" and result.planner == options["planner"]
     np.testing.assert_allclose(result.path.start, robot.q0)
     np.testing.assert_allclose(result.path.end, GOAL)
     assert 0 < result.planning_time and result.solve_time <= result.planning_time
@@ -83,7 +89,7 @@ def test_plans_around_the_table(robot, planned):
 
 
 def test_a_planned_path_is_contact_free_on_the_meshes(planned):
-    _, checker, result = planned
+    _, checker, result, _ = planned
     dense = result.path.resampled(0.005)  # rad: a few mm of the hand's travel between checks
     clearances = np.array([checker.check(q).clearance for q in dense])
     assert len(dense) > 100
@@ -93,10 +99,10 @@ def test_a_planned_path_is_contact_free_on_the_meshes(planned):
 def test_the_same_call_gives_the_same_path_whatever_was_planned_before(robot, planned):
     # OMPL seeds its generators once per process unless told again: plan reseeds before every solve, so a
     # benchmark's figures do not depend on which worker ran which problem.
-    world, checker, first = planned
-    plan(robot, world, robot.q0, GOAL, checker=checker, seed=5)  # draws from OMPL's generators in between
-    again = plan(robot, world, robot.q0, GOAL, checker=checker, time_limit=2.0)
-    other = plan(robot, world, robot.q0, GOAL, checker=checker, time_limit=2.0, seed=11)
+    world, _, first, options = planned
+    plan(robot, world, robot.q0, GOAL, **dict(options, seed=5))  # draws from OMPL's generators in between
+    again = plan(robot, world, robot.q0, GOAL, **options)
+    other = plan(robot, world, robot.q0, GOAL, **dict(options, seed=11))
     np.testing.assert_array_equal(again.raw, first.raw)
     assert other.raw.shape != first.raw.shape or not np.array_equal(other.raw, first.raw)
 
@@ -329,7 +335,7 @@ def test_kinds_the_kernels_do_not_evaluate_stay_on_numpy(robot):
 
 
 def test_smoothing_keeps_the_path_valid_and_no_longer(robot, planned):
-    world, _, result = planned
+    world, _, result, _ = planned
     validity = StateValidity(robot, world)
     raw = result.raw
     short = shortcut(raw, validity, rng=0)

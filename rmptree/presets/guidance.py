@@ -25,7 +25,11 @@ class GuidanceSettings:
       (:class:`~rmptree.plan.FunnelValidity`; a grasp inside a cage sits closer to its bars than the spheres)
     - ``tight_margin`` m: the margin of a second attempt when the first found no path (None: no such attempt);
       the spheres stand 10-15 mm out of the meshes, so a path at 0 still clears them (MotionBenchMaker's cage
-      problems: 6 of 6 planned at 0 m that found no path at 0.01 m in 1.4 s)
+      problems: 6 of 6 planned at 0 m that found no path at 0.01 m in 1.4 s). ``tight_planner``: that
+      attempt's planner (None: ``planner``). LBKPIECE1, OMPL's lazy bi-directional KPIECE, checks a motion
+      only once it joins a candidate path and spreads its trees over a projection's cells: it finds the
+      narrow passages that made the first attempt fail. On 7 cage problems where RRT-Connect at 0 m found no
+      path in 1.4 s (5 of them not in 4 s either), it found all 7, in a median 0.32 s
     - ``approach`` m: the pre-grasp retreat of the last attempt (0: no such attempt)
     - ``ik_seeds``: seeds of the IK when no goal configuration is given
     - ``replans``: at most this many replans per goal (the next trigger hands over to the reactive tree);
@@ -57,6 +61,7 @@ class GuidanceSettings:
     margin: float = 0.01
     funnel: float = 0.3
     tight_margin: float | None = 0.0
+    tight_planner: str | None = "LBKPIECE1"
     approach: float = 0.12
     ik_seeds: int = 8
     replans: int = 3
@@ -88,6 +93,8 @@ class GuidanceSettings:
         settings = cls(**options)
         check_time_limit(settings.time_limit)
         check_planner(settings.planner)  # OmplMissingError here when OMPL is not installed
+        if settings.tight_planner is not None:
+            check_planner(settings.tight_planner)
         for name in (
             "margin",
             "funnel",

@@ -263,7 +263,7 @@ class GuidedReachTree(ReachTree):
             )
             result = plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
             if not result.success and s.tight_margin is not None and s.tight_margin < s.margin:
-                tight = dict(options, margin=s.tight_margin)
+                tight = dict(options, margin=s.tight_margin, planner=s.tight_planner or s.planner)
                 result = self._attempt(result, f"planning at margin {s.tight_margin:g} m", q, goal, **tight)
             if not result.success and s.approach > 0:
                 result = self._attempt(
