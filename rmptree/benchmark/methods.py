@@ -28,7 +28,7 @@ the first-order ones before anything runs. Built in:
   default methods: they need OMPL (``pip install 'rmptree[plan]'``). OMPL is reseeded before every plan, so a
   run's plans do not depend on the runs before it in its process; the one exception to the runner's "same
   figures whatever the workers" left is a plan that needs its whole wall-clock time limit (rare: the median
-  plan takes 0.04-0.3 s of its 1.4, by the machine), which a loaded machine may cut short.
+  plan takes 0.02-0.3 s of its 1.4, by the machine), which a loaded machine may cut short.
 
 The speed limit of the first-order methods (so their times to goal compare with the second-order ones): q̇ is
 scaled down, direction kept, until every joint is within the robot's ``velocity_limit`` and the end-effector

@@ -29,7 +29,9 @@ class GuidanceSettings:
       attempt's planner (None: ``planner``). LBKPIECE1, OMPL's lazy bi-directional KPIECE, checks a motion
       only once it joins a candidate path and spreads its trees over a projection's cells: it finds the
       narrow passages that made the first attempt fail. On 7 cage problems where RRT-Connect at 0 m found no
-      path in 1.4 s (5 of them not in 4 s either), it found all 7, in a median 0.32 s
+      path in 1.4 s (5 of them not in 4 s either), it found all 7, in a median 0.32 s. Over MotionBenchMaker's
+      700 it took the success from 98.0 to 98.6 % and cage's 95th percentile of planning from 3.26 to 2.32 s;
+      as the first planner too it did no better there (98.0 %) and lost a shelf-direct run (100 → 99.5 %)
     - ``approach`` m: the pre-grasp retreat of the last attempt (0: no such attempt)
     - ``ik_seeds``: seeds of the IK when no goal configuration is given
     - ``replans``: at most this many replans per goal (the next trigger hands over to the reactive tree);
