@@ -385,7 +385,7 @@ def test_a_failed_first_attempt_plans_again_at_the_tight_margin_with_its_planner
         return real(*args, **options)
 
     monkeypatch.setattr(guided, "plan", spy)
-    settings = {"tight_planner": tight_planner}
+    settings = {"tight_planner": tight_planner, "first_time_limit": 0.3}
     tree = rt.presets.reach(
         robot,
         GOAL_POSE,
@@ -398,10 +398,13 @@ def test_a_failed_first_attempt_plans_again_at_the_tight_margin_with_its_planner
     second = tight_planner or "RRTConnect"
     assert [c["planner"] for c in calls] == ["RRTConnect", second]
     assert calls[1]["margin"] == 0.0 < calls[0]["margin"]
+    assert calls[0]["time_limit"] == 0.3 < calls[1]["time_limit"] == 1.4  # first_time_limit, time_limit
     assert [p.success for p in tree.guidance.plans] == [False, True]
     assert tree.guidance.status == "following" and tree.guidance.plans[-1].planner == second
 
 
-def test_an_unknown_tight_planner_is_refused(robot):
+def test_an_unknown_tight_planner_or_a_bad_first_time_limit_is_refused(robot):
     with pytest.raises(rt.plan.UnknownPlannerError, match="LBKPIECE1"):
         rt.presets.GuidanceSettings.of({"tight_planner": "Dijkstra"})
+    with pytest.raises(rt.plan.TimeLimitError, match="first_time_limit"):
+        rt.presets.GuidanceSettings.of({"first_time_limit": 0.0})

@@ -67,14 +67,14 @@ def planner_names() -> tuple[str, ...]:
     return tuple(sorted(names))
 
 
-def check_time_limit(time_limit) -> float:
-    """``time_limit`` as a positive finite float (s), else TimeLimitError."""
+def check_time_limit(time_limit, what: str = "plan: time_limit") -> float:
+    """``time_limit`` as a positive finite float (s), else TimeLimitError naming ``what``."""
     try:
         t = float(time_limit)
     except (TypeError, ValueError):
-        raise TimeLimitError(f"plan: time_limit must be a number of seconds, got {time_limit!r}") from None
+        raise TimeLimitError(f"{what} must be a number of seconds, got {time_limit!r}") from None
     if not (t > 0 and math.isfinite(t)):
-        raise TimeLimitError(f"plan: time_limit must be a positive number of seconds, got {time_limit!r}")
+        raise TimeLimitError(f"{what} must be a positive number of seconds, got {time_limit!r}")
     return t
 
 

@@ -20,6 +20,12 @@ class GuidanceSettings:
     """The guided tree's settings (``reach(..., plan=True, plan_options={...})`` sets any of them).
 
     - ``planner``: OMPL's planner by name (``rmptree.plan.planner_names()``); ``time_limit`` s per attempt
+    - ``first_time_limit`` s: the first attempt's own limit (None: ``time_limit``), for less waiting where
+      narrow passages are common: a path at ``margin`` takes a median 0.02 s to find, and one not found in
+      0.25 s mostly runs through a narrow passage, which the margin-0 attempt finds sooner. At 0.25 s
+      MotionBenchMaker's 700 planned in a 95th percentile of 0.52 s (1.57 s; ``cage``: median 0.40 s,
+      p95 1.23 s, against 1.44 s and 2.32 s), but more runs followed margin-0 paths and fewer reached
+      (98.0 %, against 98.6 %; shelf-direct 99.5 %, against 100 %)
     - ``margin`` m: the clearance the planned states keep with the collision spheres; ``funnel`` m: how far
       (sphere travel) from the start and the goal the collision meshes decide instead of the spheres
       (:class:`~rmptree.plan.FunnelValidity`; a grasp inside a cage sits closer to its bars than the spheres)
@@ -60,6 +66,7 @@ class GuidanceSettings:
 
     planner: str = "RRTConnect"
     time_limit: float = 1.4
+    first_time_limit: float | None = None
     margin: float = 0.01
     funnel: float = 0.3
     tight_margin: float | None = 0.0
@@ -94,6 +101,8 @@ class GuidanceSettings:
             )
         settings = cls(**options)
         check_time_limit(settings.time_limit)
+        if settings.first_time_limit is not None:
+            check_time_limit(settings.first_time_limit, "reach plan_options first_time_limit")
         check_planner(settings.planner)  # OmplMissingError here when OMPL is not installed
         if settings.tight_planner is not None:
             check_planner(settings.tight_planner)

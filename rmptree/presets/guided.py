@@ -261,7 +261,8 @@ class GuidedReachTree(ReachTree):
             options = dict(
                 planner=s.planner, time_limit=s.time_limit, margin=s.margin, funnel=s.funnel, seed=seed
             )
-            result = plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
+            first = options if s.first_time_limit is None else dict(options, time_limit=s.first_time_limit)
+            result = plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **first)
             if not result.success and s.tight_margin is not None and s.tight_margin < s.margin:
                 tight = dict(options, margin=s.tight_margin, planner=s.tight_planner or s.planner)
                 result = self._attempt(result, f"planning at margin {s.tight_margin:g} m", q, goal, **tight)
