@@ -29,6 +29,20 @@ def table_world():
     return rt.World([Box(TABLE["center"], TABLE["size"], name="table")])
 
 
+def under_the_table(robot, world=None, **options):
+    """The guided tree from q0 to GOAL under the table (planned at construction), ``options`` its settings."""
+    world = table_world() if world is None else world
+    return rt.presets.reach(
+        robot,
+        GOAL_POSE,
+        world=world,
+        plan=True,
+        start=robot.q0,
+        goal_configuration=GOAL,
+        plan_options=options,
+    )
+
+
 @pytest.fixture(scope="module")
 def robot():
     return rt.robots.load("panda")
@@ -153,7 +167,7 @@ def at_goal(tree):
 
 def test_the_guided_tree_reaches_under_the_table_within_the_limits(robot):
     world = table_world()
-    tree = rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, start=robot.q0, goal_configuration=GOAL)
+    tree = under_the_table(robot, world)
     assert tree.guidance.status == "following" and tree.guidance.goal_source == "given"
     assert "path" in tree.nodes_by_name and all(g.gate == 0.0 for g in tree.gated)
     assert isinstance(tree.leaves_by_name["target"], Gated) and "plan=following" in repr(tree)
@@ -203,22 +217,14 @@ def test_planning_failure_falls_back_to_the_reactive_tree(robot):
 def test_a_start_in_collision_is_reported_not_raised(robot):
     hand = robot.frame_pose("panda_hand", robot.q0)[:3, 3]
     world = rt.World([Sphere(hand, 0.05, name="ball")])
-    tree = rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, start=robot.q0, goal_configuration=GOAL)
+    tree = under_the_table(robot, world)
     assert tree.guidance.status == "reactive"
     assert "start" in tree.guidance.reason and "ball" in tree.guidance.reason
 
 
 def test_it_replans_when_pushed_off_its_corridor_up_to_its_cap(robot):
     options = {"replans": 1, "corridor": 0.3}
-    tree = rt.presets.reach(
-        robot,
-        GOAL_POSE,
-        world=table_world(),
-        plan=True,
-        start=robot.q0,
-        goal_configuration=GOAL,
-        plan_options=options,
-    )
+    tree = under_the_table(robot, **options)
     zero = np.zeros(robot.dof)
     pushed = np.array(robot.q0, dtype=float)
     pushed[0] -= 0.6  # joint 1 turned away from the path
@@ -237,9 +243,7 @@ def test_it_replans_when_pushed_off_its_corridor_up_to_its_cap(robot):
 def test_a_replan_from_the_same_place_draws_a_new_path(robot):
     # Plans are reproducible (OMPL reseeded before each), so a replan from where a path left the arm must move
     # the seed on, or it would plan that same path again.
-    tree = rt.presets.reach(
-        robot, GOAL_POSE, world=table_world(), plan=True, start=robot.q0, goal_configuration=GOAL
-    )
+    tree = under_the_table(robot)
     tree.plan_from(robot.q0)
     first, again = tree.guidance.plans
     assert first.status != "direct" and again.success
@@ -248,9 +252,7 @@ def test_a_replan_from_the_same_place_draws_a_new_path(robot):
 
 def test_it_slows_down_where_the_path_runs_near_an_obstacle(robot):
     # The path goes under the table: its damping rises as the next two look-aheads come within 4 cm of it.
-    tree = rt.presets.reach(
-        robot, GOAL_POSE, world=table_world(), plan=True, start=robot.q0, goal_configuration=GOAL
-    )
+    tree = under_the_table(robot)
     settings, path = tree.settings, tree.guidance.path
     arc = np.linspace(0.0, path.length, 200)
     clearance = StateValidity(robot, table_world(), margin=0.0).clearances(path.points(arc))
@@ -276,15 +278,7 @@ def test_it_replans_when_an_obstacle_moves_onto_the_path(robot):
     world = table_world()
     ball = world.add(Sphere([0.0, 0.0, -3.0], 0.06, name="ball"))  # far away, under the floor
     options = {"check_every": 0.0}
-    tree = rt.presets.reach(
-        robot,
-        GOAL_POSE,
-        world=world,
-        plan=True,
-        start=robot.q0,
-        goal_configuration=GOAL,
-        plan_options=options,
-    )
+    tree = under_the_table(robot, world, **options)
     zero = np.zeros(robot.dof)
     world.update(0.0)
     tree.resolve(robot.q0, zero)  # the first look at the world
@@ -317,9 +311,7 @@ def test_bad_planning_arguments_are_refused(robot):
 
 
 def test_set_target_plans_again_with_ik(robot):
-    tree = rt.presets.reach(
-        robot, GOAL_POSE, world=table_world(), plan=True, start=robot.q0, goal_configuration=GOAL
-    )
+    tree = under_the_table(robot)
     pose = robot.frame_pose(robot.ee_frame, robot.q0)
     pose[:3, 3] += [0.05, 0.0, 0.0]  # 5 cm ahead of the hand at the start, the hand turned the same way
     tree.set_target(pose)
@@ -334,7 +326,7 @@ def test_the_recording_shows_the_plan(robot, tmp_path):
     from rerun.chunk import RrdReader
 
     world = table_world()
-    tree = rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, start=robot.q0, goal_configuration=GOAL)
+    tree = under_the_table(robot, world)
     out = tmp_path / "guided.rrd"
     with rt.Recorder(out, every=4) as rec:
         rt.rollout(tree, robot.q0, dt=DT, steps=12, on_step=rec.world_logger(world, tree))
@@ -351,7 +343,7 @@ def test_the_recording_shows_the_plan(robot, tmp_path):
 
 def test_it_replans_when_held_short_of_the_goal_at_the_paths_end(robot):
     world = table_world()
-    tree = rt.presets.reach(robot, GOAL_POSE, world=world, plan=True, start=robot.q0, goal_configuration=GOAL)
+    tree = under_the_table(robot, world)
     zero = np.zeros(robot.dof)
     for t in np.linspace(0.0, 1.0, 40):  # along the path to its end
         world.update(float(t))
@@ -386,15 +378,7 @@ def test_a_failed_first_attempt_plans_again_at_the_tight_margin_with_its_planner
 
     monkeypatch.setattr(guided, "plan", spy)
     settings = {"tight_planner": tight_planner, "first_time_limit": 0.3}
-    tree = rt.presets.reach(
-        robot,
-        GOAL_POSE,
-        world=table_world(),
-        plan=True,
-        start=robot.q0,
-        goal_configuration=GOAL,
-        plan_options=settings,
-    )
+    tree = under_the_table(robot, **settings)
     second = tight_planner or "RRTConnect"
     assert [c["planner"] for c in calls] == ["RRTConnect", second]
     assert calls[1]["margin"] == 0.0 < calls[0]["margin"]
