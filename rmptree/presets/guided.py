@@ -16,8 +16,9 @@ segment when that is free (``PlanResult.status`` "direct", found in milliseconds
 follows that segment like any other path. The goal configuration is ``goal_configuration`` when given (a
 scenario's, e.g. MotionBenchMaker's), else the tree's own collision-free IK (:func:`~rmptree.plan.
 goal_configurations`, the RMPflow reach tree's first-order descent from ``ik_seeds`` seeds: the current q,
-``robot.q0``, random ones). A plan that fails in ``time_limit`` is tried once more planning to the pre-grasp
-``approach`` m back along the frame's axis (:mod:`rmptree.plan.approach`).
+``robot.q0``, random ones). A plan that fails in ``time_limit`` (``first_time_limit`` if set) is tried again
+at ``tight_margin`` with ``tight_planner`` (LBKPIECE1: narrow passages), then to the pre-grasp ``approach`` m
+back along the frame's axis (:mod:`rmptree.plan.approach`).
 
 **Following.** Before each resolve the progress s moves to q's projection on the path (never back,
 :meth:`~rmptree.plan.PathError.advance`; only once q has moved ``MOVE`` since the last time), the gate of the
