@@ -29,13 +29,14 @@ def table_world():
     return rt.World([Box(TABLE["center"], TABLE["size"], name="table")])
 
 
-def under_the_table(robot, world=None, **options):
+def under_the_table(robot, world=None, family="rmpflow", **options):
     """The guided tree from q0 to GOAL under the table (planned at construction), ``options`` its settings."""
     world = table_world() if world is None else world
     return rt.presets.reach(
         robot,
         GOAL_POSE,
         world=world,
+        family=family,
         plan=True,
         start=robot.q0,
         goal_configuration=GOAL,
@@ -187,6 +188,16 @@ def test_the_guided_tree_reaches_under_the_table_within_the_limits(robot):
     assert max(traj.ratios().values()) <= 1.0 + 1e-6  # executable: velocity, acceleration, jerk
     assert all(b >= a for a, b in zip(travelled, travelled[1:]))
     assert tree.gated[0].gate > 0.5 and tree.guidance.replans == 0
+
+
+def test_the_lula_tree_follows_its_path_under_the_table_too(robot):
+    tree = under_the_table(robot, family="lula")
+    assert tree.path_leaf.weight == rt.presets.guided.PATH_WEIGHTS["lula"]
+    traj = rt.rollout(
+        tree, robot.q0, dt=DT, steps=round(10.0 / DT), execute=True, contact=True, stop=at_goal(tree)
+    )
+    assert traj.stopped == "goal", tree.guidance.summary()
+    assert traj.first_contact is None and max(traj.ratios().values()) <= 1.0 + 1e-6
 
 
 def test_the_reactive_tree_stalls_above_the_table(robot):

@@ -86,8 +86,9 @@ from .release import ReleasedDistances
 # w = 3000 follows the path in (4.2 s, no contact). The RMPflow obstacle leaf weighs ~9 within 2-3 cm of an
 # obstacle: with w = 1, 20 of MotionBenchMaker's guided runs stalled where the path ran that close (table_pick/0044
 # 45 cm short); on those 20, w = 3 reaches 17 with no contact, w = 5 reaches 14 and touches once. Another
-# family gets 1.
-PATH_WEIGHTS = {"rmpflow": 3.0, "lula": 3000.0}
+# family gets 1. Over all 700, the Lula tree reaches 96.4 % with w = 10⁴, 91.7 % with 3000 (its first 20 of
+# each family: 97.1 % and 90.7 %), no contact either.
+PATH_WEIGHTS = {"rmpflow": 3.0, "lula": 10000.0}
 # The leaves the gate holds off until the path's end: the path stands in for the pose target and the posture.
 GATED_LEAVES = ("target", "axis_z", "axis_x", "axis_y", "posture")
 STILL = 0.01  # rad of progress: less than this over ``stall`` s is no progress
