@@ -192,7 +192,7 @@ def _pieces(trimesh, vertices, faces):
 
 
 # (hull, fcl.Convex, thickened, excess) per piece of a link's collision mesh, by the mesh (link_meshes caches
-# those per URDF): splitting and hulling the Panda's meshes took 0.4-0.6 s, paid by every checker built.
+# those per URDF): splitting and hulling the Panda's meshes took 0.2-0.4 s, paid by every checker built.
 _HULLS: dict[int, tuple[object, list]] = {}
 
 
