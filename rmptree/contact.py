@@ -14,12 +14,13 @@ Geometry, built once:
   ``convex_tolerance`` [m] × hull area) is still replaced by its hull, which over-approximates it (a contact
   is never missed, one may be reported early), with a warning naming the link. A flat piece (a stray
   triangle, a planar patch: no hull for qhull) is thickened to ``FLAT`` = 0.1 mm first;
-- obstacles: ``Box``, ``Cylinder``, ``Capsule`` become fcl primitives; a ``Mesh``'s pieces become
-  ``Convex`` hulls when convex, BVH meshes otherwise, and so do the pieces of any other kind's
-  ``collision_mesh()`` (:class:`~rmptree.world.Obstacle`; a kind without one is refused). A ``Sphere``
-  (and a capsule of zero length) is not given to fcl, whose sphere-to-polytope signed distance took 20 s
-  with the centre on a hull vertex: it is computed here exactly (the nearest face plane inside; outside,
-  the nearest face foot or edge point). A ``Plane`` is not given to fcl either (its Halfspace crashes): min
+- obstacles, as their kind gives them (``Obstacle.solid()``, :mod:`rmptree.world.solid`): boxes, cylinders
+  and capsules become fcl primitives; a mesh's pieces (a ``Mesh``, or the ``collision_mesh()`` of a kind of
+  your own) become ``Convex`` hulls when convex, BVH meshes otherwise; a kind without a solid is refused,
+  with the kind named. A sphere (and a capsule of zero length) is not given to fcl, whose
+  sphere-to-polytope signed distance took 20 s with the centre on a hull vertex: it is computed here
+  exactly (the nearest face plane inside; outside, the nearest face foot or edge point). A plane is not
+  given to fcl either (its Halfspace crashes): min
   over the hull vertices v of (v − p)·n̂, exact.
 
 Each check reads every obstacle's pose again, and rebuilds an obstacle's geometry when its shape changed (a
@@ -56,7 +57,8 @@ import numpy as np
 
 from ._validate import positive, vector
 from .errors import NotSupportedError, ParameterError, RobotError
-from .world import Box, Capsule, Cylinder, Mesh, Plane, Sphere, World
+from .world import World
+from .world.solid import solid_of, unsupported
 
 _COLLIDE_BELOW = 1e-4  # [m]: pairs closer than this are also asked of fcl.collide
 _ZERO_LENGTH = 1e-9  # [m]: a capsule this short is handled as the sphere it is (not given to fcl)
@@ -164,6 +166,7 @@ class _Piece:
     how: str  # "sphere", "plane", "fcl" (a convex fcl shape) or "bvh" (a non-convex mesh piece)
     obj: object = None  # fcl.CollisionObject for "fcl" and "bvh"
     mesh: object = None  # the trimesh piece (mesh frame) for "bvh"
+    radius: float = 0.0  # [m] for "sphere"
 
 
 FLAT = 1e-4  # m: the thickness given to a collision piece that has none (a stray triangle, a flat patch)
@@ -323,44 +326,29 @@ class ContactChecker:
 
     # -- obstacles -------------------------------------------------------------------------------------------
 
-    def _shape_key(self, o):
-        if isinstance(o, Sphere):
-            return ("sphere", o.radius)
-        if isinstance(o, Box):
-            return ("box", tuple(o.size))
-        if isinstance(o, Capsule):
-            return ("capsule", float(np.linalg.norm(o.b - o.a)), o.radius)
-        if isinstance(o, Cylinder):
-            return ("cylinder", o.radius, o.height)
-        if isinstance(o, Plane):
-            return ("plane",)
-        if isinstance(o, Mesh):
-            return ("mesh", id(o.geometry))
-        # Another kind: its collision mesh, built again when its shape changes (a snapshot's shape is the
-        # same object until then; the key holds it, so its id is not reused while the key is kept).
-        shape = o.snapshot().shape
-        return ("collision_mesh", id(shape), shape)
+    def _solid_key(self, o) -> tuple:
+        """(type, sizes, id of the mesh, the solid) of the obstacle's solid: its pieces are built again when
+        the first three change (the solid is held so that its mesh's id is not reused meanwhile)."""
+        s = solid_of(o, "ContactChecker", NotSupportedError)
+        return (s.type, s.size, id(s.mesh), s)
 
     def _build(self, k: int, o, key) -> list[_Piece]:
         fcl = self._fcl
-        kind = key[0]
-        if kind == "sphere" or (kind == "capsule" and key[1] < _ZERO_LENGTH):
-            return [_Piece(k, "sphere")]
+        kind, size, _, s = key
+        if kind == "sphere" or (kind == "capsule" and size[1] < _ZERO_LENGTH):
+            return [_Piece(k, "sphere", radius=size[0])]
         if kind == "plane":
             return [_Piece(k, "plane")]
         if kind == "box":
-            return [_Piece(k, "fcl", fcl.CollisionObject(fcl.Box(*key[1]), fcl.Transform()))]
+            return [_Piece(k, "fcl", fcl.CollisionObject(fcl.Box(*size), fcl.Transform()))]
         if kind == "capsule":
-            return [_Piece(k, "fcl", fcl.CollisionObject(fcl.Capsule(key[2], key[1]), fcl.Transform()))]
+            return [_Piece(k, "fcl", fcl.CollisionObject(fcl.Capsule(*size), fcl.Transform()))]
         if kind == "cylinder":
-            return [_Piece(k, "fcl", fcl.CollisionObject(fcl.Cylinder(key[1], key[2]), fcl.Transform()))]
+            return [_Piece(k, "fcl", fcl.CollisionObject(fcl.Cylinder(*size), fcl.Transform()))]
+        if kind != "mesh":
+            raise unsupported(o, s, "ContactChecker", NotSupportedError)
         out = []
-        g = o.geometry if kind == "mesh" else o.collision_mesh()
-        if g is None:
-            raise NotSupportedError(
-                f"ContactChecker: obstacle {o.name!r} is a {type(o).__name__}, which the contact check does not "
-                "know and which has no collision_mesh()"
-            )
+        g = s.mesh
         for piece in _pieces(self._trimesh, g.vertices, g.faces):
             hull, convex, _ = _hull(fcl, piece)
             if _excess(piece, hull) <= 1e-9 * max(1.0, float(np.ptp(hull.vertices))):
@@ -382,8 +370,8 @@ class ContactChecker:
             self._ids, self._keys, self._by_obstacle = ids, [None] * len(obstacles), [[] for _ in obstacles]
         self._names = tuple(o.name for o in obstacles)
         for k, o in enumerate(obstacles):
-            key = self._shape_key(o)
-            if key != self._keys[k]:
+            key = self._solid_key(o)
+            if self._keys[k] is None or key[:3] != self._keys[k][:3]:
                 self._keys[k], self._by_obstacle[k] = key, self._build(k, o, key)
             R, p = o.rotation, o.position
             for piece in self._by_obstacle[k]:
@@ -429,7 +417,7 @@ class ContactChecker:
             part.obj.setTranslation(p)
             for piece in pieces:
                 if piece.how == "plane":  # the hull's lowest vertex: exact for a convex piece
-                    d = float(np.min((part.vertices @ R.T + p - o.position) @ o.normal))
+                    d = float(np.min((part.vertices @ R.T + p - o.position) @ o.rotation[:, 2]))
                 else:
                     d = self._pair(part, R, p, piece, o, 0.0)[0]
                 best = min(best, d)
@@ -457,7 +445,7 @@ class ContactChecker:
             Vw = np.einsum("nij,nj->ni", R[vp], self._vertices) + p[vp]
             for j in planes:
                 o = obstacles[pieces[j].obstacle]
-                table[:, j] = np.minimum.reduceat((Vw - o.position) @ o.normal, self._vertex_starts)
+                table[:, j] = np.minimum.reduceat((Vw - o.position) @ o.rotation[:, 2], self._vertex_starts)
                 table[skip_parts[:, pieces[j].obstacle], j] = np.nan
             best = float(np.nanmin(table[:, planes])) if np.isfinite(table[:, planes]).any() else math.inf
         others = [j for j, piece in enumerate(pieces) if piece.how != "plane"]
@@ -516,7 +504,7 @@ class ContactChecker:
         the broad phase's lower bound on the distance."""
         if piece.how == "sphere":
             c = (o.position - p) @ R  # the centre in the link frame
-            return _point_distance(part, c) - o.radius, False  # exact; ≤ 0 is a contact
+            return _point_distance(part, c) - piece.radius, False  # exact; ≤ 0 is a contact
         fcl = self._fcl
         if piece.how == "bvh":
             return self._mesh_pair(part, R, p, piece, o)

@@ -238,6 +238,58 @@ def test_a_panda_reach_avoids_it_and_the_contact_check_sees_it(panda):
     assert np.isfinite(traj.contact_clearance).all()
 
 
+def test_it_is_planned_around_simulated_drawn_and_written_as_a_built_in_kind_is(panda, tmp_path):
+    """The torus in every other consumer of obstacles: planned around by ``rmptree.plan`` (on the validity's
+    numpy path: it has no compiled formula), placed in MuJoCo, drawn by the recorder and written to a MoveIt
+    scene, each through the solid its ``collision_mesh()`` gives (``Obstacle.solid()``)."""
+    from rmptree.interop.moveit import load_scene, save_scene
+    from rmptree.record import Recorder
+    from rmptree.sim import SimModel
+
+    world = World([ring()])
+    reached = rt.rollout(rt.presets.reach(panda, GOAL, world=world), panda.q0, dt=1 / 120, steps=240)
+    goal = reached.q[-1]
+    validity = rt.plan.StateValidity(panda, world)
+    assert not validity.uses_kernels and validity.valid(goal) and not validity.motion_valid(panda.q0, goal)
+    planned = rt.plan.plan(panda, world, panda.q0, goal, time_limit=2.0)
+    assert planned.success and planned.status != "direct"
+    assert validity.path_valid(planned.path.samples(60))
+
+    model = SimModel(panda, world)
+    assert "obstacle/ring" in {model.model.geom(i).name for i in range(model.model.ngeom)}
+    with Recorder(tmp_path / "ring.rrd") as rec:
+        rec.log_world(world)
+    assert (tmp_path / "ring.rrd").stat().st_size > 0
+    scene = load_scene(save_scene(world, tmp_path / "ring.scene.yaml"))
+    back = scene["ring"]  # load_scene gives the World
+    assert back.kind == "mesh" and len(back.geometry.faces) == len(ring().collision_mesh().faces)
+
+
+def test_a_kind_without_a_solid_is_refused_by_each_consumer_by_name(panda, tmp_path):
+    """A torus with no ``collision_mesh()`` still has distances (the tree avoids it) but no solid: the contact
+    check, MuJoCo, the recorder and the MoveIt writer each refuse it with the kind and the missing method."""
+    from rmptree.errors import NotSupportedError
+    from rmptree.interop.moveit import UnsupportedShapeError, save_scene
+    from rmptree.record import Recorder, RecorderError
+    from rmptree.sim import SimError, SimModel
+
+    class Bare(Torus):
+        def collision_mesh(self):
+            return None
+
+    world = World([Bare([0.45, 0.0, 0.45], 0.07, 0.035, name="bare")])
+    assert rt.presets.reach(panda, GOAL, world=world).resolve(panda.q0, np.zeros(panda.dof)).qdd.shape == (7,)
+    named = r"'bare' is a Bare \(kind 'torus'\).*solid\(\) or collision_mesh\(\)"
+    with pytest.raises(NotSupportedError, match="ContactChecker: obstacle " + named):
+        rt.ContactChecker(panda, world)
+    with pytest.raises(SimError, match=named):
+        SimModel(panda, world)
+    with pytest.raises(RecorderError, match=named), Recorder(tmp_path / "bare.rrd") as rec:
+        rec.log_world(world)
+    with pytest.raises(UnsupportedShapeError, match=named):
+        save_scene(world, tmp_path / "bare.scene.yaml")
+
+
 def test_a_kind_whose_parameters_disagree_is_refused_by_name():
     class Lumpy(Torus):
         def parameters(self):

@@ -127,30 +127,37 @@ def test_kernels_load_from_numbas_cache_in_a_new_process():
     assert float(out.stdout) < 5.0 and "compiling" not in out.stderr
 
 
-@pytest.mark.parametrize("kind", ["cylinder", "plane"])
-def test_compiled_cylinder_and_plane_pairs_are_their_shapes_formulas(kind):
-    """rmptree.world.primitive_pairs against the shapes' own numpy distance, normal and curvature."""
-    from rmptree.world import Cylinder, Plane
-    from rmptree.world.primitive_pairs import code, pair, table
+@pytest.mark.parametrize("kind", ["sphere", "box", "capsule", "cylinder", "plane"])
+def test_each_kinds_pair_terms_from_python_are_its_compiled_formula(kind):
+    """``Obstacle.pair_terms`` and ``signed_distance`` (one vectorised call from Python) against the compiled
+    ``primitives.pair`` of the obstacle's own ``kernel_row``, point by point, with ḋ = n·v and
+    d̈ = n·a + vᵀ(∇n)v. (The formulas themselves are checked against fcl, dense surface sampling and finite
+    differences in tests/test_world.py and tests/test_obstacles.py.)"""
+    from rmptree.world import Box, Capsule, Cylinder, Plane, Sphere
+    from rmptree.world.primitives import pair
 
     rng = np.random.default_rng(3)
     Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     Q = Q if np.linalg.det(Q) > 0 else -Q
-    shape = (
-        Cylinder([0.1, -0.2, 0.3], 0.15, 0.4, rotation=Q)
-        if kind == "cylinder"
-        else Plane([0.1, 0, 0.2], [0.3, -0.2, 1.0])
-    )
-    params = {k: np.asarray(v)[None] for k, v in shape.parameters().items()}
-    cols = table(kind, params)
+    shape = {
+        "sphere": lambda: Sphere([0.1, -0.2, 0.3], 0.15),
+        "box": lambda: Box([0.1, -0.2, 0.3], [0.2, 0.3, 0.4], rotation=Q),
+        "capsule": lambda: Capsule([0.1, -0.2, 0.3], [0.3, 0.1, 0.2], 0.05),
+        "cylinder": lambda: Cylinder([0.1, -0.2, 0.3], 0.15, 0.4, rotation=Q),
+        "plane": lambda: Plane([0.1, 0, 0.2], [0.3, -0.2, 1.0]),
+    }[kind]()
+    code, column = shape.kernel_row()
+    cols = np.ascontiguousarray(column[:, None])
     x = np.concatenate([0.5 * rng.normal(size=(400, 3)), shape.position + 0.02 * rng.normal(size=(20, 3))])
     v, a = rng.normal(size=x.shape), rng.normal(size=x.shape)
-    d_ref, n_ref = type(shape).distance(x, shape.parameters())
-    c_ref = type(shape).curvature(x, shape.parameters(), v)
+    d_py, n_py, c_py = type(shape).pair_terms(x, shape.parameters(), v)
+    d_sd, n_sd = shape.signed_distance(x)
+    np.testing.assert_array_equal(d_py, d_sd)
+    np.testing.assert_array_equal(n_py, n_sd)
     for k in range(len(x)):
-        d, n0, n1, n2, c, rate, acc = pair(x[k], v[k], a[k], cols, 0, code(kind))
+        d, n0, n1, n2, c, rate, acc = pair(x[k], v[k], a[k], cols, 0, code)
         n = np.array([n0, n1, n2])
-        assert d == pytest.approx(d_ref[k], abs=1e-13)
-        np.testing.assert_allclose(n, n_ref[k], atol=1e-12)
-        assert c == pytest.approx(c_ref[k], rel=1e-9, abs=1e-9)
+        assert d == d_py[k] and c == c_py[k]
+        np.testing.assert_array_equal(n, n_py[k])
         assert rate == pytest.approx(n @ v[k], abs=1e-12) and acc == pytest.approx(n @ a[k] + c, abs=1e-9)
+    assert (d_py < 0).any() and (d_py > 0).any()

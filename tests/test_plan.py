@@ -322,9 +322,15 @@ def test_compiled_funnels_decide_as_the_numpy_ones(robot):
 def test_kinds_the_kernels_do_not_evaluate_stay_on_numpy(robot):
     pytest.importorskip("numba")
 
-    class Crate(Box):  # a kind of the user's: its distance may be its own
+    class Crate(Box):  # a kind of the user's with a distance of its own
+        @classmethod
+        def distance(cls, x, params):
+            return Box.distance(x, params)
+
+    class Carton(Box):  # one that keeps the Box's formula: compiled
         pass
 
+    assert StateValidity(robot, rt.World([Carton(TABLE["center"], TABLE["size"])])).uses_kernels
     world = rt.World([Crate(TABLE["center"], TABLE["size"], name="crate")])
     validity = StateValidity(robot, world)
     assert not validity.uses_kernels

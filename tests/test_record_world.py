@@ -253,21 +253,32 @@ def test_every_kind_of_obstacle_has_a_shape(tmp_path):
 def test_a_kind_of_the_users_is_drawn_as_its_collision_mesh(tmp_path):
     import trimesh
 
-    class Slab(Box):  # a kind the recorder does not know, with a mesh for the contact check
+    class Slab(rt.world.Obstacle):  # a kind of the user's, with a mesh for its solid
         kind = "slab"
+        bounding_radius = 0.2
+
+        def parameters(self):
+            return {"position": self._p, "rotation": self._R}
+
+        @classmethod
+        def distance(cls, x, params):
+            return Box.distance(x, {**params, "half": np.array([0.1, 0.05, 0.025])})
+
+        def describe(self):
+            return []
 
         def collision_mesh(self):
-            return trimesh.creation.box(self.size)
+            return trimesh.creation.box([0.2, 0.1, 0.05])
 
-    world = rt.World([Slab([0.5, 0.0, 0.1], [0.2, 0.1, 0.05], name="slab")])
+    world = rt.World([Slab([0.5, 0.0, 0.1], name="slab")])
     path = tmp_path / "slab.rrd"
     with Recorder(path) as rec:
         rec.log_world(world)
     vertices = rows(path, "/world/slab", "Mesh3D:vertex_positions")[0]
     assert np.allclose(np.ptp(np.array(vertices), axis=0), [0.2, 0.1, 0.05])
-    with pytest.raises(RecorderError, match="slab"), Recorder(tmp_path / "no.rrd") as rec:
-        Slab.collision_mesh = lambda self: None
-        rec.log_world(world)
+    Slab.collision_mesh = lambda self: None
+    with pytest.raises(RecorderError, match="'slab' is a Slab"), Recorder(tmp_path / "no.rrd") as rec:
+        rec.log_world(rt.World([Slab([0.5, 0.0, 0.1], name="slab")]))
 
 
 def test_added_removed_moved_and_resized_obstacles(tmp_path):

@@ -433,7 +433,9 @@ def test_bad_input_is_refused(panda, small):
         def describe(self):
             return []
 
-    with pytest.raises(SimError, match="'blob_0'.*no MuJoCo shape"):
+    with pytest.raises(
+        SimError, match=r"'blob_0' is a Blob \(kind 'blob'\).*solid\(\) or collision_mesh\(\)"
+    ):
         SimModel(small, rt.World([Blob([1.0, 0.0, 0.0])]))
 
 

@@ -18,7 +18,6 @@ from rmptree.world import (
     SpherePairQuery,
     World,
     WorldError,
-    rounded,
 )
 
 
@@ -176,28 +175,42 @@ def test_sphere_pairs_never_drop_a_near_pair_far_from_the_origin(K):
         check(world, x, r, v, m)
 
 
-def test_rounded_boxes_are_spheres_boxes_and_capsules():
-    """The one kernel of the family against each shape's own formulas, pair by pair."""
+def test_a_kind_that_says_it_is_a_rounded_box_takes_the_compiled_formula():
+    """A kind of the user's that writes only ``rounded_box()`` (and a numpy distance of its own) is evaluated by
+    the compiled rounded-box formula in the World's queries and the sphere pairs, the same as a Box."""
+    from rmptree.world import Obstacle
+
+    class Slab(Obstacle):
+        kind = "slab"
+
+        def __init__(self, center, half, **kw):
+            super().__init__(center, None, **kw)
+            self.half = np.asarray(half, dtype=float)
+
+        bounding_radius = property(lambda self: float(np.linalg.norm(self.half)))
+
+        def parameters(self):
+            return {"position": self._p, "half": self.half}
+
+        @classmethod
+        def distance(cls, x, params):
+            raise AssertionError("the compiled formula, not this, evaluates a rounded box")
+
+        def rounded_box(self):
+            return self.half, 0.0
+
+        def describe(self):
+            return [f"half={self.half}"]
+
     rng = np.random.default_rng(7)
-    shapes = [
-        Sphere([0.1, 0.2, 0.3], 0.2),
-        Box([0.0, 0.1, 0.0], [0.3, 0.2, 0.4], rotation=turn(rng)),
-        Capsule([0.0, 0.0, 0.0], [0.3, 0.1, -0.2], 0.1),
-    ]
-    x, v = 0.4 * rng.normal(size=(2000, 3)), rng.normal(size=(2000, 3))
-    for shape in shapes:
-        state = shape.snapshot()
-        packed = np.tile(
-            rounded.row(state.position, state.rotation, *shape.rounded_box())[:, None], (1, len(x))
-        )
-        a = rng.normal(size=(2000, 3))
-        block = rounded.terms(np.stack([x.T, v.T, a.T]), packed)
-        d, n, c, rate = block[0], block[1:4].T, block[4], block[5]
-        d_ref, n_ref = shape.signed_distance(x)
-        c_ref = type(shape).curvature(x, shape.parameters(), v)
-        np.testing.assert_allclose(d, d_ref, atol=1e-13, err_msg=type(shape).__name__)
-        np.testing.assert_allclose(n, n_ref, atol=1e-12, err_msg=type(shape).__name__)
-        np.testing.assert_allclose(c, c_ref, rtol=1e-9, atol=1e-9, err_msg=type(shape).__name__)
-        np.testing.assert_allclose(rate, np.einsum("ij,ij->i", n_ref, v), atol=1e-12)
-        np.testing.assert_allclose(block[6], np.einsum("ij,ij->i", n_ref, a) + c_ref, rtol=1e-9, atol=1e-9)
-        assert (d < 0).any() and (d > 0).any()
+    slab, box = Slab([0.1, 0.2, 0.3], [0.1, 0.2, 0.05]), Box([0.1, 0.2, 0.3], [0.2, 0.4, 0.1])
+    x = 0.4 * rng.normal(size=(200, 3))
+    ours, ref = World([slab]).signed_distance(x), World([box]).signed_distance(x)
+    np.testing.assert_array_equal(ours.distance, ref.distance)
+    np.testing.assert_array_equal(ours.normal, ref.normal)
+    r, xv = np.full(200, 0.01), np.stack([x.T, rng.normal(size=(3, 200)), np.zeros((3, 200))])
+    got = SpherePairQuery(World([slab]), r, 0.2).query(xv)
+    want = SpherePairQuery(World([box]), r, 0.2).query(xv)
+    assert len(got.distance) > 10
+    for a, b in zip(got, want):
+        np.testing.assert_array_equal(a, b)

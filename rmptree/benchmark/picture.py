@@ -19,22 +19,22 @@ def _transformed(vertices: np.ndarray, T: np.ndarray) -> np.ndarray:
 
 
 def _shape_mesh(obstacle):
-    """A trimesh of a built-in shape in its own frame (z the axis of a cylinder or capsule), else the
-    obstacle's ``collision_mesh()``; None for a plane (unbounded) or a shape without a mesh."""
+    """A trimesh of the obstacle's solid (``Obstacle.solid()``) in its own frame (z the axis of a cylinder or
+    capsule); None for a plane (unbounded) or an obstacle without a solid."""
     import trimesh
 
-    from ..world import Box, Capsule, Cylinder, Sphere
-
-    if isinstance(obstacle, Box):
-        return trimesh.creation.box(extents=obstacle.size)
-    if isinstance(obstacle, Sphere):
-        return trimesh.creation.icosphere(subdivisions=2, radius=obstacle.radius)
-    if isinstance(obstacle, Cylinder):
-        return trimesh.creation.cylinder(radius=obstacle.radius, height=obstacle.height, sections=32)
-    if isinstance(obstacle, Capsule):
-        length = float(np.linalg.norm(obstacle.b - obstacle.a))
-        return trimesh.creation.capsule(height=length, radius=obstacle.radius)
-    return obstacle.collision_mesh()
+    s = obstacle.solid()
+    if s is None or s.type == "plane":
+        return None
+    if s.type == "box":
+        return trimesh.creation.box(extents=s.size)
+    if s.type == "sphere":
+        return trimesh.creation.icosphere(subdivisions=2, radius=s.size[0])
+    if s.type == "cylinder":
+        return trimesh.creation.cylinder(radius=s.size[0], height=s.size[1], sections=32)
+    if s.type == "capsule":
+        return trimesh.creation.capsule(height=s.size[1], radius=s.size[0])
+    return s.mesh
 
 
 def _meshes(robot, world, q) -> tuple[list[np.ndarray], list[np.ndarray]]:

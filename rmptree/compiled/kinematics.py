@@ -1,5 +1,5 @@
 """The robot's kinematic state computed in a kernel, for many states at once (``Tree.resolve_many``): the
-joint poses by forward kinematics over the joint table of ``rmptree.plan.kernels`` (revolute and prismatic
+joint poses by forward kinematics over the joint table of :mod:`rmptree.joints` (revolute and prismatic
 joints), the world Jacobian J (6, dof) and its time variation J̇, then the state's stacked terms by
 :func:`rmptree.robot.state_terms`, as ``Robot.kinematics`` has them from pinocchio (a test ties the two to
 1e-12).
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import In1, In2, Out2, Out3, i8, kernel
-from ..plan.kernels import joint_frames
+from ..joints import joint_frames, joint_table  # noqa: F401  (joint_table: the table robot_state reads)
 from ..robot import state_terms
 
 
@@ -64,26 +64,3 @@ def robot_state(q, qd, frames, support, T, J, dJ, sums, BcV, K):
         dJ[5, k] = w0 * o1 - w1 * o0
     state_terms(J, dJ, support, qd, sums, BcV, K)
     return nj
-
-
-def joint_table(robot):
-    """The robot's joint table (nj, 18) for :func:`robot_state`, or None when some joint is not a revolute
-    or prismatic joint of one coordinate (then the state comes from pinocchio, ``Robot.kinematics``)."""
-    from ..plan.kernels import frames_table
-    from ..plan.validity import joint_motion
-
-    model = robot.model
-    if model.nq != model.nv:
-        return None
-    kinds, axes = ["universe"], [np.zeros(3)]
-    try:
-        for j in range(1, model.njoints):
-            kind, axis = joint_motion(model.joints[j])
-            kinds.append(kind)
-            axes.append(axis)
-    except Exception:  # a joint of another kind: its motion subspace is not one column
-        return None
-    placements = [np.array(model.jointPlacements[j].homogeneous) for j in range(model.njoints)]
-    parents = [int(model.parents[j]) for j in range(model.njoints)]
-    index = [int(model.joints[j].idx_q) for j in range(model.njoints)]
-    return np.ascontiguousarray(frames_table(placements, axes, parents, kinds, index))

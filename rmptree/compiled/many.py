@@ -299,21 +299,11 @@ def _pool():
 
 
 def obstacle_tables(packing):
-    """(cols (16, K), kinds (K,)) of every packed obstacle in slot order, as ``rmptree.world.primitive_pairs``
-    reads them, or None when some kind has no compiled pair terms."""
-    from ..world.pairs import COMPILED_KINDS
-    from ..world.primitive_pairs import code, table
-
-    cols = [packing.rounded_columns]
-    kinds = [np.zeros(packing.rounded_end, dtype=np.int64)]
-    for kind in packing.kinds:
-        if kind.start < packing.rounded_end:
-            continue
-        if kind.cls not in COMPILED_KINDS:
-            return None
-        cols.append(table(kind.cls.kind, kind.columns))
-        kinds.append(np.full(kind.end - kind.start, code(kind.cls.kind), dtype=np.int64))
-    return np.ascontiguousarray(np.hstack(cols)), np.concatenate(kinds)
+    """(cols (16, K), codes (K,)) of every packed obstacle in slot order (``rmptree.world.primitives``), or
+    None when some obstacle has no compiled formula."""
+    if packing.compiled_end < packing.count:
+        return None
+    return packing.compiled_columns.copy(), packing.compiled_codes.copy()
 
 
 def _states(tree, X, name: str) -> np.ndarray:

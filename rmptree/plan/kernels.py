@@ -1,6 +1,7 @@
 """Compiled kernels (numba) of the planning validity: the collision spheres' forward kinematics over many
-configurations, their signed distances to the World's spheres, boxes, capsules, cylinders and planes, and a
-whole motion's check in one call.
+configurations, their signed distances to the World's obstacles that have a compiled formula (spheres, boxes,
+capsules, cylinders, planes, any rounded box: :mod:`rmptree.world.primitives`, the formulas the tree uses),
+and a whole motion's check in one call.
 
 They compute what :class:`~rmptree.plan.validity.StateValidity` computes in numpy, state by state and
 sphere by sphere, with early outs: the spheres go in groups (one per link, each with a bounding sphere of
@@ -15,9 +16,8 @@ numpy path's.
 
 numba is a dependency of rmptree (its hot path is compiled too, ``rmptree._jit``); should this module fail to
 import, the validity stays on its numpy path, as it does for worlds with other kinds of obstacles (meshes,
-kinds of the user's). These kernels are compiled at their first call and cached on disk (``cache=True``, in
-``__pycache__`` or numba's user cache folder): ~5 s of CPU once (5-11 s of wall time on a busy 2-core
-machine), then ~0.4 s of CPU per process (the import of numba and of the cache; 0.7-1.3 s of wall time there).
+kinds of the user's without a compiled formula). These kernels are compiled at their first call and cached
+on disk (``cache=True``, in ``__pycache__`` or numba's user cache folder).
 
 Layouts (float64; the indices they hold are read as ints):
 
@@ -28,9 +28,8 @@ Layouts (float64; the indices they hold are read as ints):
   the group's first sphere and its end (the spheres are ordered by group)
 - ``joint_rows`` (3, dof): the levers Rⱼ (:attr:`~rmptree.plan.validity.SphereKinematics.levers`), the lower
   and the upper limits; ``params`` (3,): the margin, the resolution, the funnel [m]
-- ``obstacles`` (K, WIDTH): kind (0 rounded box, 1 cylinder, 2 plane), p (3), R (9, row-major), shape (4),
-  bounding centre (3), bounding radius; shape: a rounded box's half sizes (3) and rounding radius (spheres
-  h = 0, boxes r = 0, capsules h = (0, 0, L)); a cylinder's radius and half height; a plane's normal
+- ``obstacles`` (K, WIDTH): the formula's code, the obstacle's packed column (16: p, R row-major, its
+  formula's shape; ``Obstacle.kernel_row``), its bounding centre (3) and bounding radius
 - ``endpoints`` (E, dof): the funnels' ends (E = 0: none); ``out`` int64 (2, capacity): the states refused
   by the spheres within a funnel, and its endpoint, for the caller to decide
 """
@@ -42,68 +41,11 @@ import math
 import numpy as np
 from numba import njit
 
+from ..joints import frames_table, joint_frames, point
+from ..world.primitives import signed_distance
+
 WIDTH = 21
-ROUNDED, CYLINDER, PLANE = 0, 1, 2
 BLOCKED, OVERFLOW = 1, 2  # motion's answers besides 0 (free, or left to the funnels)
-
-
-@njit(cache=True)
-def joint_frames(q, frames, T):
-    """T (J, 3, 4): each joint's pose in the world at the configuration q (dof,), T_j = T_parent · M_j ·
-    X_j(q_j) (M_j the placement, X_j a rotation about the axis (Rodrigues) or a translation along it)."""
-    for r in range(3):
-        for c in range(4):
-            T[0, r, c] = 1.0 if r == c else 0.0
-    for j in range(1, frames.shape[0]):
-        kind = int(frames[j, 16])
-        # X = [[x00 x01 x02 x03], ...]: the joint's own motion
-        x00, x01, x02, x10, x11, x12, x20, x21, x22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
-        x03, x13, x23 = 0.0, 0.0, 0.0
-        if kind == 1:
-            x = q[int(frames[j, 17])]
-            s, c1 = math.sin(x), 1.0 - math.cos(x)
-            kx, ky, kz = frames[j, 12], frames[j, 13], frames[j, 14]
-            # R = I + s K + (1 − cos) K², K the axis' skew matrix, K² = k kᵀ − I
-            x00 = 1.0 + c1 * (kx * kx - 1.0)
-            x01 = -s * kz + c1 * kx * ky
-            x02 = s * ky + c1 * kx * kz
-            x10 = s * kz + c1 * kx * ky
-            x11 = 1.0 + c1 * (ky * ky - 1.0)
-            x12 = -s * kx + c1 * ky * kz
-            x20 = -s * ky + c1 * kx * kz
-            x21 = s * kx + c1 * ky * kz
-            x22 = 1.0 + c1 * (kz * kz - 1.0)
-        elif kind == 2:
-            x = q[int(frames[j, 17])]
-            x03, x13, x23 = x * frames[j, 12], x * frames[j, 13], x * frames[j, 14]
-        # B = M_j · X (the placement's rows 0-2 in columns 0-11)
-        b00 = frames[j, 0] * x00 + frames[j, 1] * x10 + frames[j, 2] * x20
-        b01 = frames[j, 0] * x01 + frames[j, 1] * x11 + frames[j, 2] * x21
-        b02 = frames[j, 0] * x02 + frames[j, 1] * x12 + frames[j, 2] * x22
-        b03 = frames[j, 0] * x03 + frames[j, 1] * x13 + frames[j, 2] * x23 + frames[j, 3]
-        b10 = frames[j, 4] * x00 + frames[j, 5] * x10 + frames[j, 6] * x20
-        b11 = frames[j, 4] * x01 + frames[j, 5] * x11 + frames[j, 6] * x21
-        b12 = frames[j, 4] * x02 + frames[j, 5] * x12 + frames[j, 6] * x22
-        b13 = frames[j, 4] * x03 + frames[j, 5] * x13 + frames[j, 6] * x23 + frames[j, 7]
-        b20 = frames[j, 8] * x00 + frames[j, 9] * x10 + frames[j, 10] * x20
-        b21 = frames[j, 8] * x01 + frames[j, 9] * x11 + frames[j, 10] * x21
-        b22 = frames[j, 8] * x02 + frames[j, 9] * x12 + frames[j, 10] * x22
-        b23 = frames[j, 8] * x03 + frames[j, 9] * x13 + frames[j, 10] * x23 + frames[j, 11]
-        p = int(frames[j, 15])
-        for r in range(3):  # T_j = T_parent · B
-            t0, t1, t2, t3 = T[p, r, 0], T[p, r, 1], T[p, r, 2], T[p, r, 3]
-            T[j, r, 0] = t0 * b00 + t1 * b10 + t2 * b20
-            T[j, r, 1] = t0 * b01 + t1 * b11 + t2 * b21
-            T[j, r, 2] = t0 * b02 + t1 * b12 + t2 * b22
-            T[j, r, 3] = t0 * b03 + t1 * b13 + t2 * b23 + t3
-
-
-@njit(cache=True, inline="always")
-def point(T, j, ox, oy, oz, out, i):
-    """out[i] = T_j · (ox, oy, oz, 1)."""
-    out[i, 0] = T[j, 0, 0] * ox + T[j, 0, 1] * oy + T[j, 0, 2] * oz + T[j, 0, 3]
-    out[i, 1] = T[j, 1, 0] * ox + T[j, 1, 1] * oy + T[j, 1, 2] * oz + T[j, 1, 3]
-    out[i, 2] = T[j, 2, 0] * ox + T[j, 2, 1] * oy + T[j, 2, 2] * oz + T[j, 2, 3]
 
 
 @njit(cache=True)
@@ -120,27 +62,6 @@ def centres_many(Q, frames, spheres):
 
 
 @njit(cache=True)
-def distance(x, y, z, obstacles, k):
-    """The signed distance [m] of the point (x, y, z) to obstacle k (a row of the table)."""
-    kind = int(obstacles[k, 0])
-    dx, dy, dz = x - obstacles[k, 1], y - obstacles[k, 2], z - obstacles[k, 3]
-    if kind == PLANE:
-        return dx * obstacles[k, 13] + dy * obstacles[k, 14] + dz * obstacles[k, 15]
-    # q = Rᵀ(x − p), R row-major in columns 4-12
-    qx = obstacles[k, 4] * dx + obstacles[k, 7] * dy + obstacles[k, 10] * dz
-    qy = obstacles[k, 5] * dx + obstacles[k, 8] * dy + obstacles[k, 11] * dz
-    qz = obstacles[k, 6] * dx + obstacles[k, 9] * dy + obstacles[k, 12] * dz
-    if kind == ROUNDED:
-        ax, ay, az = abs(qx) - obstacles[k, 13], abs(qy) - obstacles[k, 14], abs(qz) - obstacles[k, 15]
-        ox, oy, oz = max(ax, 0.0), max(ay, 0.0), max(az, 0.0)
-        return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(ax, max(ay, az)), 0.0) - obstacles[k, 16]
-    # cylinder: radius in column 13, half height in 14
-    ar = math.hypot(qx, qy) - obstacles[k, 13]
-    az = abs(qz) - obstacles[k, 14]
-    return math.hypot(max(ar, 0.0), max(az, 0.0)) + min(max(ar, az), 0.0)
-
-
-@njit(cache=True)
 def state_slack(T, C, spheres, groups, obstacles, margin, reach, first):
     """The smallest slack sd(c) − r − margin [m] of the spheres over the pairs with slack < reach (inf when
     there is none), T (J, 3, 4) the joint poses (:func:`joint_frames`), C (N, 3) scratch for the centres;
@@ -148,6 +69,8 @@ def state_slack(T, C, spheres, groups, obstacles, margin, reach, first):
     the early outs."""
     best = math.inf
     K = obstacles.shape[0]
+    cols = obstacles[:, 1:17].T  # the formulas' table (16, K)
+    x, zero = np.empty(3), np.zeros(3)
     for g in range(groups.shape[0]):
         j = int(groups[g, 4])
         gx = T[j, 0, 0] * groups[g, 0] + T[j, 0, 1] * groups[g, 1] + T[j, 0, 2] * groups[g, 2] + T[j, 0, 3]
@@ -161,19 +84,24 @@ def state_slack(T, C, spheres, groups, obstacles, margin, reach, first):
             lim = obstacles[k, 20] + group_far
             if bx * bx + by * by + bz * bz >= lim * lim:
                 continue  # every sphere of the group has slack ≥ reach
-            if distance(gx, gy, gz, obstacles, k) >= group_far:
+            x[0], x[1], x[2] = gx, gy, gz
+            if signed_distance(x, zero, cols, k, int(obstacles[k, 0])) >= group_far:
                 continue  # sd is 1-Lipschitz: sd(cᵢ) − rᵢ ≥ sd(g) − (R − rᵢ) − rᵢ, slack ≥ reach
             if not placed:
                 for i in range(first_sphere, end):
                     point(T, j, spheres[i, 0], spheres[i, 1], spheres[i, 2], C, i)
                 placed = True
             for i in range(first_sphere, end):
-                x, y, z, r = C[i, 0], C[i, 1], C[i, 2], spheres[i, 3]
-                bx, by, bz = x - obstacles[k, 17], y - obstacles[k, 18], z - obstacles[k, 19]
+                r = spheres[i, 3]
+                bx, by, bz = (
+                    C[i, 0] - obstacles[k, 17],
+                    C[i, 1] - obstacles[k, 18],
+                    C[i, 2] - obstacles[k, 19],
+                )
                 lim = obstacles[k, 20] + r + margin + reach
                 if bx * bx + by * by + bz * bz >= lim * lim:
                     continue  # ‖c − b‖ ≥ ρ + r + margin + reach: slack ≥ reach
-                s = distance(x, y, z, obstacles, k) - r - margin
+                s = signed_distance(C[i], zero, cols, k, int(obstacles[k, 0])) - r - margin
                 if s < reach and s < best:
                     best = s
                     if first and s < 0.0:
@@ -313,18 +241,6 @@ def motion(a, b, coarse, joint_rows, params, frames, spheres, groups, obstacles,
     return 0
 
 
-def frames_table(placements, axes, parents, kinds, index) -> np.ndarray:
-    """The joint table ``frames`` (J, 18) (see the module docstring) from each joint's placement (4x4), unit
-    axis, parent, kind ("universe", "revolute" or "prismatic") and q index."""
-    frames = np.zeros((len(placements), 18))
-    codes = {"universe": 0, "revolute": 1, "prismatic": 2}
-    for j in range(len(placements)):
-        frames[j, :12] = placements[j][:3, :4].reshape(-1)
-        frames[j, 12:15] = axes[j]
-        frames[j, 15:] = (max(parents[j], 0), codes[kinds[j]], max(index[j], 0))
-    return frames
-
-
 def kinematics(spheres):
     """(frames, spheres, groups) of a :class:`~rmptree.plan.validity.SphereKinematics` in the kernels' layout
     (see the module docstring), and ``order`` (N,): the spheres' own indices in the kernels' order (by group,
@@ -353,29 +269,15 @@ def kinematics(spheres):
 
 
 def obstacle_table(world):
-    """The world's obstacles as the kernels' table (K, WIDTH), world order; None when one is of a kind the
-    kernels do not evaluate (a mesh, a kind of the user's, a subclass)."""
-    from ..world import Box, Capsule, Cylinder, Plane, Sphere
-
+    """The world's obstacles as the kernels' table (K, WIDTH), world order: each one's formula code, its packed
+    column (``Obstacle.kernel_row``) and its bounding sphere; None when one has no compiled formula (a mesh,
+    a kind of the user's that is not a rounded box)."""
     rows = np.zeros((len(world), WIDTH))
     for k, o in enumerate(world):
-        kind = type(o)
-        row = rows[k]
-        row[1:4] = o.position
-        row[4:13] = np.asarray(o.rotation, dtype=float).reshape(-1)
-        if kind in (Sphere, Box, Capsule):
-            half, radius = o.rounded_box()
-            row[0] = ROUNDED
-            row[13:16] = half
-            row[16] = radius
-        elif kind is Cylinder:
-            row[0] = CYLINDER
-            row[13], row[14] = o.radius, o.height / 2.0
-        elif kind is Plane:
-            row[0] = PLANE
-            row[13:16] = o.normal
-        else:
+        packed = o.kernel_row()
+        if packed is None:
             return None
-        row[17:20] = o.bounding_center
-        row[20] = o.bounding_radius
+        rows[k, 0], rows[k, 1:17] = packed
+        rows[k, 17:20] = o.bounding_center
+        rows[k, 20] = o.bounding_radius
     return rows

@@ -36,6 +36,7 @@ import numpy as np
 from .._pinocchio import pinocchio
 from .._validate import positive, vector
 from ..errors import ParameterError, ShapeError
+from ..joints import joint_motion
 from ..maps import LinkSpheres
 from ..world import World
 
@@ -59,17 +60,6 @@ def load_kernels():
     except Exception:  # ImportError without numba; numba's own errors otherwise
         return None
     return kernels
-
-
-def joint_motion(joint) -> tuple[str, np.ndarray]:
-    """("revolute" or "prismatic", unit axis (3,)) of a 1-DOF pinocchio joint, from its motion subspace S =
-    [v; ω] at q = 0 (revolute about ω through the joint origin, or prismatic along v)."""
-    data = joint.createData()
-    joint.calc(data, np.zeros(1))
-    S = np.array(data.S).reshape(6)
-    if np.linalg.norm(S[3:]) > 1e-12:
-        return "revolute", S[3:] / np.linalg.norm(S[3:])
-    return "prismatic", S[:3] / np.linalg.norm(S[:3])
 
 
 class SphereKinematics:

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..world.solid import solid_of, unsupported
 from .columns import Block, time_indexes
 from .errors import RecorderError
 from .geometry import PALETTE, quaternion_xyzw, quaternions_xyzw
@@ -47,46 +48,42 @@ def _packed(rgba: np.ndarray) -> np.ndarray:
     return (c[:, 0] << 24) | (c[:, 1] << 16) | (c[:, 2] << 8) | c[:, 3]
 
 
-def _shape_archetype(rr, obstacle, color, label: str, plane_size: float):
-    """The obstacle's shape in its own frame (the frame that ``position`` and ``rotation`` place), from its
-    snapshot's shape parameters; a kind the recorder does not know is drawn as its ``collision_mesh()``."""
-    kind, shape = obstacle.kind, obstacle.snapshot().shape
+def _shape_archetype(rr, obstacle, s, color, label: str, plane_size: float):
+    """The obstacle's solid ``s`` (``Obstacle.solid()``) in its own frame, the frame that ``position`` and
+    ``rotation`` place; a mesh is drawn as its triangles (its convex hull, for a mesh that is not
+    watertight)."""
     solid = dict(colors=[color], fill_mode="solid", labels=[label])
-    if kind == "sphere":
-        return [rr.Ellipsoids3D(half_sizes=[[shape["radius"]] * 3], **solid)]
-    if kind == "box":
-        return [rr.Boxes3D(half_sizes=[shape["size"] / 2.0], **solid)]
-    if kind == "capsule":
-        half = shape["length"] / 2.0  # along its own z, from −L to L
+    if s.type == "sphere":
+        return [rr.Ellipsoids3D(half_sizes=[[s.size[0]] * 3], **solid)]
+    if s.type == "box":
+        return [rr.Boxes3D(half_sizes=[np.asarray(s.size) / 2.0], **solid)]
+    if s.type == "capsule":
+        radius, length = s.size  # along its own z, from −L to L
         return [
-            rr.Capsules3D(
-                lengths=[2.0 * half], radii=[shape["radius"]], translations=[[0.0, 0.0, -half]], **solid
-            )
+            rr.Capsules3D(lengths=[length], radii=[radius], translations=[[0.0, 0.0, -length / 2.0]], **solid)
         ]
-    if kind == "cylinder":
-        return [rr.Cylinders3D(lengths=[shape["height"]], radii=[shape["radius"]], **solid)]
-    if kind == "plane":  # a square slab on the solid side (its own z is the normal)
+    if s.type == "cylinder":
+        return [rr.Cylinders3D(lengths=[s.size[1]], radii=[s.size[0]], **solid)]
+    if s.type == "plane":  # a square slab on the solid side (its own z is the normal)
         h = _PLANE_THICKNESS / 2.0
         return [
             rr.Boxes3D(
                 half_sizes=[[plane_size / 2.0, plane_size / 2.0, h]], centers=[[0.0, 0.0, -h]], **solid
             )
         ]
-    # A mesh's own triangles, in the mesh frame (its convex hull, for a mesh that is not watertight), or
-    # the collision mesh of a kind of the user's.
-    mesh = shape["geometry"] if kind == "mesh" else obstacle.collision_mesh()
-    if mesh is not None:
-        centre = mesh.bounds.mean(axis=0)
-        return [
-            rr.Mesh3D(
-                vertex_positions=mesh.vertices,
-                triangle_indices=mesh.faces,
-                vertex_normals=mesh.vertex_normals,
-                albedo_factor=color,
-            ),
-            rr.Points3D([centre], radii=0.002, colors=[color], labels=[label]),  # Mesh3D has no label
-        ]
-    raise RecorderError(f"log_world: no drawing for the obstacle kind {kind!r} ({obstacle!r})")
+    if s.type != "mesh":
+        raise unsupported(obstacle, s, "log_world", RecorderError)
+    mesh = s.mesh
+    centre = mesh.bounds.mean(axis=0)
+    return [
+        rr.Mesh3D(
+            vertex_positions=mesh.vertices,
+            triangle_indices=mesh.faces,
+            vertex_normals=mesh.vertex_normals,
+            albedo_factor=color,
+        ),
+        rr.Points3D([centre], radii=0.002, colors=[color], labels=[label]),  # Mesh3D has no label
+    ]
 
 
 class _PoseBlock(Block):
@@ -130,9 +127,10 @@ class WorldMixin:
 
     # --- obstacles ----------------------------------------------------------------------------------------
     def log_world(self, world, path: str = "world", *, alpha: float = 0.4, plane_size: float = 2.0) -> None:
-        """Draw every obstacle of ``world`` at ``<path>/<name>``, its name as label: a Sphere as an ellipsoid,
-        a Box as a box, a Capsule as a capsule, a Cylinder as a cylinder, a Plane as a square slab of
-        ``plane_size`` m on its solid side (half as opaque), a Mesh as its triangles; translucent (``alpha``
+        """Draw every obstacle of ``world`` at ``<path>/<name>``, its name as label, as its solid
+        (``Obstacle.solid()``): a sphere as an ellipsoid, a box as a box, a capsule as a capsule, a cylinder as
+        a cylinder, a plane as a square slab of ``plane_size`` m on its solid side (half as opaque), a mesh as
+        its triangles; translucent (``alpha``
         0-1), obstacles with a trajectory in violet, the others in grey-blue. Each shape is in the obstacle's
         frame, placed by a ``Transform3D`` on the same entity.
 
@@ -194,11 +192,10 @@ class WorldMixin:
         view.drawn[id(obstacle)] = [entity, snap]
 
     def _draw_shape(self, view: _WorldView, obstacle, entity: str) -> None:
-        alpha = (
-            view.alpha // 2 if obstacle.kind == "plane" else view.alpha
-        )  # a floor should not hide the rest
+        s = solid_of(obstacle, "log_world", RecorderError)
+        alpha = view.alpha // 2 if s.type == "plane" else view.alpha  # a floor should not hide the rest
         color = (*(_MOVING_COLOR if obstacle.trajectory is not None else _STILL_COLOR), alpha)
-        for archetype in _shape_archetype(self._rr, obstacle, color, obstacle.name, view.plane_size):
+        for archetype in _shape_archetype(self._rr, obstacle, s, color, obstacle.name, view.plane_size):
             self.rec.log(entity, archetype)
 
     def _sync_members(self, view: _WorldView, members: tuple) -> None:

@@ -1,14 +1,15 @@
 """A :class:`~rmptree.World`'s obstacles as MuJoCo geoms: static ones fixed in the world, moving ones on mocap
 bodies that follow the obstacles' poses.
 
-Each obstacle becomes one geom named ``obstacle/<name>`` (poses in the world frame, m):
+Each obstacle becomes one geom named ``obstacle/<name>`` (poses in the world frame, m), from its solid
+(``Obstacle.solid()``, :mod:`rmptree.world.solid`):
 
-- ``Sphere`` a sphere (size r), ``Box`` a box (half sizes s/2, its rotation), ``Capsule`` a capsule (r and its
-  half length L along its own z, centred on the segment's midpoint; a capsule of zero length a sphere),
-  ``Cylinder`` a cylinder (r, half height h/2, along its own z), ``Plane`` an infinite MuJoCo plane (its own z
-  the normal; MuJoCo collides a plane as the half-space behind it, as rmptree does), ``Mesh`` (and any kind
-  with a ``collision_mesh()``) a MuJoCo mesh made from the triangles in the obstacle's frame, which MuJoCo
-  collides as their convex hull.
+- a sphere a sphere (size r), a box a box (half sizes s/2, its rotation), a capsule a capsule (r and its half
+  length L along its own z, centred on the segment's midpoint; a capsule of zero length a sphere), a
+  cylinder a cylinder (r, half height h/2, along its own z), a plane an infinite MuJoCo plane (its own z the
+  normal; MuJoCo collides a plane as the half-space behind it, as rmptree does), a mesh (a ``Mesh``, or any
+  kind with a ``collision_mesh()``) a MuJoCo mesh made from the triangles in the obstacle's frame, which
+  MuJoCo collides as their convex hull.
 - An obstacle with a ``trajectory`` (or named in ``moving``) sits on a mocap body ``obstacle/<name>``: MuJoCo
   never moves it by physics, :meth:`WorldParts.sync` puts it where the obstacle is (after ``world.update(t)``)
   before each physics step. Its shape is the one it had when the model was built. Every other obstacle is a
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..world import Box, Capsule, Cylinder, Plane, Sphere
+from ..world.solid import Solid, solid_of, unsupported
 from .errors import SimError
 from .robot_spec import pos_quat
 
@@ -55,28 +56,22 @@ class WorldParts:
             data.mocap_quat[i] = quat
 
 
-def _shape(mj, spec, obstacle, name: str) -> dict:
-    """The MuJoCo geom arguments (type, size or mesh) of one obstacle, in its own frame."""
+def _shape(mj, spec, obstacle, s: Solid, name: str) -> dict:
+    """The MuJoCo geom arguments (type, size or mesh) of one obstacle's solid ``s``, in its own frame."""
     kind = mj.mjtGeom
-    if isinstance(obstacle, Sphere):
-        return dict(type=kind.mjGEOM_SPHERE, size=[obstacle.radius, 0.0, 0.0])
-    if isinstance(obstacle, Box):
-        return dict(type=kind.mjGEOM_BOX, size=np.asarray(obstacle.size, dtype=float) / 2.0)
-    if isinstance(obstacle, Capsule):
-        half = float(np.linalg.norm(obstacle.b - obstacle.a)) / 2.0
-        if half <= 0.0:
-            return dict(type=kind.mjGEOM_SPHERE, size=[obstacle.radius, 0.0, 0.0])
-        return dict(type=kind.mjGEOM_CAPSULE, size=[obstacle.radius, half, 0.0])
-    if isinstance(obstacle, Cylinder):
-        return dict(type=kind.mjGEOM_CYLINDER, size=[obstacle.radius, obstacle.height / 2.0, 0.0])
-    if isinstance(obstacle, Plane):
+    if s.type == "sphere" or (s.type == "capsule" and s.size[1] <= 0.0):
+        return dict(type=kind.mjGEOM_SPHERE, size=[s.size[0], 0.0, 0.0])
+    if s.type == "box":
+        return dict(type=kind.mjGEOM_BOX, size=np.asarray(s.size, dtype=float) / 2.0)
+    if s.type == "capsule":
+        return dict(type=kind.mjGEOM_CAPSULE, size=[s.size[0], s.size[1] / 2.0, 0.0])
+    if s.type == "cylinder":
+        return dict(type=kind.mjGEOM_CYLINDER, size=[s.size[0], s.size[1] / 2.0, 0.0])
+    if s.type == "plane":
         return dict(type=kind.mjGEOM_PLANE, size=[0.0, 0.0, 1.0])  # 0: infinite
-    mesh = obstacle.collision_mesh()
-    if mesh is None:
-        raise SimError(
-            f"rmptree.sim: obstacle {obstacle.name!r} ({type(obstacle).__name__}) has no MuJoCo shape: it is "
-            "not a Sphere, Box, Capsule, Cylinder, Plane or Mesh and its collision_mesh() is None"
-        )
+    if s.type != "mesh":
+        raise unsupported(obstacle, s, "rmptree.sim", SimError)
+    mesh = s.mesh
     vertices = np.asarray(mesh.vertices, dtype=float)
     faces = np.asarray(mesh.faces, dtype=np.int32)
     if len(faces) == 0 or not np.isfinite(vertices).all():
@@ -99,12 +94,13 @@ def add_world(mj, spec, world, moving=()) -> WorldParts:
     mocap = []
     for obstacle in world:
         name = PREFIX + obstacle.name
-        args = _shape(mj, spec, obstacle, name)
+        s = solid_of(obstacle, "rmptree.sim", SimError)
+        args = _shape(mj, spec, obstacle, s, name)
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = obstacle.rotation, obstacle.position
         pos, quat = pos_quat(mj, T)
         if obstacle.trajectory is not None or obstacle.name in moving:
-            if isinstance(obstacle, Plane):
+            if s.type == "plane":
                 raise SimError(f"rmptree.sim: obstacle {obstacle.name!r}: a moving plane is not supported")
             body = spec.worldbody.add_body(name=name, mocap=True, pos=pos, quat=quat)
             geom = body.add_geom(name=name, **args)

@@ -15,8 +15,10 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
+from . import primitives, rounded
 from .checks import as_points, fmt, pose, rotation, vec3
 from .errors import ObstacleError, TrajectoryError
+from .solid import Solid
 
 # The curvature term's default central difference: a step of this length [m] along the relative velocity
 # (~1e-8 relative error for shapes whose curvature radius is a few cm or more).
@@ -77,16 +79,22 @@ class Obstacle(abc.ABC):
     - ``pair_terms(x, params, v)`` (classmethod) → (d, n, vᵀ(∇ₓn)v): all three for gathered pairs. Default:
       :meth:`distance` then :meth:`curvature`; override to share work between them.
     - ``rounded_box()`` → (half sizes h (3,) [m], radius r [m]) or None (the default): an obstacle that is the
-      set of points within r of a box of half sizes h in its own frame (a sphere, a box, a capsule) joins the
-      World's one-kernel family (:mod:`rmptree.world.rounded`), evaluated for all its pairs in one call. All
-      obstacles of a kind return a rounded box or all return None.
+      set of points within r of a box of half sizes h in its own frame takes the compiled rounded-box
+      formula (:mod:`rmptree.world.rounded`) everywhere: the World's queries, the tree's obstacle pairs, the
+      planner. All obstacles of a kind return a rounded box or all return None.
+    - ``kernel_row()`` → (formula code, packed column (16,)) or None: the obstacle as one of the compiled
+      formulas (:mod:`rmptree.world.primitives`); by default from ``rounded_box()``. The analytic kinds
+      (:class:`~rmptree.world.shapes.AnalyticShape`) give theirs; a kind without one is evaluated by its
+      own ``distance``/``pair_terms``, one vectorised call per kind.
     - ``local_center()`` → the bounding sphere's centre (3,) [m] in the obstacle's frame. Default: the origin.
     - ``shape_parameters()`` → ``{name: value}``: the shape's parameters as a user reads them, for
-      :meth:`snapshot` (a recorder draws from it). Default: :meth:`parameters` without position and rotation.
+      :meth:`snapshot`. Default: :meth:`parameters` without position and rotation.
+    - ``solid()`` → the obstacle as a :class:`~rmptree.world.solid.Solid` in its own frame (a sphere, box,
+      capsule, cylinder, plane or mesh): what the contact check, MuJoCo, MoveIt files and the drawings take.
+      Default: the ``collision_mesh()`` as a mesh (kept until a shape parameter changes), or None when there
+      is none; each consumer then refuses the obstacle with an error that names its kind.
     - ``collision_mesh()`` → a ``trimesh.Trimesh`` of the obstacle in its own frame (a solid's surface, or a
-      tight mesh of it), or None (the default). :class:`~rmptree.ContactChecker` knows the built-in kinds;
-      for any other it uses this mesh (its convex hull if it is convex, else a BVH of its triangles), and
-      refuses a kind that has none.
+      tight mesh of it), or None (the default).
     - A shape parameter's setter stores the checked value and calls ``self.notify_changed(shape=True)``.
 
     **State.** Set ``pose``, ``position``, ``rotation``, ``velocity``, ``angular_velocity`` (or a shape
@@ -115,6 +123,7 @@ class Obstacle(abc.ABC):
         self._listeners: list = []  # the worlds holding this obstacle, told of every change
         self._snapshot: ObstacleSnapshot | None = None  # until the next change
         self._shape: Mapping | None = None  # the snapshot's shape parameters, until a shape change
+        self._solid: Solid | bool | None = None  # the default solid (False: none), until a shape change
         if name is not None and (not isinstance(name, str) or not name):
             raise ObstacleError(f"{self.kind}: name must be a non-empty string, got {name!r}")
         self.name = name  # a World names an unnamed obstacle <kind>_<i> when it is added
@@ -170,6 +179,18 @@ class Obstacle(abc.ABC):
         """(half sizes (3,) [m], radius [m]) if the obstacle is a rounded box, else None."""
         return None
 
+    def kernel_row(self) -> tuple[int, np.ndarray] | None:
+        """(formula code, packed column (16,)) of the compiled formula that evaluates this obstacle, or None."""
+        box = self.rounded_box()
+        return None if box is None else (primitives.ROUNDED, rounded.row(self._p, self._R, *box))
+
+    def solid(self) -> Solid | None:
+        """The obstacle as a solid in its own frame: by default its ``collision_mesh()``, or None."""
+        if self._solid is None:
+            mesh = self.collision_mesh()
+            self._solid = False if mesh is None else Solid("mesh", mesh=mesh)
+        return self._solid or None
+
     def local_center(self) -> np.ndarray:
         """The bounding sphere's centre (3,) [m] in the obstacle's frame."""
         return np.zeros(3)
@@ -202,7 +223,7 @@ class Obstacle(abc.ABC):
         parameter): every setter calls it after storing the checked value."""
         self._snapshot = None
         if shape:
-            self._shape = None
+            self._shape = self._solid = None
         for listener in self._listeners:
             listener.on_obstacle_changed(self)
 

@@ -1,9 +1,11 @@
 """The World's obstacles packed by kind: the arrays every query reads, and their upkeep.
 
-Obstacles are given slots, grouped by kind: the rounded boxes first (spheres, boxes, capsules, one family
-for one kernel, :mod:`rmptree.world.rounded`), then each other kind in order of first appearance in the
-world. Per slot: the pose, velocities and bounding sphere; per kind, the obstacles' :meth:`Obstacle.parameters`
-stacked into columns (a row each); for the rounded boxes also the kernel's table (16, F), a column each.
+Obstacles are given slots, grouped by kind: first the kinds with a compiled formula (``Obstacle.kernel_row``:
+spheres, boxes, capsules and other rounded boxes first, then cylinders, planes, in order of first appearance
+in the world), then each other kind in order of first appearance. Per slot: the pose, velocities and
+bounding sphere; per kind, the obstacles' :meth:`Obstacle.parameters` stacked into columns (a row each); for
+the compiled kinds also the formulas' table (16, C) and codes (C,), a column each
+(:mod:`rmptree.world.primitives`).
 
 A :class:`Packing` is built once per membership (``World.add``/``remove`` drop it) and then rewritten only
 for the obstacles marked as changed (:meth:`Packing.mark`) at the next :meth:`Packing.sync`; a batch move
@@ -17,7 +19,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from . import rounded
+from . import primitives
 from .errors import WorldError
 
 if TYPE_CHECKING:
@@ -48,25 +50,35 @@ class Packing:
 
     Attributes (K obstacles, slots in kind order; [m], [m/s], [rad/s]): ``count`` K; ``kinds`` the
     :class:`PackedKind` blocks and ``kind_starts`` (len(kinds) + 1,) their first slots, then K;
-    ``rounded_end`` F, the slots [0, F) being the rounded boxes, ``rounded_columns`` (16, F) their kernel
-    table; ``world_of_slot`` (K,) and ``slot_of_world`` (K,) the two index maps, ``in_world_order`` True
-    when they are the identity; ``position``, ``velocity``, ``angular_velocity``, ``bounding_center`` (K, 3)
-    and ``bounding_radius`` (K,) per slot; ``prune_rows`` (K, 5) [−2c (3), 1 − ε, (1 − ε)‖c‖²] the parts of
-    the pruning products that the reach does not change; ``moving``/``spinning``: some obstacle has a
-    velocity / an angular velocity; ``pending``: the obstacles marked since the last sync, by id.
+    ``compiled_end`` C, the slots [0, C) being the obstacles with a compiled formula, ``compiled_columns``
+    (16, C) and ``compiled_codes`` (C,) their formulas' table and codes; ``world_of_slot`` (K,) and
+    ``slot_of_world`` (K,) the two index maps, ``in_world_order`` True when they are the identity;
+    ``position``, ``velocity``, ``angular_velocity``, ``bounding_center`` (K, 3) and ``bounding_radius``
+    (K,) per slot; ``prune_rows`` (K, 5) [−2c (3), 1 − ε, (1 − ε)‖c‖²] the parts of the pruning products
+    that the reach does not change; ``moving``/``spinning``: some obstacle has a velocity / an angular
+    velocity; ``pending``: the obstacles marked since the last sync, by id.
     """
 
     def __init__(self, obstacles: Sequence[Obstacle]):
         by_kind: dict[type, list[int]] = {}
         for k, o in enumerate(obstacles):
             by_kind.setdefault(type(o), []).append(k)
-        # The rounded-box kinds (spheres, boxes, capsules) first: one family, one kernel (``rounded``).
-        family = {cls: obstacles[ks[0]].rounded_box() is not None for cls, ks in by_kind.items()}
-        by_kind = dict(sorted(by_kind.items(), key=lambda item: not family[item[0]]))
+        # The kinds with a compiled formula first, the rounded boxes leading: one table, one kernel call.
+        codes = {}
+        for cls, ks in by_kind.items():
+            row = obstacles[ks[0]].kernel_row()
+            codes[cls] = None if row is None else row[0]
+        by_kind = dict(
+            sorted(
+                by_kind.items(),
+                key=lambda item: (codes[item[0]] is None, codes[item[0]] != primitives.ROUNDED),
+            )
+        )
         self._obstacles = tuple(obstacles)  # in world order, as at the build
         K = self.count = len(obstacles)
-        self.rounded_end = sum(len(ks) for cls, ks in by_kind.items() if family[cls])
-        self.rounded_columns = np.empty((rounded.WIDTH, self.rounded_end))  # the kernel's table
+        self.compiled_end = sum(len(ks) for cls, ks in by_kind.items() if codes[cls] is not None)
+        self.compiled_columns = np.empty((primitives.WIDTH, self.compiled_end))  # the formulas' table
+        self.compiled_codes = np.empty(self.compiled_end, dtype=np.int64)
         self.world_of_slot = np.array([k for ks in by_kind.values() for k in ks], dtype=np.intp)
         self.slot_of_world = np.argsort(self.world_of_slot)
         self.in_world_order = bool((self.world_of_slot == np.arange(K)).all())
@@ -113,7 +125,7 @@ class Packing:
         if velocities is not None:
             self.velocity[slots] = velocities
         self.bounding_center = self.position + self._bounding_offset
-        self.rounded_columns[0:3] = self.position[: self.rounded_end].T
+        self.compiled_columns[0:3] = self.position[: self.compiled_end].T
         for kind in self.kinds:
             if "position" in kind.columns:
                 kind.columns["position"][:] = self.position[kind.start : kind.end]
@@ -132,8 +144,14 @@ class Packing:
     def _write(self, o: Obstacle) -> None:
         slot, columns, row = self._where[id(o)]
         state = o.snapshot()
-        if slot < self.rounded_end:
-            self.rounded_columns[:, slot] = rounded.row(state.position, state.rotation, *o.rounded_box())
+        if slot < self.compiled_end:
+            packed = o.kernel_row()
+            if packed is None:
+                raise WorldError(
+                    f"{o!r}: kernel_row() gave None, but every {type(o).__name__} must give a compiled formula "
+                    "when the first one does"
+                )
+            self.compiled_codes[slot], self.compiled_columns[:, slot] = packed
         params = o.parameters()
         try:
             if len(params) != len(columns):

@@ -2,9 +2,10 @@
 everything the obstacle map needs from them in one pass (:class:`SpherePairQuery`, owned by
 :class:`~rmptree.maps.ObstacleDistances`).
 
-Spheres, boxes and capsules are one family (rounded boxes, :mod:`rmptree.world.rounded`) evaluated by one
-kernel, which also gives the curvature term, so a world of those costs one call whatever its mix (~40 µs for
-~70 pairs); every other kind costs one call of its ``pair_terms``. The candidate pairs are kept between
+The obstacles with a compiled formula (spheres, boxes, capsules, cylinders, planes, and any rounded box,
+:mod:`rmptree.world.primitives`) are evaluated by one kernel that also gives the curvature term and the
+pairs' Jacobian rows, so a world of those costs one call whatever its mix; every other kind costs one
+vectorised call of its ``pair_terms``. The candidate pairs are kept between
 queries while they are sure to hold every pair within reach (a Verlet list, ``SKIN``).
 """
 
@@ -19,9 +20,7 @@ from ..errors import ShapeError
 from ._numeric import dot, pairs_of, reduce_max, reduce_sum
 from .errors import WorldError
 from .packing import COARSE_FROM, PRUNE_SLACK, REACH_CAP, PackedKind
-from .primitive_pairs import code as kind_code
-from .primitive_pairs import pair as primitive_pair
-from .primitive_pairs import table as primitive_table
+from .primitives import pair as primitive_pair
 from .rounded import pair as rounded_pair
 
 if TYPE_CHECKING:
@@ -35,7 +34,7 @@ _SKIN_PER_AXIS = SKIN / 3**0.5  # a move within it on every axis is within SKIN
 
 
 class SpherePairs(NamedTuple):
-    """The (sphere, obstacle) pairs within reach, grouped by obstacle kind (the rounded boxes first, then
+    """The (sphere, obstacle) pairs within reach, grouped by obstacle kind (the compiled kinds first, then
     each other kind in order of first appearance in the world), then obstacle, then sphere. The float
     fields are views of one block (7, M), so that dropping pairs is one take. The index arrays may be the
     kept candidates' own (read-only: copy them to edit)."""
@@ -66,7 +65,7 @@ for _field in NO_PAIRS:
 class _Run(NamedTuple):
     """Candidate (sphere, obstacle) pairs on obstacles of one kind."""
 
-    kind: PackedKind | None  # None for the rounded boxes
+    kind: PackedKind | None  # None for the obstacles with a compiled formula
     slots: np.ndarray  # (M,) the obstacles' slots
     spheres: np.ndarray  # (M,) the spheres
     params: object  # the obstacles' packed parameters: the kernel's columns (16, M), or a kind's rows
@@ -184,29 +183,24 @@ class SpherePairQuery:
             slots, ii = pairs_of(lhs @ rhs <= 0.0)  # slots ascending: one run of pairs per kind
         runs = []
         if len(ii):
-            F = packing.rounded_end
-            if F == packing.count:  # spheres, boxes and capsules only: one kernel for all pairs
-                spans = [(None, 0, len(ii))]
-            else:
+            C = packing.compiled_end
+            spans = [(None, 0, int(np.searchsorted(slots, C)) if C < packing.count else len(ii))]
+            if C < packing.count:
                 bounds = np.searchsorted(slots, packing.kind_starts).tolist()
-                spans = [(None, 0, int(np.searchsorted(slots, F)))]
                 spans += [
                     (kind, a, b)
                     for kind, a, b in zip(packing.kinds, bounds[:-1], bounds[1:])
-                    if kind.start >= F
+                    if kind.start >= C
                 ]
             for kind, a, b in spans:
                 if a == b:
                     continue
                 sl, pi = slots[a:b], ii[a:b]
                 codes = None
-                if kind is None:
-                    params, codes = packing.rounded_columns.take(sl, axis=1), np.zeros(b - a, dtype=np.int64)
+                if kind is None:  # the compiled formulas, all kinds in one loop
+                    params, codes = packing.compiled_columns.take(sl, axis=1), packing.compiled_codes.take(sl)
                 else:
                     params = {c: col.take(sl - kind.start, axis=0) for c, col in kind.columns.items()}
-                    if kind.cls in COMPILED_KINDS:  # a cylinder or a plane: compiled formulas too
-                        params = primitive_table(kind.cls.kind, params)
-                        codes = np.full(b - a, kind_code(kind.cls.kind), dtype=np.int64)
                 obstacle = sl if packing.in_world_order else packing.world_of_slot.take(sl)
                 pairs = np.stack([pi, obstacle])
                 run = _Run(kind, sl, pairs[0], params, radii.take(pi), pairs, codes)
@@ -270,13 +264,6 @@ class SpherePairQuery:
 _STILL = np.zeros((3, 0))  # obstacles at rest: no velocity to subtract
 
 
-def _compiled_kinds() -> tuple[type, ...]:
-    from .shapes import Cylinder, Plane
-
-    return (Cylinder, Plane)
-
-
-COMPILED_KINDS = _compiled_kinds()  # besides the rounded boxes: kinds whose pair terms are compiled
 _NO_JACOBIANS = np.zeros((3, 0, 0))
 
 
@@ -284,7 +271,7 @@ _NO_JACOBIANS = np.zeros((3, 0, 0))
 def near_pairs(xv, jacobians, spheres, cols, codes, radii, influence, vo, keep, block, rows):
     """The candidate pairs (sphere ``spheres[m]``, obstacle m of ``cols`` of kind ``codes[m]``) whose surface
     distance d = sd − r_m is below ``influence`` [m]: their candidate indices into ``keep``, their terms into
-    ``block`` (7, ·) (:func:`rmptree.world.primitive_pairs.pair`, d with the radius taken off) and, when
+    ``block`` (7, ·) (:func:`rmptree.world.primitives.pair`, d with the radius taken off) and, when
     ``jacobians`` (3, N, dof) has columns, their rows nᵀJ_i into ``rows``; ``vo`` (3, M) the obstacles'
     velocities at the centres ((3, 0): at rest). Returns how many pairs are kept."""
     kept = 0

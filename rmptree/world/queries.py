@@ -1,8 +1,9 @@
 """Signed distances from many points to all the obstacles of a packed world: the dense table and the
 sparse pairs within a reach (``World.signed_distance``).
 
-Each kind of obstacle is evaluated for all its (point, obstacle) pairs in one vectorised call of its
-``distance`` (no Python loop per obstacle or per point, meshes excepted: fcl is called per pair).
+The obstacles with a compiled formula are evaluated for all their (point, obstacle) pairs in one kernel call
+(:mod:`rmptree.world.primitives`); every other kind in one vectorised call of its ``distance`` (no Python
+loop per obstacle or per point, meshes excepted: fcl is called per pair).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from . import primitives
 from ._numeric import dot, pairs_of
 from .packing import COARSE_FROM, PRUNE_SLACK
 
@@ -33,8 +35,8 @@ class SignedDistance(NamedTuple):
 
 
 class Proximity(NamedTuple):
-    """The (point, obstacle) pairs with d < max_distance, ordered by obstacle kind (spheres, boxes and
-    capsules first, then the other kinds, each group in order of first appearance in the world), then
+    """The (point, obstacle) pairs with d < max_distance, ordered by obstacle kind (the kinds with a compiled
+    formula first, then the other kinds, each group in order of first appearance in the world), then
     obstacle, then point."""
 
     point: np.ndarray  # (M,) int, row of the query points
@@ -65,9 +67,15 @@ def dense(packing: Packing, x: np.ndarray) -> SignedDistance:
     N, K = len(x), packing.count
     d, n = np.empty((N, K)), np.empty((N, K, 3))
     xb = x[:, None, :]
+    C = packing.compiled_end
+    if C:
+        dc, nc = np.empty((N, C)), np.empty((N, C, 3))
+        primitives.distances(x, packing.compiled_columns, packing.compiled_codes, dc, nc)
+        d[:, :C], n[:, :C] = dc, nc
     for kind in packing.kinds:
         s0, s1 = kind.start, kind.end
-        d[:, s0:s1], n[:, s0:s1] = kind.cls.distance(xb, {c: a[None] for c, a in kind.columns.items()})
+        if s0 >= C:
+            d[:, s0:s1], n[:, s0:s1] = kind.cls.distance(xb, {c: a[None] for c, a in kind.columns.items()})
     if not packing.in_world_order:
         order = packing.slot_of_world
         d, n = np.take(d, order, axis=1), np.take(n, order, axis=1)
@@ -107,14 +115,23 @@ def sparse(packing: Packing, x: np.ndarray, m: float) -> Proximity:
     kk, ii = pairs_of(lhs @ rhs <= 0.0)  # kk ascending: one run of pairs per kind
     slots = kk if cand is None else cand.take(kk)
     bounds = np.searchsorted(slots, packing.kind_starts).tolist()
+    C = packing.compiled_end
+    spans = [(None, 0, int(np.searchsorted(slots, C)))]
+    spans += [(kind, a, b) for kind, a, b in zip(packing.kinds, bounds[:-1], bounds[1:]) if kind.start >= C]
     parts = []
-    for kind, a, b in zip(packing.kinds, bounds[:-1], bounds[1:]):
+    for kind, a, b in spans:
         if a == b:
             continue
         sl, pi = slots[a:b], ii[a:b]
-        rows = sl - kind.start
-        params = {c: col.take(rows, axis=0) for c, col in kind.columns.items()}
-        d, n = kind.cls.distance(x.take(pi, axis=0), params)
+        xp = x.take(pi, axis=0)
+        if kind is None:  # the compiled formulas, every kind in one call
+            block = np.empty((5, b - a))
+            cols = packing.compiled_columns.take(sl, axis=1)
+            primitives.pair_block(xp, np.zeros(xp.shape), cols, packing.compiled_codes.take(sl), block)
+            d, n = block[0], block[1:4].T
+        else:
+            params = {c: col.take(sl - kind.start, axis=0) for c, col in kind.columns.items()}
+            d, n = kind.cls.distance(xp, params)
         keep = d < m
         if not keep.all():
             sl, pi, d, n = sl[keep], pi[keep], d[keep], n[keep]

@@ -22,7 +22,6 @@ from .checks import LIMIT, as_points
 from .errors import UnknownObstacleError, WorldError
 from .obstacle import Obstacle
 from .packing import Packing
-from .pairs import SKIN  # noqa: F401  (its documented home was this module: ``rmptree.world.world.SKIN``)
 from .queries import Proximity, SignedDistance
 
 

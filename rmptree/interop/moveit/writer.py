@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...world import Box, Capsule, Cylinder, Plane, Sphere, World
+from ...world import World
+from ...world.solid import solid_of, unsupported
 from .errors import MoveItError, UnsupportedShapeError
 from .fields import matrix_to_quaternion
 
@@ -123,33 +124,28 @@ def _object(o, frame: str, spell: _Spelling) -> dict:
 
 
 def _shapes(o, spell: _Spelling) -> tuple[list, list]:
-    """([(primitive, pose)], [(mesh, pose)]) of one obstacle."""
-    R = o.rotation
-    if isinstance(o, Sphere):
-        return [(spell.primitive("sphere", [o.radius]), spell.pose(o.center, np.eye(3)))], []
-    if isinstance(o, Box):
-        return [(spell.primitive("box", o.size), spell.pose(o.center, R))], []
-    if isinstance(o, Cylinder):
-        return [(spell.primitive("cylinder", [o.height, o.radius]), spell.pose(o.center, R))], []
-    if isinstance(o, Capsule):
-        a, b, r = o.a, o.b, o.radius
-        length = float(np.linalg.norm(b - a))
+    """([(primitive, pose)], [(mesh, pose)]) of one obstacle, from its solid (``Obstacle.solid()``)."""
+    s = solid_of(o, "save_scene", UnsupportedShapeError)
+    p, R = o.position, o.rotation
+    if s.type == "sphere":
+        return [(spell.primitive("sphere", s.size), spell.pose(p, np.eye(3)))], []
+    if s.type == "box":
+        return [(spell.primitive("box", s.size), spell.pose(p, R))], []
+    if s.type == "cylinder":
+        radius, height = s.size
+        return [(spell.primitive("cylinder", [height, radius]), spell.pose(p, R))], []
+    if s.type == "capsule":
+        r, length = s.size
         ball = spell.primitive("sphere", [r])
+        a, b = p - (length / 2.0) * R[:, 2], p + (length / 2.0) * R[:, 2]
         if length == 0.0:  # a ball: a cylinder of height 0 is not a shape
             return [(ball, spell.pose(a, np.eye(3)))], []
-        cylinder = (spell.primitive("cylinder", [length, r]), spell.pose(o.position, R))
+        cylinder = (spell.primitive("cylinder", [length, r]), spell.pose(p, R))
         return [cylinder, (ball, spell.pose(a, np.eye(3))), (ball, spell.pose(b, np.eye(3)))], []
-    if isinstance(o, Plane):
-        raise UnsupportedShapeError(
-            f"save_scene: obstacle {o.name!r} is a Plane (a half-space), which no MoveIt shape represents "
-            "(MoveIt's plane is thin and two-sided; a large box would be an approximation): remove it or "
-            "replace it by a Box"
-        )
-    mesh = o.collision_mesh()
-    if mesh is None:
-        raise UnsupportedShapeError(
-            f"save_scene: obstacle {o.name!r} (kind {o.kind!r}) has no MoveIt shape and no collision_mesh()"
-        )
+    if s.type != "mesh":
+        why = "a half-space; MoveIt's plane is thin and two-sided, and a large box would be an approximation"
+        raise unsupported(o, s, "save_scene", UnsupportedShapeError, why if s.type == "plane" else "")
+    mesh = s.mesh
     written = {
         "vertices": [spell.point(v) for v in np.asarray(mesh.vertices, dtype=float)],
         "triangles": [spell.triangle(f) for f in np.asarray(mesh.faces)],
