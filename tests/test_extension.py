@@ -383,3 +383,88 @@ def test_a_users_obstacle_map_and_leaf_in_one_panda_reach_tree_with_the_contact_
     # The user's leaf and map are inspected like built-in ones.
     terms = {t.path: t for t in tree.resolve(traj.q[-1], traj.qd[-1]).leaf_terms()}
     assert terms["root/ee/height/floor"].metric.shape == (1, 1)
+
+
+class Pebbles(Obstacle):
+    """Balls of one radius r about points of its own (P, 3) [m], P differing between obstacles: a kind whose
+    parameters are large arrays, packed on its own (``stackable = False``). d = min_j ‖x − p_j‖ − r through a
+    k-d tree (scipy's cKDTree), n the unit direction from the nearest point."""
+
+    kind = "pebbles"
+    stackable = False
+
+    def __init__(self, points, radius: float, **kwargs):
+        self._set(points)
+        super().__init__(self._points.mean(axis=0), None, **kwargs)
+        self._radius = positive(radius, "Pebbles.radius")
+
+    def _set(self, points):
+        from scipy.spatial import cKDTree
+
+        self._points = np.asarray(points, dtype=float).reshape(-1, 3)
+        self._tree = cKDTree(self._points)
+
+    @property
+    def points(self) -> np.ndarray:
+        return self._points
+
+    @points.setter
+    def points(self, value) -> None:
+        self._set(value)
+        self.notify_changed(shape=True)
+
+    @property
+    def bounding_radius(self) -> float:
+        return float(np.linalg.norm(self._points - self._p, axis=1).max()) + self._radius
+
+    def local_center(self):
+        return self._points.mean(axis=0) - self._p
+
+    def parameters(self):
+        return {"tree": np.array(self._tree, dtype=object), "radius": np.asarray(self._radius)}
+
+    @classmethod
+    def distance(cls, x, params):
+        tree = params["tree"][()]
+        assert np.ndim(params["radius"]) == 0, "its own parameters, never gathered"
+        r, j = tree.query(x)
+        diff = x - tree.data[j]
+        return r - params["radius"], diff / np.maximum(r, _TINY)[..., None]
+
+    def describe(self):
+        return [f"{len(self._points)} points", f"radius={fmt(self._radius)}"]
+
+
+def test_a_kind_whose_parameters_are_large_arrays_is_packed_and_evaluated_on_its_own(panda):
+    """Two point sets of different sizes in one world with a Box: World.signed_distance (dense and sparse) and
+    the sphere-pair query equal brute force, the tree avoids them, and a new cloud of another size is seen."""
+    rng = np.random.default_rng(11)
+    a = Pebbles(rng.uniform([0.4, -0.3, 0.2], [0.6, 0.3, 0.5], size=(500, 3)), 0.01, name="a")
+    b = Pebbles(rng.uniform([0.2, 0.3, 0.0], [0.4, 0.5, 0.3], size=(120, 3)), 0.02, name="b")
+    world = World([a, Box([0.5, 0.0, -0.02], [0.6, 1.0, 0.04], name="table"), b])
+
+    def brute(x, cloud):
+        return np.linalg.norm(x[:, None] - cloud.points[None], axis=2).min(axis=1) - cloud._radius
+
+    x = rng.uniform([0.0, -0.6, -0.1], [0.9, 0.6, 0.8], size=(300, 3))
+    dense = world.signed_distance(x)
+    np.testing.assert_allclose(dense.distance[:, 0], brute(x, a), atol=1e-12)
+    np.testing.assert_allclose(dense.distance[:, 2], brute(x, b), atol=1e-12)
+    near = world.signed_distance(x, max_distance=0.05)
+    for k, cloud in ((0, a), (2, b)):
+        mine = near.obstacle == k
+        np.testing.assert_allclose(near.distance[mine], brute(x[near.point[mine]], cloud), atol=1e-12)
+        assert mine.sum() == (brute(x, cloud) < 0.05).sum() > 0
+    tree = rt.presets.reach(panda, GOAL, world=world)
+    traj = rt.rollout(tree, panda.q0, dt=1 / 120, steps=60)
+    assert np.isfinite(traj.q).all()
+    radii = panda.spheres.radii
+    query = SpherePairQuery(world, radii, 0.3)
+    c = rt.maps.LinkSpheres(panda).value(traj.q[-1]).reshape(-1, 3)
+    pairs = query.query(np.stack([c.T, np.zeros((3, len(c))), np.zeros((3, len(c)))]))
+    for k, cloud in ((0, a), (2, b)):
+        mine = pairs.obstacle == k
+        expect = brute(c[pairs.sphere[mine]], cloud) - radii[pairs.sphere[mine]]
+        np.testing.assert_allclose(pairs.distance[mine], expect, atol=1e-12)
+    b.points = rng.uniform([0.2, 0.3, 0.0], [0.4, 0.5, 0.3], size=(40, 3))  # another size: its own block
+    np.testing.assert_allclose(world.signed_distance(x).distance[:, 2], brute(x, b), atol=1e-12)

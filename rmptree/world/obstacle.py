@@ -61,8 +61,10 @@ class Obstacle(abc.ABC):
       ``bounding_center`` (inf if unbounded). The World prunes pairs with it: ‖x − c‖ ≥ ρ + m implies d ≥ m.
     - ``parameters()`` → ``{name: array}``: this obstacle's parameters for :meth:`distance`, by name (e.g.
       ``{"position": p, "rotation": R, "radius": np.asarray(r)}``). A World stacks the obstacles of one kind
-      into columns, one row each, so every obstacle of a kind has the same names and shapes; it writes the
-      column "position" directly in ``set_positions`` (a kind without one has its rows rewritten instead).
+      into columns, one row each, so every obstacle of a kind has the same names and shapes (or, with the
+      class attribute ``stackable = False``, packs each obstacle on its own: large arrays of its own, such
+      as a point cloud's points, are then never gathered); it writes the column "position" directly in
+      ``set_positions`` (a kind without one has its rows rewritten instead).
     - ``distance(x, params)`` (classmethod) → (d (...) [m], n (..., 3)): signed distances (negative inside)
       and unit normals n = ∇ₓd of points x (..., 3), vectorised over points and obstacles: ``params`` holds
       :meth:`parameters`' arrays with leading axes that broadcast against x's, e.g. (N, 1, 3) points against
@@ -109,6 +111,10 @@ class Obstacle(abc.ABC):
     """
 
     kind: ClassVar[str] = "obstacle"
+    # False for a kind whose parameters differ in shape from one obstacle to the next (a point cloud's
+    # points): a World then packs and evaluates each such obstacle on its own, calling ``distance`` and
+    # ``pair_terms`` with the obstacle's own parameters (no leading axis, nothing gathered or copied).
+    stackable: ClassVar[bool] = True
 
     def __init__(
         self,

@@ -42,6 +42,14 @@ class PackedKind(NamedTuple):
     start: int
     end: int
     columns: dict[str, np.ndarray]  # name → (count, ...) array, a row per obstacle in slot order
+    single: bool = False  # one obstacle of a kind that is not stackable: evaluated with its own parameters
+
+    def parameters_of(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """The parameters of the block's obstacles ``rows`` (M,) gathered (M, ...) for one vectorised call;
+        a single obstacle's own parameters as they are (no leading axis, nothing copied)."""
+        if self.single:
+            return {c: col.reshape(col.shape[1:]) for c, col in self.columns.items()}
+        return {c: col.take(rows, axis=0) for c, col in self.columns.items()}
 
 
 class Packing:
@@ -89,13 +97,19 @@ class Packing:
         self.prune_rows[:, 3] = 1.0 - PRUNE_SLACK
         self.kinds: list[PackedKind] = []
         self._where: dict[int, tuple[int, dict, int]] = {}  # id(obstacle) → (slot, its kind's columns, row)
+        self._single: dict[int, bool] = {}  # id(obstacle) → packed on its own (a kind that is not stackable)
         start = 0
+        # A kind whose parameters cannot be stacked (a point cloud's points) packs each obstacle on its own.
+        blocks = []
         for cls, ks in by_kind.items():
+            blocks += [(cls, ks)] if cls.stackable else [(cls, [k]) for k in ks]
+        for cls, ks in blocks:
             sample = obstacles[ks[0]].parameters()
             columns = {c: np.empty((len(ks),) + v.shape, dtype=v.dtype) for c, v in sample.items()}
-            self.kinds.append(PackedKind(cls, start, start + len(ks), columns))
+            self.kinds.append(PackedKind(cls, start, start + len(ks), columns, not cls.stackable))
             for row, k in enumerate(ks):
                 self._where[id(obstacles[k])] = (start + row, columns, row)
+                self._single[id(obstacles[k])] = not cls.stackable
             start += len(ks)
         self.kind_starts = np.array([kind.start for kind in self.kinds] + [K], dtype=np.intp)
         self._point_pruning: tuple | None = None  # (m, rows, reach) of the last sparse query, until a change
@@ -153,6 +167,8 @@ class Packing:
                 )
             self.compiled_codes[slot], self.compiled_columns[:, slot] = packed
         params = o.parameters()
+        if row == 0 and self._single[id(o)]:  # its own block: its arrays may change shape (a new cloud)
+            columns.update((c, np.empty((1,) + v.shape, dtype=v.dtype)) for c, v in params.items())
         try:
             if len(params) != len(columns):
                 raise KeyError("the number of parameters")

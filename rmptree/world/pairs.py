@@ -200,7 +200,7 @@ class SpherePairQuery:
                 if kind is None:  # the compiled formulas, all kinds in one loop
                     params, codes = packing.compiled_columns.take(sl, axis=1), packing.compiled_codes.take(sl)
                 else:
-                    params = {c: col.take(sl - kind.start, axis=0) for c, col in kind.columns.items()}
+                    params = kind.parameters_of(sl - kind.start)
                 obstacle = sl if packing.in_world_order else packing.world_of_slot.take(sl)
                 pairs = np.stack([pi, obstacle])
                 run = _Run(kind, sl, pairs[0], params, radii.take(pi), pairs, codes)

@@ -74,7 +74,9 @@ def dense(packing: Packing, x: np.ndarray) -> SignedDistance:
         d[:, :C], n[:, :C] = dc, nc
     for kind in packing.kinds:
         s0, s1 = kind.start, kind.end
-        if s0 >= C:
+        if s0 >= C and kind.single:
+            d[:, s0], n[:, s0] = kind.cls.distance(x, kind.parameters_of(None))
+        elif s0 >= C:
             d[:, s0:s1], n[:, s0:s1] = kind.cls.distance(xb, {c: a[None] for c, a in kind.columns.items()})
     if not packing.in_world_order:
         order = packing.slot_of_world
@@ -130,7 +132,7 @@ def sparse(packing: Packing, x: np.ndarray, m: float) -> Proximity:
             primitives.pair_block(xp, np.zeros(xp.shape), cols, packing.compiled_codes.take(sl), block)
             d, n = block[0], block[1:4].T
         else:
-            params = {c: col.take(sl - kind.start, axis=0) for c, col in kind.columns.items()}
+            params = kind.parameters_of(sl - kind.start)
             d, n = kind.cls.distance(xp, params)
         keep = d < m
         if not keep.all():

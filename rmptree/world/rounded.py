@@ -9,13 +9,12 @@ radius. In the obstacle's frame, q = Rᵀ(x − p), a = |q| − h, o = max(a, 0)
     n = R sign(q_f) e_f                 inside it, f = argmax aᵢ (the lowest index on a tie)
     vᵀ(∇n)v = (Σ_{oᵢ>0} vᵢ² − (n·v)²)/‖o‖ outside the core (v local), 0 inside
 
-Rounding shifts d and leaves the normal field, and so its curvature, unchanged; each shape's own formulas
-(:mod:`rmptree.world.shapes`) give the same values, and a test checks that they do. Evaluating the three kinds as one
-costs a World one kernel call instead of one per kind.
+Rounding shifts d and leaves the normal field, and so its curvature, unchanged. This is the one formula of
+spheres, boxes and capsules (and of any kind whose ``rounded_box()`` says it is a rounded box), wherever a
+distance is asked for; tests check it against fcl, dense surface sampling and finite differences.
 
-The formulas are compiled (``rmptree._jit``): :func:`pair` for one point and one rounded box, called by
-``rmptree.world.pairs``' kernel, which gathers the pairs, drops those beyond reach and gives their Jacobian
-rows in the same loop (:func:`terms` applies it to columns of pairs from Python).
+The formula is compiled (``rmptree._jit``): :func:`pair` for one point and one rounded box, dispatched to by
+:func:`rmptree.world.primitives.pair` with the other compiled formulas.
 """
 
 from __future__ import annotations
@@ -86,17 +85,3 @@ def pair(x, v, a, cols, m):
     d = out + min(max(max(a0, a1), a2), 0.0) - cols[15, m]
     acc = a[0] * n0 + a[1] * n1 + a[2] * n2 + curvature
     return d, n0, n1, n2, curvature, nv, acc
-
-
-def terms(xv: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """The block (7, M) [d [m], n (3), vᵀ(∇n)v, ḋ = n·v [m/s], d̈ = n·a + vᵀ(∇n)v [m/s²]] of points moving
-    relative to rounded boxes, pair by pair (:func:`pair` per column, from Python: for checks and tools; the
-    hot path calls ``pair`` inside ``rmptree.world.pairs``' kernel): ``xv`` (3, 3, M) the points' positions,
-    velocities and accelerations [m, m/s, m/s²], ``cols`` (16, M) the boxes' packed parameters (:func:`row`),
-    both component-major. (The boxes' own acceleration is left out of d̈.)"""
-    xv, cols = np.asarray(xv, dtype=float), np.asarray(cols, dtype=float)
-    return (
-        np.array([pair(xv[0, :, m], xv[1, :, m], xv[2, :, m], cols, m) for m in range(xv.shape[2])])
-        .reshape(-1, 7)
-        .T
-    )
