@@ -8,7 +8,7 @@ Geometry, built once:
 - each link's collision meshes are split into connected pieces, and each piece becomes the python-fcl
   ``Convex`` of its convex hull. A convex polytope is a solid in fcl (a BVH mesh is a hollow shell, which
   misses a link wholly inside an obstacle and reports −1 for any overlap), its signed distance comes out
-  right on both sides, and it is faster (link 4 against a box: ~6 µs, ~40 µs for the BVH of the same mesh).
+  right on both sides, and it is faster.
   On the Panda every piece is convex: each hull lies within 0.35 mm of its link mesh, and each finger is
   four convex blocks. A piece that is not convex (hull volume above its own by more than
   ``convex_tolerance`` [m] × hull area) is still replaced by its hull, which over-approximates it (a contact
@@ -40,11 +40,9 @@ reports counts even where the distance said otherwise. Its own depths (libccd's 
 whose depth is therefore an estimate (the largest depth of fcl's triangle contacts; a lower bound from the
 vertices when one solid lies wholly inside the other).
 
-Cost per check (Panda, 11 links in 17 convex pieces; obstacles spheres, boxes, capsules and cylinders within
-~0.3 m of the arm; random configurations; 2-core machine shared with other jobs, medians): ~0.3 ms (idle) to
-0.5 ms (loaded) with 3 obstacles, ~0.45 to 0.8 ms with 10; the broad phase keeps 3–4 exact pair queries,
-and the world's vectorised table of piece centres costs ~0.1 ms of it. A BVH mesh obstacle adds ~0.25 ms per
-near piece.
+Cost per check: the broad phase keeps a few exact pair queries (fcl's GJK/EPA on convex pieces) besides one
+vectorised table of the world's distances to the pieces' centres; a BVH mesh obstacle costs more per near
+piece.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Global guidance for the tree: a collision-free path in configuration space from OMPL, and the leaf that
-follows it (issue 16). Optional: the planner needs the extra ``plan`` (``pip install 'rmptree[plan]'``, that
+follows it. Optional: the planner needs the extra ``plan`` (``pip install 'rmptree[plan]'``, that
 is OMPL's Python bindings, ``ompl>=2.0``); everything else here is plain numpy.
 
 Planning (:mod:`.ompl`, :mod:`.validity`, :mod:`.smoothing`, :mod:`.approach`):

@@ -1,7 +1,7 @@
 """The last stretch to a grasp: backing the hand out of the goal along its own approach axis.
 
-A goal deep in a shelf, a cage or under a table sits in a narrow pocket of configuration space (on
-MotionBenchMaker's problems, 1-30 % of the configurations within 0.05-0.2 rad of a goal are free), where a
+A goal deep in a shelf, a cage or under a table sits in a narrow pocket of configuration space (few of the
+configurations within a tenth of a radian of it are free), where a
 sampling planner grows its goal tree slowly. A grasp is approached along the hand's axis, so the planner
 plans to the **pre-grasp** instead: the configuration with the frame moved back by up to ``distance`` along
 its own −axis, the orientation held, and the path ends with that straight retreat reversed. The retreat is

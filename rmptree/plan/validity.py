@@ -18,12 +18,12 @@ distance query for all their spheres): a coarse batch first, whose clearances al
 between its states that are too far from any obstacle to touch one (:meth:`StateValidity.motion_valid`),
 then the states of the intervals left.
 
-**Compiled.** With numba (a dependency) and a world of spheres, boxes, capsules, cylinders and planes, the same
+**Compiled.** With numba (a dependency) and a world of obstacles with compiled formulas (spheres, boxes,
+capsules, cylinders, planes, any rounded box), the same
 checks run in the compiled kernels of :mod:`~rmptree.plan.kernels`: a state, a batch or a whole motion in one
 call, each state stopping at its first sphere that breaks the margin, a link's spheres skipped together for
 an obstacle they are far from, a motion stopping at its first state refused outside the funnels (its last
-state first). The answers are the numpy path's (tests compare them; only a tie to the last bit could differ);
-~20-60x faster (one state ~5 µs with the Python call, a motion ~10-35 µs, against ~100 µs and ~0.4-1.5 ms).
+state first). The answers are the numpy path's (tests compare them; only a tie to the last bit could differ).
 The numpy path remains for other worlds, should numba fail to load, and with ``compiled=False``.
 """
 

@@ -211,8 +211,8 @@ class WorldMixin:
         """The world at the current step: the pose (``Transform3D`` on ``<path>/<name>``) of each obstacle that
         moved since the last call (a trajectory's ``world.update(t)``, a setter, ``set_positions``), the shape of
         each obstacle whose size changed, new obstacles drawn and removed ones cleared (``rr.Clear``).
-        ``world`` defaults to the one drawn by :meth:`log_world`. Poses are buffered and sent as columns (~15 µs
-        a call for 5 obstacles; a change of membership or shape costs a log call per obstacle concerned).
+        ``world`` defaults to the one drawn by :meth:`log_world`. Poses are buffered and sent as columns (a
+        change of membership or shape costs a log call per obstacle concerned).
         Returns the number of obstacles that moved.
         """
         self._check_open()
@@ -287,7 +287,7 @@ class WorldMixin:
         With the step's ``result``, the distances come from the tree when it has an ObstacleDistances node
         over this robot's spheres and world with ``influence`` ≥ ``scale`` (the pairs it kept are all the
         pairs nearer than that): no second world query. Otherwise the world is asked
-        (``world.signed_distance(centres, max_distance=scale + largest radius)``, ~40-150 µs).
+        (``world.signed_distance(centres, max_distance=scale + largest radius)``).
 
         The robot must be drawn with ``log_robot(robot, sphere_color=None)`` (:meth:`world_logger` does so): a
         fixed sphere colour is static data, which per-step colours cannot override. ``world`` defaults to the
@@ -499,11 +499,9 @@ class WorldMixin:
         logger in an ``on_step``, as below, or by the rollout itself). The last step, when ``every`` skipped it,
         is logged at close with the world as it is then.
 
-        Cost, measured on the Panda (49 spheres; 5 obstacles, one moving; a reach tree with an ObstacleDistances
-        node, ~40 active pairs; 2-core machine, medians, ±30 %): ~0.21 ms per recorded step, ~0.12 ms more than
-        :meth:`robot_logger` (arrows ~80 µs, clearance ~25 µs from the tree's distances, obstacle poses ~15 µs),
-        that is ~1.5 % of the 0.8 ms control step when recording at display rate (every 8th step at 240 Hz);
-        plus ~0.1 ms per recorded step at close, when the columns are sent (the arrows' normals among them).
+        Cost: the arrows, the clearances (from the tree's distances) and the obstacle poses of each recorded
+        step are buffered and sent as columns at close; record at display rate (``every``) to keep it a
+        small part of the control step.
 
         >>> log = rec.world_logger(world, tree)
         >>> def on_step(k, t, q, qd, result):

@@ -11,8 +11,8 @@ the sign is decided separately:
 fcl is asked only for the nearest triangle (``DistanceResult.b1``/``b2``: its nearest points come back in
 the mesh's own frame and in an order that does not follow the arguments); the closest point on that
 triangle is then computed here, exactly, for all pairs at once. Cost: one fcl call per (point, mesh) pair,
-~10–25 µs each, plus one trimesh ``contains`` per mesh per query (~0.3 ms for 50 points, 1280 faces):
-meshes are for a few large obstacles; prune them with ``max_distance``.
+plus one trimesh ``contains`` per mesh per query: meshes are for a few large obstacles; prune them with
+``max_distance``.
 """
 
 from __future__ import annotations

@@ -7,10 +7,9 @@ robot's sphere-pair query, with its Verlet list, in :mod:`~rmptree.world.pairs`.
 listener: each change of an obstacle marks its packed rows for rewriting and increments :attr:`World.version`,
 which tells cached queries (the sphere pairs) that what they found no longer holds.
 
-Cost (50 points, spheres and boxes, 2-core machine, medians, ±30 %): with ``max_distance=0.3`` ~20–50 µs
-for 10 obstacles, ~100 µs for 100, ~150 µs for 1000 mostly far ones (~350 µs if all are near); the dense
-table ~70 µs for 10, ~250 µs for 100, ~3.5 ms for 1000. Moving one obstacle by a setter adds ~13 µs;
-``set_positions`` moves 1000 in ~0.2 ms; ``update(t)`` costs ~8 µs per trajectory (a Python call each).
+Cost: a query prunes by bounding spheres in one matrix product and evaluates the compiled kinds in one
+kernel call, so ``max_distance`` keeps large worlds cheap; ``set_positions`` moves every obstacle in a few
+vectorised writes, where setters and ``update(t)`` pay a Python call per obstacle.
 """
 
 from __future__ import annotations
@@ -161,7 +160,7 @@ class World:
     def set_positions(self, positions, velocities=None) -> None:
         """Move every obstacle at once (as from a perception loop): ``positions`` (K, 3) [m], each obstacle's
         ``position`` in world order, and optionally ``velocities`` (K, 3) [m/s]; rotations and shapes are
-        kept. One vectorised check and write instead of K checked setter calls (~10 µs each)."""
+        kept. One vectorised check and write instead of K checked setter calls."""
         K = len(self._obstacles)
         P = self._batch(positions, "positions", K)
         V = None if velocities is None else self._batch(velocities, "velocities", K)
