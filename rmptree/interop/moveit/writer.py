@@ -2,17 +2,19 @@
 as the same World (names, kinds, poses and sizes; floats written exactly).
 
 Each obstacle becomes one collision object with its name as ``id``, its shapes' poses given in the header
-frame and no object ``pose``, the form both older and newer MoveIt read alike:
+frame and no object ``pose``, the form both older and newer MoveIt read alike, from its solid
+(``Obstacle.solid()``):
 
-    Sphere    SPHERE [radius]
-    Box       BOX [x, y, z], its orientation
-    Cylinder  CYLINDER [height, radius], its orientation
-    Capsule   CYLINDER [2L, radius] between the ends and a SPHERE [radius] on each end: exactly the capsule's
-              solid, read back as the Capsule (a zero-length capsule, a ball, is written as a SPHERE)
-    Mesh      a shape_msgs/Mesh of its triangles (the convex hull for a mesh that was not watertight, as the
-              World uses) at its pose; any other kind with a ``collision_mesh()`` likewise (read back as a Mesh)
-    Plane     refused (UnsupportedShapeError): a half-space has no MoveIt shape, and a large box would be an
-              approximation
+    sphere    SPHERE [radius]
+    box       BOX [x, y, z], its orientation
+    cylinder  CYLINDER [height, radius], its orientation
+    capsule   CYLINDER [2L, radius] between the ends and a SPHERE [radius] on each end: exactly the capsule's
+              solid, read back as a Capsule (a zero-length capsule, a ball, is written as a SPHERE)
+    mesh      a shape_msgs/Mesh of its triangles (a ``Mesh``'s own, the convex hull for a mesh that was not
+              watertight, as the World uses; any other kind's ``collision_mesh()``) at its pose, read back
+              as a Mesh
+    plane     refused (UnsupportedShapeError): a half-space has no MoveIt shape, and a large box would be an
+              approximation; so is a kind without a solid, by name
 
 The scene is a snapshot: obstacles' velocities and trajectories are not part of a planning scene.
 ``style="ros"`` (the default) spells values as ROS message YAML does (``{x, y, z}``, ``{x, y, z, w}``,
