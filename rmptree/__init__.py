@@ -12,6 +12,7 @@ from ._version import __version__ as __version__
 from .check import MapCheck, check_map
 from .command import Command, CommandStage
 from .contact import Contact, ContactChecker, ContactReport
+from .controller import Acceleration, Controller
 from .errors import RmpTreeError
 from .limits import Limits
 from .record import Recorder
@@ -24,6 +25,8 @@ from .world import World
 
 __all__ = [
     "Tree",
+    "Controller",
+    "Acceleration",
     "Robot",
     "Recorder",
     "Node",

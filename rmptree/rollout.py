@@ -10,9 +10,24 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import positive, root_state
-from .contact import Contact, ContactChecker
+from .contact import Contact
 from .errors import NoPotentialError, ParameterError, RmpTreeError
 from .limits import Limits
+from .running import (
+    Reached,
+    RowJudge,
+    command_stage,
+    contact_checker,
+    control_period,
+    controller_of,
+    moving_worlds,
+    resolver,
+    run_limits,
+    stop_and_goal,
+    whole,
+)
+
+__all__ = ["Cycles", "Descent", "Reached", "Trajectory", "descend", "rollout"]
 
 _METHODS = ("euler", "rk4")
 
@@ -46,7 +61,7 @@ class Trajectory:
     ``cycles`` holds the positions at every sub-step or control cycle (for :meth:`ratios`), ``guard_steps``
     the sub-steps at which the clamp to the limits acted: with a limit-aware tree it never should (a defect).
 
-    Goals: ``reached_at`` (s) the first row within the goal's tolerance (a tree with ``errors(q)``, as
+    Goals: ``reached_at`` (s) the first row within the goal's tolerance (a tree with a ``target``, as
     ``presets.reach`` trees have; see :class:`Reached`), None if none was or the tree has no goal;
     ``reached`` says whether it was.
     """
@@ -140,91 +155,6 @@ def _check_method(method: str) -> str:
     return method
 
 
-class Reached:
-    """The stop rule "the goal is reached": a tree's ``errors(q)`` (position error m, angle error rad or None)
-    within ``position`` m and ``angle`` rad (1 cm and 0.1 rad, the benchmark's tolerances), and the joint
-    speed ‖q̇‖ below ``speed`` rad/s (None: any speed). ``rollout(..., stop="reached")`` uses the defaults;
-    pass ``stop=Reached(tree, ...)`` for others. Returns "reached" (the rollout's ``stopped``) or None."""
-
-    def __init__(self, tree, position: float = 0.01, angle: float = 0.1, speed: float | None = None):
-        if not callable(getattr(tree, "errors", None)):
-            raise ParameterError(
-                f"rollout: stop='reached' needs a tree with a goal (errors(q), as presets.reach trees have); "
-                f"{type(tree).__name__} has none"
-            )
-        self.tree = tree
-        self.position = positive(position, "Reached.position")
-        self.angle = positive(angle, "Reached.angle")
-        self.speed = None if speed is None else positive(speed, "Reached.speed")
-
-    def within(self, q) -> bool:
-        """Whether q is within the goal's tolerances (the speed aside)."""
-        error, angle = self.tree.errors(q)
-        return error <= self.position and (angle is None or angle <= self.angle)
-
-    def __call__(self, t, q, qd, result=None):
-        if self.speed is not None and float(np.linalg.norm(qd)) > self.speed:
-            return None
-        return "reached" if self.within(q) else None
-
-
-class RowJudge:
-    """What a run's loop decides at each recorded row, shared by :func:`rollout` and the MuJoCo loop: the
-    mesh contact check (``clearances`` per row, ``first`` contact, ``start_hit``) and whether the run ends
-    there (:meth:`end`: "contact" with ``stop_on_contact``, else the stop rule's word)."""
-
-    def __init__(self, checker, stop, stop_on_contact: bool):
-        self.checker, self.stop, self.stop_on_contact = checker, stop, stop_on_contact
-        self.clearances: list[float] = []
-        self.first: Contact | None = None
-        self.start_hit: bool | None = None
-
-    def contact(self, k: int, t: float, q) -> bool:
-        """Check row k (time t, configuration q) on the meshes; whether it is in contact (False unchecked)."""
-        if self.checker is None:
-            return False
-        report = self.checker.check(q)
-        self.clearances.append(report.clearance)
-        if k == 0:
-            self.start_hit = report.in_contact
-        if report.in_contact and self.first is None:
-            self.first = Contact(t, report.link, report.obstacle, report.depth)
-        return report.in_contact
-
-    def end(self, touched: bool, t: float, q, qd, result) -> str | None:
-        """Why the run ends at this row, or None to go on."""
-        if self.stop_on_contact and touched:
-            return "contact"
-        if self.stop is not None:
-            why = self.stop(t, q, qd, result)
-            if why:
-                return why if isinstance(why, str) else "stop rule"
-        return None
-
-
-def stop_and_goal(tree, stop, where: str):
-    """(the stop rule, the :class:`Reached` rule that times ``reached_at`` or None) for a run's ``stop``: a
-    function, None, or "reached"; ``where`` names the caller in errors. The goal is timed for any tree with
-    ``errors(q)``."""
-    if isinstance(stop, str):
-        if stop != "reached":
-            raise ParameterError(f"{where}: stop must be a function or 'reached', got {stop!r}")
-        stop = Reached(tree)
-    if isinstance(stop, Reached):
-        return stop, stop
-    return stop, Reached(tree) if callable(getattr(tree, "errors", None)) else None
-
-
-def _count(value, name: str) -> int:
-    """``value`` as an int if it is a whole number (2 or 2.0), else ParameterError: rollout(steps=2.5) must not
-    run 2 steps."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"rollout: {name} must be a whole number, got {value!r}")
-    if not float(value).is_integer():
-        raise ParameterError(f"rollout: {name} must be a whole number, got {value!r}")
-    return int(value)
-
-
 def rollout(
     tree,
     q0,
@@ -242,19 +172,21 @@ def rollout(
     stop_on_contact: bool = False,
     execute=False,
 ) -> Trajectory:
-    """Integrate q̈ = tree.resolve(q, q̇).qdd from (q0, q̇0) for ``steps`` steps of ``dt`` seconds.
+    """Integrate q̈ = tree.resolve(q, q̇).qdd from (q0, q̇0) for ``steps`` steps of ``dt`` seconds; ``tree`` is
+    any :class:`~rmptree.Controller` (a Tree, a ``presets.reach`` tree, one of your own).
 
     ``method``: "euler" (semi-implicit: q̇ += h·q̈, then q += h·q̇) or "rk4" (classical Runge-Kutta on (q, q̇)).
     Each step is split into ``substeps`` integration sub-steps of h = dt/substeps (Lula integrates at
-    ≥ 200 Hz; by default, the tree's ``substeps_for(dt)`` when it has one, as ``presets.reach`` trees do,
-    else 1); the trajectory keeps one row per step. ``stop(t, q, qd, result)`` may return a truthy value
+    ≥ 200 Hz; by default, the tree's ``substeps_for(dt)``: 1 unless its ``max_step`` asks for more, as the
+    Lula family's does); the trajectory keeps one row per step. ``stop(t, q, qd, result)`` may return a truthy value
     (a reason string, or True) to end early, or be "reached" (:class:`Reached`: stop at the goal);
     ``on_step(k, t, q, qd, result)`` runs after every recorded step (e.g. a Rerun recorder);
     ``clearance(q) -> float`` is recorded per step.
 
-    ``limits``: "auto" (the tree's ``robot``, or the one robot its maps are on), a Robot, a :class:`Limits`,
-    or None. With acceleration limits (every catalogue robot's), each resolve is the limit-aware one over the sub-step
-    (``Tree.resolve(q, qd, limits=..., dt=h)``, the tree's own ``limits`` if it has them): positions,
+    ``limits``: "auto" (the tree's robot, ``find_robot()``: its ``robot`` or the one robot its maps are on), a
+    Robot, a :class:`Limits`, or None. With acceleration limits (every catalogue robot's), each resolve is the
+    limit-aware one over the sub-step
+    (``tree.resolve(q, qd, limits=..., dt=h)``, the tree's own ``limits`` if it has them): positions,
     velocities and accelerations stay within the limits by braking in time, not by clamping. After every
     sub-step, positions are still clamped into their limits (the velocity into the limit is zeroed) and
     speeds to their caps, as a last guard: where that acts, the trajectory reports it (``position_limited``,
@@ -275,29 +207,30 @@ def rollout(
     (``start_in_collision``, a first contact at t = 0), not raised. ``stop_on_contact`` ends the run at the
     first row in contact, with ``stopped="contact"``.
 
-    Moving worlds: every World the rollout can see (the tree's ``world``, the ``world`` of the tree's maps
-    such as ``ObstacleDistances``, the contact checker's) is moved to ``world.update(t)`` before each resolve
+    Moving worlds: every World the rollout can see (the tree's ``worlds()``, its ``world`` and those of maps
+    such as ``ObstacleDistances``; the contact checker's) is moved to ``world.update(t)`` before each resolve
     at time t, sub-steps and Runge-Kutta stages included, so obstacles with a ``trajectory`` follow it.
 
     If the tree raises an rmptree error mid-run, the error propagates with the rows computed so far attached
     as ``error.trajectory``.
     """
     _check_method(method)
+    tree = controller_of(tree, "rollout")
     dt = positive(dt, "rollout dt")
-    box = _limits(tree, limits, getattr(tree, "dim", np.size(q0)))
+    box = run_limits(limits, tree.find_robot(), tree.dim, "rollout")
     stage = _command_stage(tree, execute, box, dt, method)
     if stage is not None:
         substeps = round(dt / stage.period)
     elif substeps is None:
-        substeps = tree.substeps_for(dt) if hasattr(tree, "substeps_for") else 1
-    steps, substeps = _count(steps, "steps"), _count(substeps, "substeps")
+        substeps = tree.substeps_for(dt)
+    steps, substeps = whole(steps, "steps", "rollout"), whole(substeps, "substeps", "rollout")
     if steps < 0 or substeps < 1:
         raise ParameterError(
             f"rollout needs steps >= 0 and substeps >= 1, got steps={steps}, substeps={substeps}"
         )
     q = root_state(q0, "q0", tree.dim).copy()
     qd = np.zeros_like(q) if qd0 is None else root_state(qd0, "qd0", tree.dim).copy()
-    checker = _checker(tree, contact)
+    checker = contact_checker(contact, tree.find_robot(), tree.world, "rollout")
     if stop_on_contact and checker is None:
         raise ParameterError(
             "rollout: stop_on_contact=True needs a contact check (contact=True or a ContactChecker)"
@@ -312,7 +245,7 @@ def rollout(
     if box is not None:
         _check_start(box, q)
     h = dt / int(substeps)
-    resolve = _resolver(tree, box, h)
+    resolve = resolver(tree, box, h)
     if stage is not None:
         stage.reset(q, qd)
     ts, Q, QD, QDD, EQ, PL, VL, CL, fine = [], [], [], [], [], [], [], [], [q.copy()]
@@ -398,18 +331,6 @@ def rollout(
     return result(reason)
 
 
-def _resolver(tree, box: Limits | None, h: float) -> Callable:
-    """The rollout's resolve(q, q̇): the limit-aware one over the sub-step h when the tree has limits or the
-    rollout's have accelerations (and the tree takes them: it has a ``limits`` attribute, as an rmptree
-    Tree does), else the tree's own."""
-    takes = hasattr(tree, "limits")
-    own = getattr(tree, "limits", None)
-    if takes and (own is not None or (box is not None and box.acceleration is not None)):
-        chosen = own if own is not None else box
-        return lambda q, qd: tree.resolve(q, qd, limits=chosen, dt=h)
-    return tree.resolve
-
-
 def _command_stage(tree, execute, box: Limits | None, dt: float, method: str):
     """The command stage of ``rollout(..., execute=...)``, or None; its period divides dt."""
     from .command import CommandStage
@@ -428,85 +349,7 @@ def _command_stage(tree, execute, box: Limits | None, dt: float, method: str):
                 f"({execute.period:g} s)"
             )
         return execute
-    if execute is not True:
-        raise ParameterError(f"rollout: execute must be True, False or a CommandStage, got {execute!r}")
-    if box is None:
-        raise ParameterError(
-            "rollout(execute=True) needs joint limits: give limits= (a Robot or a Limits), or a tree with a robot"
-        )
-    robot = getattr(tree, "robot", None)
-    rate = getattr(robot, "control_rate", None)
-    period = 1.0 / rate if rate else 1e-3
-    max_step = getattr(tree, "max_step", None)
-    if max_step is not None:
-        period = min(period, max_step)  # the tree's leaves need cycles this short, whatever the robot's rate
-    return CommandStage(box, dt / math.ceil(dt / period - 1e-9))
-
-
-def _limits(tree, limits, n: int) -> Limits | None:
-    if limits is None:
-        return None
-    if isinstance(limits, str):
-        if limits != "auto":
-            raise ParameterError(f"limits must be 'auto', a Robot, a Limits or None, got {limits!r}")
-        robot = getattr(tree, "robot", None)
-        if robot is None:
-            robot = _robot_of_maps(tree, n)
-        return Limits.of(robot) if robot is not None else None
-    box = limits if isinstance(limits, Limits) else Limits.of(limits)
-    for name in ("lower", "upper", "velocity"):
-        if np.shape(getattr(box, name)) != (n,):
-            raise ParameterError(f"limits.{name} has shape {np.shape(getattr(box, name))}, expected ({n},)")
-    return box
-
-
-def _robot_of_maps(tree, n: int):
-    """The robot a tree's maps are on (a raw Tree of FramePosition, LinkSpheres, ... nodes), when they name one
-    robot whose joints are the tree's root; None otherwise."""
-    plan = getattr(tree, "plan", None)
-    if not callable(plan):
-        return None
-    robots = {id(r): r for r in plan().robots}
-    if len(robots) == 1:
-        (robot,) = robots.values()
-        if robot.dof == n:
-            return robot
-    return None
-
-
-def _checker(tree, contact) -> ContactChecker | None:
-    if contact is None or contact is False:
-        return None
-    if isinstance(contact, ContactChecker):
-        return contact
-    if contact is not True:
-        raise ParameterError(f"rollout: contact must be a ContactChecker, True or None, got {contact!r}")
-    robot, world = getattr(tree, "robot", None), getattr(tree, "world", None)
-    if robot is None or world is None:
-        missing = "robot" if robot is None else "world"
-        raise ParameterError(
-            f"rollout(contact=True) builds the check from the tree's robot and world, but the tree has no "
-            f"{missing} (build it with a world, e.g. presets.reach(robot, target, world=...), or pass a "
-            "ContactChecker)"
-        )
-    return ContactChecker(robot, world)
-
-
-def moving_worlds(tree, checker, *extra) -> list:
-    """The distinct Worlds a run moves with time: ``extra`` ones (a simulator's), the tree's, its maps', the
-    contact checker's."""
-    from .world import World
-
-    found = [*extra, getattr(tree, "world", None)]
-    if hasattr(tree, "nodes"):
-        found += [getattr(node.map, "world", None) for node in tree.nodes()]
-    if checker is not None:
-        found.append(checker.world)
-    out = []
-    for world in found:
-        if isinstance(world, World) and not any(world is w for w in out):
-            out.append(world)
-    return out
+    return command_stage(execute, box, control_period(tree.robot, tree, dt)[0], "rollout")
 
 
 def _check_start(box: Limits, q: np.ndarray) -> None:

@@ -8,6 +8,8 @@ import numpy as np
 
 from ._validate import positive
 from .errors import ParameterError
+from .running import controller_of
+from .tree import Tree
 
 
 @dataclass(frozen=True)
@@ -24,7 +26,8 @@ class TargetResult:
 
 
 class TargetSequence:
-    """Steps a :class:`~rmptree.presets.ReachTree` through ``targets``, a list of (name, position) or
+    """Steps a controller with a goal (a :class:`~rmptree.presets.ReachTree`: ``target``, ``errors(q)`` and
+    ``set_target``) through ``targets``, a list of (name, position) or
     (name, position, orientation) (position (3,) m, orientation as ``ReachTree.set_target`` takes it).
 
     Call ``update(t, result)`` at every rollout step (``rollout(..., on_step=..., stop=seq.stop)``): a target
@@ -36,7 +39,12 @@ class TargetSequence:
     def __init__(self, tree, targets, tolerance=(0.01, 0.05), hold: float = 0.5, timeout: float = 6.0):
         if not targets:
             raise ParameterError("TargetSequence: give at least one target")
-        self.tree = tree
+        self.tree = controller_of(tree, "TargetSequence")
+        if self.tree.target is None:
+            raise ParameterError(
+                f"TargetSequence: the tree must have a goal to move (a target, as presets.reach trees have); "
+                f"{type(tree).__name__} has none"
+            )
         self.targets = [self._entry(i, t) for i, t in enumerate(targets)]
         self.tolerance = (positive(tolerance[0], "tolerance (m)"), positive(tolerance[1], "tolerance (rad)"))
         self.hold = positive(hold, "TargetSequence.hold", allow_zero=True)
@@ -146,9 +154,10 @@ class TargetSequence:
 
 
 def _closest(tree, result) -> float | None:
-    """The smallest sphere-to-obstacle distance at this step, from the tree's obstacle node (no extra
+    """The smallest sphere-to-obstacle distance at this step, from the tree's node named "obstacles" (no extra
     kinematics), or None without one."""
-    node = getattr(tree, "nodes_by_name", {}).get("obstacles")
+    nodes = tree.nodes() if isinstance(tree, Tree) else ()
+    node = next((n for n in nodes if n.name == "obstacles"), None)
     if node is None:
         return None
     d = result.states().get(node.path, (None,))[0]

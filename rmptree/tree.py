@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from .controller import Controller
 from .errors import LimitError, NonFiniteError, NoPotentialError, RmpTreeError, ShapeError
 from .evaluation import Evaluation, LazyEvaluation
 from .feasible import StepBox, project
@@ -135,8 +136,8 @@ class Node:
         return f"Node('{self.path}', {_space(self.dim)}, {len(self.children)} children, {len(self.leaves)} leaves)"
 
 
-class Tree:
-    """A task tree rooted at the configuration space Rⁿ.
+class Tree(Controller):
+    """A task tree rooted at the configuration space Rⁿ, a :class:`~rmptree.Controller` (a runner runs it).
 
     >>> tree = Tree(dim=2)
     >>> goal = tree.root.add(maps.Affine(np.eye(2), -g))      # x ↦ x − g
@@ -200,6 +201,23 @@ class Tree:
     def nodes(self) -> list[Node]:
         """All nodes, parents before children (the root first)."""
         return list(self.plan().nodes)
+
+    def find_robot(self):
+        """``robot``, else the one robot the maps are on when its joints are the root (else None)."""
+        if self.robot is not None:
+            return self.robot
+        robots = {id(r): r for r in self.plan().robots}
+        robot = next(iter(robots.values())) if len(robots) == 1 else None
+        return robot if robot is not None and robot.dof == self.dim else None
+
+    def worlds(self) -> list:
+        """``world`` and the World of every map that avoids one (``ObstacleDistances``), each once."""
+        found = [] if self.world is None else [self.world]
+        for node in self.nodes():
+            world = getattr(node.map, "world", None)
+            if world is not None and not any(world is w for w in found):
+                found.append(world)
+        return found
 
     def leaves(self) -> dict[str, Leaf]:
         """All leaves by their path in the tree (``root/<node>/.../<leaf>``)."""

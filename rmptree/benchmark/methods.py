@@ -3,7 +3,7 @@
 A method is a factory ``factory(robot, target, world)`` called once per run with the catalogue robot, the
 first target (3,) m and a fresh World. It returns either
 
-- a tree (anything with ``resolve(q, qd)``, e.g. ``presets.reach(robot, target, world=world)``): the runner
+- a tree (an :class:`~rmptree.Controller`, e.g. ``presets.reach(robot, target, world=world)``): the runner
   integrates it to second order with :func:`~rmptree.rollout` at the scenario's step and the tree's
   ``substeps_for(dt)``; or
 - a :class:`VelocityPolicy` (``velocity(q) -> q̇``): the runner steps q ← q + h·q̇ (first order).
@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..controller import substeps
 from .errors import BenchmarkError
 
 EE_SPEED = 0.67  # m/s: the first-order methods' end-effector speed limit (rmpflow's terminal speed, 20/30)
@@ -87,6 +88,7 @@ class VelocityPolicy:
     docstring): q̇ = s·v with s = min(1, min_i v_max,i/|vᵢ|, EE_SPEED/‖J v‖)."""
 
     max_step: float | None = None  # s: the longest sub-step the field tolerates (None: one per step)
+    guidance = None  # a first-order method follows no plan (a guided tree's Guidance otherwise)
 
     def __init__(self, robot, target, ee_speed: float = EE_SPEED):
         self.robot = robot
@@ -118,9 +120,7 @@ class VelocityPolicy:
         return scale * v
 
     def substeps_for(self, dt: float) -> int:
-        if self.max_step is None:
-            return 1
-        return max(1, int(np.ceil(dt / self.max_step - 1e-9)))
+        return substeps(dt, self.max_step)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.robot.name}, target={np.round(self.target, 3).tolist()})"
@@ -133,8 +133,7 @@ class NaturalGradient(VelocityPolicy):
     def __init__(self, tree, ee_speed: float = EE_SPEED):
         self.tree = tree
         super().__init__(tree.robot, tree.target, ee_speed)
-        self.max_step = getattr(tree, "max_step", None)
-        self.world = getattr(tree, "world", None)
+        self.max_step, self.world = tree.max_step, tree.world
 
     def set_target(self, position) -> None:
         super().set_target(position)

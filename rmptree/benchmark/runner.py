@@ -55,6 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..controller import Controller, WithoutLimits
 from ..rollout import Cycles
 from .errors import BackendError, BenchmarkError
 from .methods import DEFAULT_METHODS, METHODS, Method, VelocityPolicy, get_method
@@ -159,8 +160,8 @@ class _Task:
         best = self._best
         if best:
             err, angle = min(err, best[-1][1]), min(angle, best[-1][2])
-        guidance = getattr(self.policy, "guidance", None)
-        travelled = float(getattr(guidance, "travelled", 0.0))
+        guidance = self.policy.guidance
+        travelled = 0.0 if guidance is None else float(guidance.travelled)
         best.append((t, err, angle, travelled))
         old = next((b for b in reversed(best) if b[0] <= t - self.sc.stall), None)
         if old is None:
@@ -185,13 +186,11 @@ def _second_order(sc, tree, q0, checker, task, on_step, limits: bool):
     substeps = None
     if limits:
         box, execute = bot.limits, True
-    else:  # as before the limits: no limit-aware resolve (the tree's own switched off), positions clamped,
+    else:  # as before the limits: no limit-aware resolve (the tree's own off too), positions clamped,
         # integrated at the control rate (or finer) so that the measured ratios are those of a 1 kHz command
-        if hasattr(tree, "limits"):
-            tree.limits = None
+        tree = WithoutLimits(tree)
         box, execute = Limits(bot.lower, bot.upper, bot.velocity_limit, tuple(bot.joint_names)), False
-        own = tree.substeps_for(sc.dt) if hasattr(tree, "substeps_for") else 1
-        substeps = max(own, _control_cycles(bot, sc.dt))
+        substeps = max(tree.substeps_for(sc.dt), _control_cycles(bot, sc.dt))
     traj = rollout(
         tree,
         q0,
@@ -214,10 +213,8 @@ def _simulated(sc, tree, q0, checker, world, task, on_step, limits: bool):
     resolve); returns the rollout's six values and the record's MuJoCo fields."""
     from ..sim import simulate
 
-    if not limits and hasattr(tree, "limits"):
-        tree.limits = None
     traj = simulate(
-        tree,
+        tree if limits else WithoutLimits(tree),
         q0,
         dt=sc.dt,
         steps=sc.steps,
@@ -332,15 +329,15 @@ def run_one(
                     "tree's q̈, so it runs second-order methods only"
                 )
             Q, C, first, stopped, cycles, guard = _first_order(sc, policy, q0, checker, world, task, step)
-        elif callable(getattr(policy, "resolve", None)) and sim is not None:
+        elif isinstance(policy, Controller) and sim is not None:
             rows, sim_fields = _simulated(sc, policy, q0, checker, world, task, step, limits)
             Q, C, first, stopped, cycles, guard = rows
-        elif callable(getattr(policy, "resolve", None)):
+        elif isinstance(policy, Controller):
             Q, C, first, stopped, cycles, guard = _second_order(sc, policy, q0, checker, task, step, limits)
         else:
             raise BenchmarkError(
-                f"method {method.name!r}: the factory returned {type(policy).__name__}, neither a tree (resolve) "
-                "nor a VelocityPolicy (velocity)"
+                f"method {method.name!r}: the factory returned {type(policy).__name__}, neither a tree (an "
+                "rmptree Controller) nor a VelocityPolicy (velocity)"
             )
     except Exception as exc:  # the method's own failure: recorded, the benchmark goes on
         record.update(
@@ -386,7 +383,7 @@ def _guidance(policy) -> dict:
     """A guided tree's fields (``presets.reach(plan=True)``): ``planning_time`` (s, IK and planning),
     ``guidance`` (its status: "following", or "reactive" when planning failed), ``guidance_reason``, ``plans``
     and ``replans``; none for other methods."""
-    guidance = getattr(policy, "guidance", None)
+    guidance = policy.guidance
     if guidance is None:
         return {}
     return dict(

@@ -148,6 +148,7 @@ class Guidance:
     - ``planning_time`` s: the wall time of IK and planning together; ``ik_time`` s of it the IK's
     - ``progress`` rad: s on the current path; ``remaining`` rad: S − s; ``travelled`` rad: the progress summed
       over every path followed (it only grows: a run's measure of getting on)
+    - ``gate``: the gate g ∈ [0, 1] of the pose target and posture leaves (1: in full, as in the reactive tree)
     """
 
     status: str = "waiting"
@@ -162,6 +163,7 @@ class Guidance:
     progress: float = 0.0
     remaining: float = 0.0
     travelled: float = 0.0
+    gate: float = 1.0
 
     @property
     def path(self) -> ConfigurationPath | None:

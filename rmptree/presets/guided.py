@@ -178,15 +178,14 @@ class GuidedReachTree(ReachTree):
         """Move the goal (as :meth:`ReachTree.set_target`); the next resolve plans to it afresh (IK for its
         goal configuration: a given one was for the old goal)."""
         super().set_target(position, orientation)
-        if hasattr(self, "guidance"):  # the old path leads to the old goal: reactive until the new plan
+        if self.guidance is not None:  # the old path leads to the old goal: reactive until the new plan
             self._given_goal = None
             self._pending = True
             guidance = self.guidance
             guidance.replans, guidance.status, guidance.goal_configuration = 0, "waiting", None
             self._release_at(None)
             self.path_leaf.weight = 0.0
-            for gated in self.gated:
-                gated.gate = 1.0
+            self._gate(1.0)
 
     # --- planning -----------------------------------------------------------------------------------------
     def _now(self) -> float | None:
@@ -326,8 +325,7 @@ class GuidedReachTree(ReachTree):
         guidance.status, guidance.reason = "reactive", reason
         self._release_at(guidance.goal_configuration)  # None when no goal configuration was found
         self.path_leaf.weight = 0.0
-        for gated in self.gated:
-            gated.gate = 1.0
+        self._gate(1.0)
 
     def _replan(self, q, why: str) -> None:
         guidance = self.guidance
@@ -377,9 +375,14 @@ class GuidedReachTree(ReachTree):
         settings = self.settings
         g = blend(self.path_error.remaining, settings.blend)
         if not self.gated or self.gated[0].gate != g:
-            for gated in self.gated:
-                gated.gate = g
+            self._gate(g)
             self.path_leaf.weight = self.path_weight * (1.0 - g * (1.0 - settings.end_weight))
+
+    def _gate(self, g: float) -> None:
+        """Set the gate g ∈ [0, 1] of the gated leaves (and the guidance's record of it)."""
+        for gated in self.gated:
+            gated.gate = g
+        self.guidance.gate = g
 
     def _set_speed(self, s: float) -> None:
         """The path leaf's damping by the path's smallest sphere clearance over [s, s + 2L] (module docstring)."""
@@ -449,5 +452,5 @@ class GuidedReachTree(ReachTree):
     # --- printing -----------------------------------------------------------------------------------------
     def _summary(self) -> str:
         base = super()._summary()
-        guidance = getattr(self, "guidance", None)
+        guidance = self.guidance
         return base if guidance is None else f"{base[:-1]}, plan={guidance.status})"

@@ -29,7 +29,7 @@ class GuidanceMixin:
         """Draw ``tree``'s plan at the current step: the path's end-effector trace and ghosts when the tree has
         a path not drawn yet, the new events, and the progress, remaining arc length and gate as scalars.
         Returns False (and draws nothing) for a tree without guidance."""
-        guidance = getattr(tree, "guidance", None)
+        guidance = tree.guidance
         if guidance is None:
             return False
         self._check_open()
@@ -42,13 +42,8 @@ class GuidanceMixin:
         for _, text in events[told:]:
             self.rec.log(f"{key}/events", self._rr.TextLog(text))
         self._guidance[key] = (plans, len(events))
-        gated = getattr(tree, "gated", ())
         self.scalars(
-            {
-                "progress": guidance.progress,
-                "remaining": guidance.remaining,
-                "gate": gated[0].gate if gated else 1.0,
-            },
+            {"progress": guidance.progress, "remaining": guidance.remaining, "gate": guidance.gate},
             prefix=prefix,
         )
         return True

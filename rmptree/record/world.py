@@ -517,7 +517,7 @@ class WorldMixin:
         if tree is not None:
             self.log_tree(tree)
         tree = self._tree
-        world = world if world is not None else getattr(tree, "world", None)
+        world = world if world is not None else tree.world if tree is not None else None
         if world is None:
             raise RecorderError(
                 "world_logger needs a world: pass it, or a tree that has one (reach(world=...))"
@@ -554,14 +554,5 @@ class WorldMixin:
 
 
 def _tree_robot(tree):
-    """The robot of a tree: its ``robot`` attribute (a preset's), or the robot of its first robot map."""
-    if tree is None:
-        return None
-    robot = getattr(tree, "robot", None)
-    if robot is not None:
-        return robot
-    for node in tree.nodes():
-        robot = getattr(node.map, "robot", None)
-        if robot is not None:
-            return robot
-    return None
+    """The robot of a tree (``find_robot()``: its ``robot``, or the one robot its maps are on), or None."""
+    return None if tree is None else tree.find_robot()

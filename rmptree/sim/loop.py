@@ -33,10 +33,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..contact import ContactChecker
-from ..errors import ParameterError, RmpTreeError
+from .. import running
+from ..errors import RmpTreeError
 from ..limits import Limits
-from ..rollout import Cycles, RowJudge, moving_worlds, stop_and_goal
+from ..rollout import Cycles
+from ..running import RowJudge, command_stage, contact_checker, moving_worlds, stop_and_goal, whole
 from ..world import World
 from .contacts import ContactTally
 from .control import KD, KP, RESET, ComputedTorque
@@ -45,21 +46,17 @@ from .model import SimModel
 from .trajectory import SimTrajectory
 
 MAX_PHYSICS_STEP = 1e-3  # s: the longest MuJoCo step by default (a control period longer than this is split)
-DEFAULT_RATE = 1000.0  # Hz: the control rate of a robot that has none
+WHERE = "rmptree.sim.simulate"
 
 
 def _robot_of(tree, robot):
-    found = robot if robot is not None else getattr(tree, "robot", None)
-    if found is None and callable(getattr(tree, "plan", None)):
-        robots = {id(r): r for r in tree.plan().robots}
-        if len(robots) == 1:
-            (found,) = robots.values()
+    found = robot if robot is not None else tree.find_robot()
     if found is None:
         raise SimError(
             "rmptree.sim.simulate: the tree names no robot (no tree.robot and not one robot in its maps); "
             "pass robot="
         )
-    if getattr(tree, "dim", found.dof) != found.dof:
+    if tree.dim != found.dof:
         raise SimError(
             f"rmptree.sim.simulate: the tree's root has {tree.dim} coordinates, the robot {found.name!r} "
             f"{found.dof} joints"
@@ -71,92 +68,20 @@ def _world_of(tree, world):
     if isinstance(world, str):
         if world != "auto":
             raise SimError(f"rmptree.sim.simulate: world must be 'auto', a World or None, got {world!r}")
-        return getattr(tree, "world", None)
+        return tree.world
     if world is not None and not isinstance(world, World):
         raise SimError(f"rmptree.sim.simulate: world must be 'auto', a World or None, got {world!r}")
     return world
 
 
-def _limits(robot, limits) -> Limits | None:
-    if limits is None:
-        return None
-    if isinstance(limits, str):
-        if limits != "auto":
-            raise SimError(
-                f"rmptree.sim.simulate: limits must be 'auto', a Robot, a Limits or None, got {limits!r}"
-            )
-        return Limits.of(robot)
-    return limits if isinstance(limits, Limits) else Limits.of(limits)
-
-
-def _resolver(tree, box: Limits | None, period: float) -> Callable:
-    """resolve(q, q̇): limit-aware over one control period when the tree has limits (or takes them and the
-    run's have accelerations), else the tree's own (as :func:`~rmptree.rollout` chooses)."""
-    own = getattr(tree, "limits", None)
-    if hasattr(tree, "limits") and (own is not None or (box is not None and box.acceleration is not None)):
-        chosen = own if own is not None else box
-        return lambda q, qd: tree.resolve(q, qd, limits=chosen, dt=period)
-    return tree.resolve
-
-
-def _command_stage(execute, box: Limits | None, period: float):
-    """The run's command stage (``execute=``), or None; its period must be the run's."""
-    from ..command import CommandStage
-
-    if execute is False or execute is None:
-        return None
-    if isinstance(execute, CommandStage):
-        if abs(execute.period - period) > 1e-12 * period:
-            raise SimError(
-                f"rmptree.sim.simulate(execute=stage): the stage's period {execute.period:g} s is not the run's "
-                f"control period {period:g} s (control_period(robot, tree, dt) gives it)"
-            )
-        return execute
-    if execute is not True:
-        raise SimError(
-            f"rmptree.sim.simulate: execute must be True, False or a CommandStage, got {execute!r}"
-        )
-    if box is None or box.acceleration is None or box.jerk is None:
-        raise SimError(
-            "rmptree.sim.simulate(execute=True) needs limits with acceleration and jerk (the robot's, or limits=)"
-        )
-    return CommandStage(box, period)
-
-
-def _checker(robot, world, contact) -> ContactChecker | None:
-    if contact is None or contact is False:
-        return None
-    if isinstance(contact, ContactChecker):
-        return contact
-    if contact is not True:
-        raise SimError(
-            f"rmptree.sim.simulate: contact must be a ContactChecker, True or None, got {contact!r}"
-        )
-    if world is None:
-        raise SimError("rmptree.sim.simulate(contact=True) needs a world (the tree's, or world=)")
-    return ContactChecker(robot, world)
-
-
-def _count(value, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"rmptree.sim.simulate: {name} must be a whole number, got {value!r}")
-    if not float(value).is_integer():
-        raise ParameterError(f"rmptree.sim.simulate: {name} must be a whole number, got {value!r}")
-    return int(value)
-
-
 def control_period(robot, tree, dt: float, rate: float | None = None) -> tuple[float, int]:
     """(T s, cycles per step): the control period — 1/``rate`` (default the robot's ``control_rate``, else
     1 kHz), no longer than the tree's ``max_step`` — shortened so that a whole number of cycles makes ``dt``."""
-    rate = rate if rate is not None else (getattr(robot, "control_rate", None) or DEFAULT_RATE)
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+    if rate is not None and (
+        isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0
+    ):
         raise SimError(f"rmptree.sim.simulate: rate must be a positive number of Hz, got {rate!r}")
-    period = 1.0 / float(rate)
-    max_step = getattr(tree, "max_step", None)
-    if max_step is not None:
-        period = min(period, float(max_step))
-    cycles = max(1, math.ceil(dt / period - 1e-9))
-    return dt / cycles, cycles
+    return running.control_period(robot, tree, dt, rate)
 
 
 def simulate(
@@ -189,7 +114,8 @@ def simulate(
     """Drive the robot in MuJoCo with ``tree`` from (q0, q̇0) (default robot.q0, 0) for ``steps`` steps of ``dt``
     s (the module docstring gives the loop); returns a :class:`SimTrajectory`.
 
-    ``robot``: default the tree's (``tree.robot``, or the one robot its maps are on); ``world``: "auto" (the
+    ``tree``: any :class:`~rmptree.Controller`. ``robot``: default the tree's (``tree.find_robot()``: its
+    ``robot``, or the one robot its maps are on); ``world``: "auto" (the
     tree's ``world``, as ``presets.reach(world=...)`` sets it), a World, or None; ``model``: a
     :class:`~rmptree.sim.SimModel` to reuse (else one is built from the robot and world, with ``integrator``,
     ``mesh_dir`` and ``moving``); ``rate`` [Hz] the control rate (default the robot's); ``substeps`` the
@@ -209,12 +135,13 @@ def simulate(
     position limits raises LimitError; an rmptree error mid-run propagates with the rows so far attached
     as ``error.trajectory``.
     """
+    tree = running.controller_of(tree, WHERE)
     bot = _robot_of(tree, robot)
     scene = _world_of(tree, world)
     dt = float(dt)
     if not (math.isfinite(dt) and dt > 0):
         raise SimError(f"rmptree.sim.simulate: dt must be a positive number of seconds, got {dt!r}")
-    steps = _count(steps, "steps")
+    steps = whole(steps, "steps", WHERE)
     if steps < 0:
         raise SimError(f"rmptree.sim.simulate: steps must be >= 0, got {steps}")
     q = np.array(bot.q0 if q0 is None else q0, dtype=float)
@@ -228,7 +155,7 @@ def simulate(
     n_sub = (
         max(1, math.ceil(period / MAX_PHYSICS_STEP - 1e-9))
         if substeps is None
-        else _count(substeps, "substeps")
+        else whole(substeps, "substeps", WHERE)
     )
     if n_sub < 1:
         raise SimError(f"rmptree.sim.simulate: substeps must be >= 1, got {n_sub}")
@@ -246,13 +173,18 @@ def simulate(
     h = period / n_sub
     model.timestep = h
     mj, m, data = model.mj, model.model, model.data
-    box = _limits(bot, limits)
-    resolve = _resolver(tree, box, period)
-    checker = _checker(bot, scene, contact)
+    box = running.run_limits(limits, bot, bot.dof, WHERE, SimError)
+    resolve = running.resolver(tree, box, period)
+    checker = contact_checker(contact, bot, scene, WHERE, SimError)
     worlds = moving_worlds(tree, checker, scene)
     stop, goal = stop_and_goal(tree, stop, "rmptree.sim.simulate")
     controller = ComputedTorque(model, kp=kp, kd=kd, reset=reset, dynamics=dynamics)
-    stage = _command_stage(execute, box, period)
+    stage = command_stage(execute, box, period, WHERE, SimError)
+    if stage is not None and abs(stage.period - period) > 1e-12 * period:
+        raise SimError(
+            f"{WHERE}(execute=stage): the stage's period {stage.period:g} s is not the run's control period "
+            f"{period:g} s (control_period(robot, tree, dt) gives it)"
+        )
     lower, upper = bot.lower, bot.upper
     vmax = np.where(np.isfinite(bot.velocity_limit) & (bot.velocity_limit > 0), bot.velocity_limit, np.inf)
     effort = model.effort

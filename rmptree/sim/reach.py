@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..running import controller_of
 from .errors import SimError
 from .loop import simulate
 
@@ -70,13 +71,17 @@ def reach_scenario(
     world = sc.world()
     goal = np.asarray(sc.goal, dtype=float)
     via = None if getattr(sc, "approach", None) is None else np.asarray(sc.approach, dtype=float)
-    tree = (method or _default_tree)(bot, goal if via is None else via, world)
+    tree = controller_of(
+        (method or _default_tree)(bot, goal if via is None else via, world), "rmptree.sim.reach"
+    )
     checker = ContactChecker(bot, world)
     hold = float(getattr(sc, "hold", 0.0))
     state = {"via": via, "reached": None}
 
+    frame = tree.frame or bot.ee_frame  # the frame the tree's goal is for
+
     def stop(t, q, qd, result):
-        p = bot.frame_pose(tree.frame, q)[:3, 3] if hasattr(tree, "frame") else bot.ee_position(q)
+        p = bot.frame_pose(frame, q)[:3, 3]
         if state["via"] is not None and np.linalg.norm(p - state["via"]) <= APPROACH_RADIUS:
             state["via"] = None
             tree.set_target(goal)
@@ -99,11 +104,7 @@ def reach_scenario(
         stop_on_contact=True,
         **simulate_args,
     )
-    p_end = (
-        bot.frame_pose(tree.frame, traj.q[-1])[:3, 3]
-        if hasattr(tree, "frame")
-        else bot.ee_position(traj.q[-1])
-    )
+    p_end = bot.frame_pose(frame, traj.q[-1])[:3, 3]
     collision = traj.first_contact is not None
     sim_collision = traj.sim_contact_steps > 0 or bool(traj.sim_contacts.max(initial=0))
     first = traj.first_sim_contact
