@@ -7,7 +7,7 @@ import pytest
 import rmptree as rt
 from rmptree import presets
 from rmptree.errors import ParameterError, UnknownFrameError
-from rmptree.presets.grasp import GraspDistances
+from rmptree.maps import GraspDistances
 from rmptree.world import Box, Cylinder, UnknownObstacleError
 
 DT, STEPS = 1 / 80, 400  # s: 5 s of motion, the grasp is reached in ~2.3 s

@@ -192,7 +192,7 @@ def test_the_guided_tree_reaches_under_the_table_within_the_limits(robot):
 
 def test_the_lula_tree_follows_its_path_under_the_table_too(robot):
     tree = under_the_table(robot, family="lula")
-    assert tree.path_leaf.weight == rt.presets.guided.PATH_WEIGHTS["lula"]
+    assert tree.path_leaf.weight == rt.guidance.PATH_WEIGHTS["lula"]
     traj = rt.rollout(
         tree, robot.q0, dt=DT, steps=round(10.0 / DT), execute=True, contact=True, stop=at_goal(tree)
     )
@@ -377,7 +377,7 @@ def test_it_replans_when_held_short_of_the_goal_at_the_paths_end(robot):
 def test_a_failed_first_attempt_plans_again_at_the_tight_margin_with_its_planner(
     robot, monkeypatch, tight_planner
 ):
-    from rmptree.presets import guided
+    from rmptree.guidance import tree as guided
 
     calls, real = [], guided.plan
 

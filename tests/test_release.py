@@ -1,4 +1,4 @@
-"""The guided tree's obstacle distances, let go near its goal configuration (rmptree.presets.release)."""
+"""The guided tree's obstacle distances, let go near its goal configuration (rmptree.maps.ReleasedDistances)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,7 @@ import pytest
 
 import rmptree as rt
 from rmptree.errors import ParameterError
-from rmptree.maps import ObstacleDistances, registered_maps
-from rmptree.presets.release import ReleasedDistances
+from rmptree.maps import ObstacleDistances, ReleasedDistances, registered_maps
 from rmptree.world import Box
 
 # A wall 5 mm from the Panda's hand spheres at q_g: closer than the 2 cm the avoidance is easy at.

@@ -23,7 +23,7 @@ the first-order ones before anything runs. Built in:
   steepest descent under the Euclidean metric on q); no avoidance.
 - ``rmpflow-guided``, ``lula-guided``: the rmpflow and lula trees with global guidance,
   ``presets.reach(..., plan=True)`` (OMPL's path from the scenario's start to its goal configuration, or to one
-  found by IK, followed as one more leaf; see :mod:`rmptree.presets.guided`); the record adds the planning
+  found by IK, followed as one more leaf; see :mod:`rmptree.guidance`); the record adds the planning
   time (``planning_time``, s) and what the guidance did (``guidance``, ``plans``, ``replans``). Not in the
   default methods: they need OMPL (``pip install 'rmptree[plan]'``). OMPL is reseeded before every plan, so a
   run's plans do not depend on the runs before it in its process; the one exception to the runner's "same

@@ -3,8 +3,10 @@
 from .base import Map, registered_maps
 from .distance import Distance
 from .generic import Affine, Compose, Function, Identity, Select, Stack
+from .grasp import GraspDistances
 from .kinematics import FrameAxis, FramePose, FramePosition, JointLimitGaps, LinkSpheres, RobotMap
 from .obstacles import ObstacleDistances
+from .release import ReleasedDistances
 from .self_collision import SelfDistances
 
 __all__ = [
@@ -24,5 +26,7 @@ __all__ = [
     "LinkSpheres",
     "JointLimitGaps",
     "ObstacleDistances",
+    "GraspDistances",
+    "ReleasedDistances",
     "SelfDistances",
 ]

@@ -1,6 +1,7 @@
-"""Global guidance for the tree: a collision-free path in configuration space from OMPL, and the leaf that
-follows it (issue 16). Optional: the planner needs the extra ``plan`` (``pip install 'rmptree[plan]'``, that
-is OMPL's Python bindings, ``ompl>=2.0``); everything else here is plain numpy.
+"""Planning for the tree: a collision-free path in configuration space from OMPL, and the goal configurations
+it leads to; the tree that follows the path is :mod:`rmptree.guidance`'s. Optional: the planner needs the
+extra ``plan`` (``pip install 'rmptree[plan]'``, that is OMPL's Python bindings, ``ompl>=2.0``); everything
+else here is plain numpy.
 
 Planning (:mod:`.ompl`, :mod:`.validity`, :mod:`.smoothing`, :mod:`.approach`):
 
@@ -20,7 +21,8 @@ Goal configurations (:mod:`.ik`):
   when the pose is within tolerance and the collision meshes clear; :class:`NoIKSolutionError` with the best
   attempt otherwise.
 
-Following (:mod:`.path`, :mod:`.follow`):
+Following (:mod:`.path`; the map and leaves are :mod:`rmptree.guidance`'s, importable from here too, at their
+first use: the guidance package imports this one):
 
 - :class:`ConfigurationPath`: a polyline γ(s) in configuration space by arc length s (rad): ``point(s)``,
   ``project(q, lo, hi)``, ``resampled(step)``, ``samples(count)``.
@@ -37,7 +39,7 @@ Errors (:mod:`.errors`, each an :class:`~rmptree.errors.RmpTreeError` and the ma
 errors and clearance).
 
 The tree that plans and follows is :func:`rmptree.presets.reach` with ``plan=True``
-(:class:`~rmptree.presets.guided.GuidedReachTree`).
+(:class:`~rmptree.guidance.GuidedReachTree`).
 """
 
 from .errors import (
@@ -50,11 +52,12 @@ from .errors import (
     TimeLimitError,
     UnknownPlannerError,
 )
-from .follow import Gated, PathAttractor, PathError, blend
 from .ik import IKSolution, goal_configurations, seeds_for
 from .ompl import DEFAULT_PLANNER, PlanResult, plan, planner_names
 from .path import ConfigurationPath
 from .validity import FunnelValidity, StateValidity
+
+_FOLLOWING = ("PathError", "PathAttractor", "Gated", "blend")  # rmptree.guidance's, imported at first use
 
 __all__ = [
     "plan",
@@ -80,3 +83,11 @@ __all__ = [
     "GoalInCollisionError",
     "NoIKSolutionError",
 ]
+
+
+def __getattr__(name: str):
+    if name in _FOLLOWING:
+        from ..guidance import follow
+
+        return getattr(follow, name)
+    raise AttributeError(f"module 'rmptree.plan' has no attribute {name!r}")

@@ -34,9 +34,11 @@ then, for each part switched on, calls that part's builder on the family object 
 With ``grasp="can_1"`` (one of the world's obstacles) the hand may close around that obstacle: its pairs
 with the hand's spheres leave the obstacle avoidance for a short barrier of their own (``grasp.py``).
 
-With ``plan=True`` the tree is a :class:`GuidedReachTree` (``guided.py``; its settings and record in
-``guidance.py``): it plans a path with OMPL (:mod:`rmptree.plan`) and follows it as one more branch, ``path:
-PathError → PathAttractor``, the pose target and posture leaves gated until the path's end.
+With ``plan=True`` the tree is a :class:`GuidedReachTree` (:mod:`rmptree.guidance`, with its settings and
+record): it plans a path with OMPL (:mod:`rmptree.plan`) and follows it as one more branch, ``path:
+PathError → PathAttractor``, the pose target and posture leaves gated until the path's end. Its names here
+(``GuidedReachTree``, ``GuidanceSettings``, ``Guidance``) are imported at their first use: the guidance
+package imports the planner, which a reach tree without ``plan=True`` does not need.
 
 A family of your own: subclass :class:`Family` (or a built-in family, to change a few parts), write the nine
 builders and set ``name``, ``defaults``, ``leaf_types``, ``max_step``, ``obstacle_influence``,
@@ -49,10 +51,10 @@ from ..errors import NotSupportedError  # noqa: F401  (re-exported, as it always
 from .build import FAMILIES, MAX_STEP, OBSTACLE_INFLUENCE, reach
 from .families import LULA_DEFAULTS, LULA_MAX_ACCELERATION, RMPFLOW_DEFAULTS, LulaFamily, RMPflowFamily
 from .grasp import Grasp, hand_links
-from .guidance import Guidance, GuidanceSettings
-from .guided import GuidedReachTree
 from .parts import PARTS, SELF_INFLUENCE, Branch, Family, ReachRequest
 from .reach_tree import ReachTree
+
+_GUIDANCE = ("GuidedReachTree", "GuidanceSettings", "Guidance")  # rmptree.guidance's, imported at first use
 
 __all__ = [
     "reach",
@@ -76,3 +78,11 @@ __all__ = [
     "OBSTACLE_INFLUENCE",
     "SELF_INFLUENCE",
 ]
+
+
+def __getattr__(name: str):
+    if name in _GUIDANCE:
+        from .. import guidance
+
+        return getattr(guidance, name)
+    raise AttributeError(f"module 'rmptree.presets' has no attribute {name!r}")

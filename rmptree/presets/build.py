@@ -14,8 +14,6 @@ from ..world import World
 from .families import LulaFamily, RMPflowFamily
 from .goals import AXES, orientation_targets, split_target
 from .grasp import grasp_request
-from .guidance import is_planning_option
-from .guided import GuidedReachTree
 from .parts import PARTS, Family, ReachRequest
 from .reach_tree import ReachTree
 
@@ -100,16 +98,16 @@ def reach(
       none; True the robot's, a LimitError if it has no acceleration limits; a :class:`~rmptree.Limits`;
       False none. Steps of 1/``robot.control_rate`` (1 ms when it is unknown) unless ``rollout`` says.
 
-    - ``plan``: True adds global guidance (:mod:`rmptree.presets.guided`, needs OMPL: ``pip install
+    - ``plan``: True adds global guidance (:mod:`rmptree.guidance`, needs OMPL: ``pip install
       'rmptree[plan]'``): the tree plans a collision-free path with OMPL, always, from ``start`` (dof,) rad at
       construction when it is given, else from the q of its first resolve, to ``goal_configuration`` (dof,)
       rad when given, else to a configuration its own IK finds; it follows the path with a ``path`` branch,
       hands over to the pose target over the path's end, replans (at most 3 times) when pushed off the path
       or when a moving obstacle blocks it, and falls back to the reactive tree when planning fails
       (``tree.guidance`` says what happened). ``plan_options``: {setting: value} of
-      :class:`~rmptree.presets.guidance.GuidanceSettings` (planner, time_limit, margin, replans, ...)
+      :class:`~rmptree.guidance.GuidanceSettings` (planner, time_limit, margin, replans, ...)
 
-    Returns a :class:`ReachTree` (a :class:`~rmptree.presets.guided.GuidedReachTree` with ``plan=True``).
+    Returns a :class:`ReachTree` (a :class:`~rmptree.guidance.GuidedReachTree` with ``plan=True``).
     """
     if not isinstance(robot, Robot):
         raise ParameterError(f"reach needs an rmptree Robot, got {type(robot).__name__}")
@@ -131,7 +129,9 @@ def reach(
         )
     if grasp is None and (grasp_links is not None or grasp_margin is not None):
         raise ParameterError("reach: grasp_links and grasp_margin configure a grasp: give grasp=")
-    guided = is_planning_option(plan)
+    if plan is not None and not isinstance(plan, bool):
+        raise ParameterError(f"reach: plan must be True or False, got {plan!r}")
+    guided = bool(plan)
     if not guided and (plan_options is not None or start is not None or goal_configuration is not None):
         raise ParameterError(
             "reach: plan_options, start and goal_configuration configure planning: give plan=True"
@@ -184,7 +184,10 @@ def reach(
         release=guided,
     )
 
-    tree = (GuidedReachTree if guided else ReachTree)(robot, leaf_family, frame, position)
+    kind = ReachTree
+    if guided:  # the guided tree is the guidance package's, which imports the planner: only for plan=True
+        from ..guidance import GuidedReachTree as kind
+    tree = kind(robot, leaf_family, frame, position)
     for part in parts:  # the family's builder for each part switched on, in the order of PARTS
         for branch in leaf_family.build(part, request):
             tree.add_branch(branch)

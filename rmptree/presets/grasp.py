@@ -8,7 +8,7 @@ grasped obstacle) pairs leave the obstacle avoidance for a barrier of their own:
 - ``obstacles``: every sphere to the world *without* the grasped obstacle, the family's obstacle leaf;
 - ``obstacles_grasped``: the spheres of the other links (the arm) to the grasped obstacle, the same leaf,
   so the rest of the arm avoids it as it avoids everything else;
-- ``grasp``: the hand's spheres to the grasped obstacle alone (:class:`GraspDistances`), with the family's
+- ``grasp``: the hand's spheres to the grasped obstacle alone (:class:`~rmptree.maps.GraspDistances`), with the family's
   short-range grasp leaf. Its coordinate is the sphere distance let go by a margin near the goal,
 
       y_k = d_k + b·s(e),   s(e) = (1 − e²/ρ²)² for e < ρ, 0 beyond   (m)
@@ -44,7 +44,7 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import ParameterError, UnknownFrameError
-from ..maps import Affine, FramePosition, ObstacleDistances
+from ..maps import Affine, GraspDistances, ObstacleDistances, ReleasedDistances
 from ..robot import Robot, closest
 from ..spheres import SphereSet
 from ..world import Obstacle, UnknownObstacleError, World
@@ -104,71 +104,6 @@ def grasp_request(robot: Robot, world, grasp, frame: str, links=None, margin: fl
     arm = _subset(spheres, ~in_hand) if not in_hand.all() else None
     others = World([o for o in world if o is not obstacle])
     return Grasp(obstacle, tuple(links), b, _subset(spheres, in_hand), arm, others, World([obstacle]))
-
-
-class GraspDistances(ObstacleDistances):
-    """The hand's sphere-to-obstacle distances, let go by a margin in the last part of the approach:
-    R^dof → R^K over the pairs with d_k < ``influence`` (as :class:`~rmptree.maps.ObstacleDistances`, whose
-    ``pairs``, ``world`` and ``spheres`` it has), each
-
-        y_k = d_k + b·s(e),   d_k = sd_o(c_i) − r_i,   e = ‖p(q) − p_goal‖,   s(e) = (1 − e²/ρ²)² for e < ρ
-                                                                               (0 beyond)
-
-    with p the end-effector frame's position (m), ``margin`` b (m) and ``approach`` ρ (m): far from the goal
-    y = d (the spheres are kept off the obstacle), at the goal y = d + b (they may overlap it by b). s is
-    C¹ (s'(0) = s(ρ) = s'(ρ) = 0), and with g = p − p_goal, k = s'(e)/e = −4(1 − e²/ρ²)/ρ² (finite at e = 0):
-
-        J_k = J_d,k + b·k·gᵀJ_p,   J̇q̇_k = J̇q̇_d,k + b·(k·(gᵀ(J̇q̇)_p + ‖ṗ‖²) + 8(gᵀṗ)²/ρ⁴),
-        ẏ_k = ḋ_k + b·k·gᵀṗ.
-
-    ``goal`` is the map x ↦ x − p_goal (``Affine(I, −p_goal)``) that ``ReachTree.set_target`` moves.
-    """
-
-    def __init__(self, robot, world, influence, spheres, frame: str, goal, margin: float, approach: float):
-        super().__init__(robot, world, influence=influence, spheres=spheres)
-        self.frame = frame
-        self.ee = FramePosition(robot, frame)
-        self.goal = (
-            Affine(np.eye(3), -np.asarray(goal, dtype=float)) if not isinstance(goal, Affine) else goal
-        )
-        self.margin = positive(margin, "GraspDistances.margin", allow_zero=True)
-        self.approach = positive(approach, "GraspDistances.approach")
-
-    def shift(self, st, q, qd) -> tuple[float, np.ndarray, float, float]:
-        """(b·s, its Jacobian (dof,), its J̇q̇, its rate): the margin let go at this state (see the class)."""
-        p, Jp, ap, vp = self.ee.evaluate_from(st, q, qd)
-        g = p + self.goal.b  # p − p_goal
-        e2, rho2 = float(g @ g), self.approach**2
-        if e2 >= rho2 or self.margin == 0.0:
-            return 0.0, np.zeros(self.robot.dof), 0.0, 0.0
-        b, z2 = self.margin, e2 / rho2
-        k = -4.0 * (1.0 - z2) / rho2  # s'(e)/e
-        gv = float(g @ vp)
-        curvature = k * (float(g @ ap) + float(vp @ vp)) + 8.0 * gv * gv / rho2**2
-        return b * (1.0 - z2) ** 2, b * k * (g @ Jp), b * curvature, b * k * gv
-
-    def evaluate_from(self, st, q, qd):
-        d, J, a, rate = super().evaluate_from(st, q, qd)
-        if not len(d):
-            return d, J, a, rate
-        y, Jy, ay, ry = self.shift(st, q, qd)
-        return d + y, J + Jy, a + ay, rate + ry
-
-    def __repr__(self) -> str:
-        return (
-            f"GraspDistances({self.robot.name}, {len(self.world)} obstacles, influence={self.influence:g}, "
-            f"margin={self.margin:g}, approach={self.approach:g})"
-        )
-
-    @classmethod
-    def example(cls, rng):
-        from .._tiny import tiny_robot, tiny_world
-
-        robot, world = tiny_robot(), tiny_world(rng)
-        # Every pair active (a fixed output for the check), and an approach radius beyond the arm's reach, so
-        # the margin is being let go (0 < e < ρ) wherever the check's configurations put the tip.
-        goal = rng.normal(size=3) * 0.3 + [0.3, 0.0, 0.4]
-        return cls(robot, world, 50.0, robot.spheres, "tip", goal, margin=0.05, approach=3.0), 4
 
 
 def hand_links(robot: Robot, frame: str | None = None) -> tuple[str, ...]:
@@ -253,9 +188,7 @@ def obstacle_nodes(request) -> tuple[tuple[str, object], ...]:
     ``obstacles`` (every sphere to the world, less the grasped obstacle with ``grasp=``) and, with a grasp
     and spheres outside the hand, ``obstacles_grasped`` (those spheres to the grasped obstacle). With
     ``request.release`` (a guided tree) the ``obstacles`` node is a
-    :class:`~rmptree.presets.release.ReleasedDistances`, let go near the goal configuration."""
-    from .release import ReleasedDistances
-
+    :class:`~rmptree.maps.ReleasedDistances`, let go near the goal configuration."""
     robot, grasp, influence = request.robot, request.grasp, request.influence
     distances = ReleasedDistances if request.release else ObstacleDistances
     if grasp is None:

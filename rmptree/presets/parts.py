@@ -106,7 +106,7 @@ class Family(abc.ABC):
     - ``grasp_margin`` m: how far a hand sphere may overlap the grasped obstacle at the goal
       (``reach(grasp_margin=None)``)
     - ``grasp_approach`` m: the distance of the end-effector frame to its goal within which that margin is let
-      go (:class:`~rmptree.presets.grasp.GraspDistances`)
+      go (:class:`~rmptree.maps.GraspDistances`)
     - ``max_acceleration`` rad/s²: the ‖q̈‖ cap of the tree's resolve (``tree.max_acceleration``), None for none
     - ``fixed_arguments``: the leaf arguments the builders set themselves, which ``params`` may not
     """
@@ -182,7 +182,7 @@ class Family(abc.ABC):
     def grasp(self, request: ReachRequest) -> tuple[Branch, ...]:
         """Node "grasp" (the hand's spheres to the grasped obstacle within ``grasp_influence``, let go by
         ``grasp_margin`` within ``grasp_approach`` of the goal: a
-        :class:`~rmptree.presets.grasp.GraspDistances`) and its short-range leaf (``reach(grasp=...)``)."""
+        :class:`~rmptree.maps.GraspDistances`) and its short-range leaf (``reach(grasp=...)``)."""
 
     @abc.abstractmethod
     def self_collision(self, request: ReachRequest) -> tuple[Branch, ...]:

@@ -37,7 +37,7 @@ from .._validate import positive
 from ..errors import ParameterError, ShapeError
 from ..leaves import Leaf, silent
 from ..maps import Map
-from .path import ConfigurationPath
+from ..plan.path import ConfigurationPath
 
 LOOKAHEAD = 0.3  # rad: how far ahead of the robot's projection the pulling point runs
 WINDOW = 3.0  # look-aheads: how far ahead of the progress the projection searches

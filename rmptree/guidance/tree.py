@@ -21,9 +21,9 @@ at ``tight_margin`` with ``tight_planner`` (LBKPIECE1: narrow passages), then to
 back along the frame's axis (:mod:`rmptree.plan.approach`).
 
 **Following.** Before each resolve the progress s moves to q's projection on the path (never back,
-:meth:`~rmptree.plan.PathError.advance`; only once q has moved ``MOVE`` since the last time), the gate of the
+:meth:`~rmptree.guidance.PathError.advance`; only once q has moved ``MOVE`` since the last time), the gate of the
 pose and posture leaves is g = h((B − (S − s))/B) (off while more than B = ``blend`` rad of path remain, on at
-the end, :func:`~rmptree.plan.blend`) and the path leaf's weight is w·(1 − g·(1 − ``end_weight``)): the pose
+the end, :func:`~rmptree.guidance.blend`) and the path leaf's weight is w·(1 − g·(1 − ``end_weight``)): the pose
 target takes over over the path's last B (the path stands in for the posture until then: its end is a goal
 configuration). The path leaf's damping slows the arm where the path runs near the obstacles: d/v, v = φ +
 (1 − φ)·min(1, c/c_s), c the smallest sphere clearance of the path's next 2L (sampled every CLEARANCE_STEP
@@ -44,7 +44,7 @@ resolve finds a new goal configuration by IK and plans again (the replan count s
 **Failure** to plan (no path in time, the start or goal in collision, no IK solution) is no exception: the tree
 falls back to the reactive tree (path leaf silent, gates 1) and ``guidance.status`` is "reactive" with the
 reason in ``guidance.reason``; a failed replan keeps the last path. ``tree.guidance``
-(:class:`~rmptree.presets.guidance.Guidance`) records every plan, replan and event.
+(:class:`~rmptree.guidance.Guidance`) records every plan, replan and event.
 
 A plan is made inside the resolve that needs it and takes its wall time (IK ~0.1-1 s, planning up to two
 ``time_limit``): simulated time stands still meanwhile. On a real arm plan before the loop starts (``start=``).
@@ -60,25 +60,18 @@ import numpy as np
 from .._validate import vector
 from ..contact import ContactChecker
 from ..errors import ParameterError, UnreachableTargetWarning
-from ..plan import (
-    ConfigurationPath,
-    Gated,
-    PathAttractor,
-    PathError,
-    PlanningError,
-    PlanResult,
-    StateValidity,
-    blend,
-    goal_configurations,
-    plan,
-    seeds_for,
-)
+from ..maps.release import ReleasedDistances
+from ..plan.errors import PlanningError
+from ..plan.ik import goal_configurations, seeds_for
+from ..plan.ompl import PlanResult, plan
+from ..plan.path import ConfigurationPath
+from ..plan.validity import StateValidity
+from ..presets.families import RMPflowFamily
+from ..presets.parts import Branch, ReachRequest
+from ..presets.reach_tree import ReachTree
 from ..world import World
-from .families import RMPflowFamily
-from .guidance import Guidance, GuidanceSettings
-from .parts import Branch, ReachRequest
-from .reach_tree import ReachTree
-from .release import ReleasedDistances
+from .follow import Gated, PathAttractor, PathError, blend
+from .settings import Guidance, GuidanceSettings
 
 # The path leaf's weight w by family (GuidanceSettings.weight None): the RMPflow leaves' metrics are ~0.1-30,
 # the Lula ones' 50-10⁴ (the posture's 50 with the damping's inertia 100, the obstacles' up to 10⁴ within
@@ -104,7 +97,7 @@ class GuidedReachTree(ReachTree):
     """A :class:`~rmptree.presets.ReachTree` that plans a path with OMPL and follows it as one more leaf (see
     the module docstring). ``guidance`` (:class:`Guidance`) records what it did, ``settings``
     (:class:`GuidanceSettings`) how; ``path_error`` and ``path_leaf`` are the path branch's map and leaf;
-    ``gated`` the pose target's and the posture's leaves, each a :class:`~rmptree.plan.Gated`; ``plan_world``
+    ``gated`` the pose target's and the posture's leaves, each a :class:`~rmptree.guidance.Gated`; ``plan_world``
     the World planned in (the tree's, less a grasped obstacle). Built by ``reach(...,
     plan=True)``, which calls :meth:`guide` once the reach tree's parts are in."""
 
@@ -288,7 +281,7 @@ class GuidedReachTree(ReachTree):
         return plan(self.robot, self.plan_world, q, goal, checker=self.checker(), **options)
 
     def _release_at(self, reference) -> None:
-        """Let the obstacle distances go near ``reference`` (:mod:`~rmptree.presets.release`): the goal
+        """Let the obstacle distances go near ``reference`` (:class:`~rmptree.maps.ReleasedDistances`): the goal
         configuration, or the path's point at the progress while it is followed."""
         for node in self.nodes():
             if isinstance(node.map, ReleasedDistances):

@@ -1,7 +1,7 @@
 """What the guided tree is told and what it did: :class:`GuidanceSettings` (``reach(..., plan=True,
 plan_options={...})``, checked where they enter) and :class:`Guidance` (``tree.guidance``: every plan, replan
 and event, the planning time, the progress along the path). The tree itself is
-:class:`~rmptree.presets.guided.GuidedReachTree`."""
+:class:`~rmptree.guidance.GuidedReachTree`."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import ParameterError
-from ..plan import ConfigurationPath, PlanResult
-from ..plan.ompl import check_planner, check_time_limit
+from ..plan.ompl import PlanResult, check_planner, check_time_limit
+from ..plan.path import ConfigurationPath
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,7 @@ class GuidanceSettings:
     - ``blend`` rad: the path's last stretch over which the pose target (and the posture) takes over;
       ``end_weight``: the share of the path leaf's weight left at the end
     - the path leaf's ``lookahead`` L rad, ``weight`` w, ``gain`` k [1/s²], ``damping`` d [1/s], ``threshold``
-      θ rad (:class:`~rmptree.plan.PathAttractor`); w None: the family's (``PATH_WEIGHTS``). The arm runs
+      θ rad (:class:`~rmptree.guidance.PathAttractor`); w None: the family's (``PATH_WEIGHTS``). The arm runs
       along the path at about k·θ/d = 2 rad/s (the velocity cap and limits permitting); on MotionBenchMaker's
       first 3 box, table_under_pick and bookshelf_thin problems k = 50 reaches in a median 5.2 s, k = 30
       (1.2 rad/s) in 6.1 s, no contact either
@@ -181,12 +181,3 @@ class Guidance:
             f"{self.planning_time:.3f} s planning, progress {self.progress:.2f} of "
             f"{self.progress + self.remaining:.2f} rad"
         )
-
-
-def is_planning_option(value) -> bool:
-    """Whether ``reach(plan=value)`` asks for guidance (True; False and None do not)."""
-    if value is None or value is False:
-        return False
-    if value is True:
-        return True
-    raise ParameterError(f"reach: plan must be True or False, got {value!r}")
