@@ -13,6 +13,9 @@ The rules, precisely:
 - **Private names.** ``from .robot import _pin``: a name with one leading underscore (not a dunder)
   imported from another rmptree module. Private *modules* are fine (``from ._validate import vector``,
   ``from . import _tiny``); third-party modules are not our concern.
+- **Controllers are read, not probed.** No ``getattr``/``hasattr`` of a member of
+  :class:`rmptree.Controller` (``limits``, ``robot``, ``substeps_for``, …) on what a runner calls the
+  controller it runs (``tree``, ``controller``, ``policy``, or ``self.tree``, …): every controller has them.
 - **Private attributes.** ``expr._name`` (read or written), or ``getattr``/``setattr``/``hasattr``/
   ``delattr`` of a literal ``"_name"``, where ``expr`` is not ``self``/``cls``, not a third-party module,
   and ``_name`` is defined nowhere in the same module. Defined means: assigned as an attribute
@@ -324,6 +327,52 @@ def private_attributes(modules: dict[str, Module]) -> list[str]:
     return [f"{path}:{line}: {text}" for path, line, text in sorted(found)]
 
 
+# What the runners call the controller they run (a variable, or an attribute: ``self.tree``).
+CONTROLLER_NAMES = frozenset({"tree", "controller", "policy"})
+
+
+def controller_members(modules: dict[str, Module], name: str) -> set[str]:
+    """The members the class ``Controller`` of module ``name`` declares: its methods and class attributes."""
+    cls = next(
+        node
+        for node in ast.walk(modules[name].tree)
+        if isinstance(node, ast.ClassDef) and node.name == "Controller"
+    )
+    members = set()
+    for stmt in cls.body:
+        if isinstance(stmt, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            members.add(stmt.name)
+        elif isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
+            members.add(stmt.target.id)
+        elif isinstance(stmt, ast.Assign):
+            members.update(t.id for t in stmt.targets if isinstance(t, ast.Name))
+    return members
+
+
+def controller_probes(modules: dict[str, Module], members: set[str]) -> list[str]:
+    """``path:line: getattr(tree, 'limits', None)`` for every getattr/hasattr of one of ``members`` on a
+    controller (an object named as in :data:`CONTROLLER_NAMES`)."""
+    found = []
+    for module in modules.values():
+        for node in ast.walk(module.tree):
+            if not (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Name)
+                and node.func.id in ("getattr", "hasattr")
+            ):
+                continue
+            use = _attribute_use(node)
+            if use is None or use[1] not in members:
+                continue
+            obj = use[0]
+            named = (
+                obj.id if isinstance(obj, ast.Name) else obj.attr if isinstance(obj, ast.Attribute) else None
+            )
+            if named in CONTROLLER_NAMES:
+                found.append(f"{module.where(node)}: {ast.unparse(node)}")
+    return sorted(found)
+
+
 @pytest.fixture(scope="module")
 def package() -> dict[str, Module]:
     return load_package(PACKAGE)
@@ -346,6 +395,13 @@ def test_no_private_name_is_imported_across_modules(package):
 def test_no_private_attribute_is_used_across_modules(package):
     offenders = private_attributes(package)
     assert not offenders, _report("private attributes used on another module's objects", offenders)
+
+
+def test_runners_read_the_controller_interface_without_probing_it(package):
+    members = controller_members(package, "rmptree.controller")
+    assert {"dim", "resolve", "limits", "robot", "world", "max_step", "substeps_for", "target"} <= members
+    offenders = controller_probes(package, members)
+    assert not offenders, _report("probes of a controller's interface members", offenders)
 
 
 # The scanner itself, on a small package written for the purpose.
@@ -436,4 +492,33 @@ def test_scanner_finds_private_imports_and_attributes(tmp_path):
         "pkg/b.py:5: getattr(a, '_gone', None)",
         "pkg/b.py:8: a._slot",
         "pkg/c.py:4: a._klass",
+    ]
+
+
+def test_scanner_finds_probes_of_controller_members(tmp_path):
+    modules = _write(
+        tmp_path,
+        {
+            "__init__.py": "",
+            "controller.py": """\
+                class Controller:
+                    dim: int
+                    limits = None
+                    def resolve(self, q, qd):
+                        pass
+                """,
+            "runner.py": """\
+                def run(tree, node, robot):
+                    a = getattr(tree, "limits", None), hasattr(self.policy, "resolve")
+                    b = getattr(node, "limits", None), getattr(tree, "name", None), tree.limits
+                    return getattr(robot.tree, "dim", 1)
+                """,
+        },
+    )
+    members = controller_members(modules, "pkg.controller")
+    assert members == {"dim", "limits", "resolve"}
+    assert controller_probes(modules, members) == [
+        "pkg/runner.py:2: getattr(tree, 'limits', None)",
+        "pkg/runner.py:2: hasattr(self.policy, 'resolve')",
+        "pkg/runner.py:4: getattr(robot.tree, 'dim', 1)",
     ]
