@@ -30,6 +30,7 @@ from ._validate import positive
 from .errors import NotSupportedError
 
 if TYPE_CHECKING:
+    from .guidance import Guidance
     from .limits import Limits
     from .robot import Robot
     from .world import World
@@ -70,7 +71,8 @@ class Controller(abc.ABC):
       the sub-steps per step of ``dt`` s that keep under it
     - ``target`` (3,) m: its goal position in the world, or None (no goal); ``frame``: the robot frame the
       target is for (None: the robot's end-effector frame); ``errors(q)`` (position error m, orientation
-      error rad or None) to the goal, which a runner's "reached" test reads
+      error rad or None) to the goal, which a runner's "reached" test reads; ``set_target(position,
+      orientation=None)`` moves the goal (an approach point, then the goal; a sequence of targets)
     - ``guidance``: what its global guidance planned and did (a :class:`~rmptree.guidance.Guidance`), or None
       for a reactive controller
     """
@@ -82,7 +84,7 @@ class Controller(abc.ABC):
     max_step: float | None = None
     target: np.ndarray | None = None
     frame: str | None = None
-    guidance = None
+    guidance: Guidance | None = None
 
     @abc.abstractmethod
     def resolve(self, q, qd, *, limits=None, dt=None):
@@ -108,6 +110,14 @@ class Controller(abc.ABC):
             raise NotSupportedError(f"{type(self).__name__} has no goal (a target on a robot) to measure")
         p = robot.frame_pose(self.frame or robot.ee_frame, q)[:3, 3]
         return float(np.linalg.norm(p - self.target)), None
+
+    def set_target(self, position, orientation=None) -> None:
+        """Move the goal to ``position`` (3,) m (or a 4x4 pose), ``orientation`` as the controller takes it;
+        a controller with a goal to move overrides this."""
+        raise NotSupportedError(
+            f"{type(self).__name__} cannot move its goal: a run that moves goals (an approach point, a "
+            "TargetSequence) needs a controller that writes set_target"
+        )
 
 
 class WithoutLimits(Controller):
@@ -140,3 +150,6 @@ class WithoutLimits(Controller):
 
     def errors(self, q):
         return self.inner.errors(q)
+
+    def set_target(self, position, orientation=None) -> None:
+        self.inner.set_target(position, orientation)

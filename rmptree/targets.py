@@ -123,7 +123,12 @@ class TargetSequence:
             if on_step is not None:
                 on_step(k, t, q, qd, result)
 
-        q0 = self.tree.robot.q0 if q0 is None else q0
+        robot = self.tree.find_robot()
+        if q0 is None and robot is None:
+            raise ParameterError(
+                "TargetSequence.run: give q0 (the tree names no robot whose q0 to start from)"
+            )
+        q0 = robot.q0 if q0 is None else q0
         return rollout(self.tree, q0, qd0, dt=dt, steps=steps, on_step=step, stop=self.stop, **rollout_args)
 
     def stop(self, t, q, qd, result):

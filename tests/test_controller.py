@@ -83,6 +83,8 @@ def test_what_is_not_a_controller_is_refused_where_it_enters(panda):
         rt.TargetSequence(rt.Tree(2), [("a", [0.1, 0.2, 0.3])])
     with pytest.raises(NotSupportedError, match="Tree has no goal"):
         rt.Tree(2).errors(np.zeros(2))
+    with pytest.raises(NotSupportedError, match="JointPD cannot move its goal"):
+        JointPD(panda, panda.q0).set_target([0.4, 0.0, 0.5])
 
 
 def test_the_trees_satisfy_the_interface_through_the_defaults(panda):

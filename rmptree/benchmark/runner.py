@@ -124,10 +124,6 @@ class _Task:
         self.goal = np.array(sc.goal)
         self.rotation = None if sc.orientation is None else np.reshape(sc.orientation, (3, 3))
         self.via = None if sc.approach is None else np.array(sc.approach)
-        if self.via is not None and not callable(getattr(policy, "set_target", None)):
-            raise BenchmarkError(
-                f"suite {sc.suite} passes an approach point first: the method's tree needs set_target(position)"
-            )
         self.reached_at = None
         self.T, self.P, self.E, self.A = [], [], [], []
         # (t, best error, best angle, travelled) for the stall rule; travelled (rad) is a guided tree's progress

@@ -75,8 +75,8 @@ def _world_of(tree, world):
 
 
 def control_period(robot, tree, dt: float, rate: float | None = None) -> tuple[float, int]:
-    """(T s, cycles per step): the control period — 1/``rate`` (default the robot's ``control_rate``, else
-    1 kHz), no longer than the tree's ``max_step`` — shortened so that a whole number of cycles makes ``dt``."""
+    """(T s, cycles per step) of a run of ``tree`` on ``robot`` at steps of ``dt`` s, with ``rate`` (Hz) checked:
+    :func:`rmptree.running.control_period`."""
     if rate is not None and (
         isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0
     ):
