@@ -7,20 +7,7 @@ acceleration (``Tree.resolve``). The hot path is compiled (numba, ``rmptree.comp
 after installing compiles it (seconds, once), later imports read the cache.
 """
 
-from . import (
-    compiled,
-    errors,
-    guidance,
-    interop,
-    leaves,
-    linalg,
-    maps,
-    plan,
-    presets,
-    robots,
-    surfaces,
-    world,
-)
+from . import compiled, errors, interop, leaves, linalg, maps, plan, presets, robots, surfaces, world
 from ._version import __version__ as __version__
 from .check import MapCheck, check_map
 from .command import Command, CommandStage
@@ -51,7 +38,6 @@ __all__ = [
     "robots",
     "presets",
     "plan",
-    "guidance",
     "compiled",
     "world",
     "World",

@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 
 import rmptree as rt
+from rmptree import guidance
 from rmptree.errors import ParameterError, ShapeError
+from rmptree.guidance import Gated, PathAttractor, PathError, blend
 from rmptree.maps import registered_maps
-from rmptree.plan import ConfigurationPath, Gated, PathAttractor, PathError, StateValidity, blend
+from rmptree.plan import ConfigurationPath, StateValidity
 from rmptree.world import Box, Sphere
 
 # The scene of tests/test_plan.py: a table top in front of the Panda, the hand's goal under it.
@@ -192,7 +194,7 @@ def test_the_guided_tree_reaches_under_the_table_within_the_limits(robot):
 
 def test_the_lula_tree_follows_its_path_under_the_table_too(robot):
     tree = under_the_table(robot, family="lula")
-    assert tree.path_leaf.weight == rt.guidance.PATH_WEIGHTS["lula"]
+    assert tree.path_leaf.weight == guidance.PATH_WEIGHTS["lula"]
     traj = rt.rollout(
         tree, robot.q0, dt=DT, steps=round(10.0 / DT), execute=True, contact=True, stop=at_goal(tree)
     )
@@ -403,3 +405,18 @@ def test_an_unknown_tight_planner_or_a_bad_first_time_limit_is_refused(robot):
         rt.presets.GuidanceSettings.of({"tight_planner": "Dijkstra"})
     with pytest.raises(rt.plan.TimeLimitError, match="first_time_limit"):
         rt.presets.GuidanceSettings.of({"first_time_limit": 0.0})
+
+
+def test_the_guidance_names_stay_where_users_reach_them():
+    from rmptree.presets.grasp import GraspDistances
+    from rmptree.presets.release import ReleasedDistances
+
+    for name in ("PathError", "PathAttractor", "Gated", "blend"):
+        assert getattr(rt.plan, name) is getattr(guidance, name) and name in rt.plan.__all__
+    for name in ("GuidedReachTree", "GuidanceSettings", "Guidance"):
+        assert getattr(rt.presets, name) is getattr(guidance, name) and name in rt.presets.__all__
+    assert ReleasedDistances is rt.maps.ReleasedDistances and GraspDistances is rt.maps.GraspDistances
+    with pytest.raises(AttributeError, match="no attribute 'Guided'"):
+        getattr(rt.presets, "Guided")  # noqa: B009 (the lazy names leave others unknown)
+    with pytest.raises(AttributeError, match="no attribute 'follow_path'"):
+        getattr(rt.plan, "follow_path")  # noqa: B009
