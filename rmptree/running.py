@@ -20,11 +20,16 @@ DEFAULT_RATE = 1000.0  # Hz: the control rate of a robot that has none
 
 
 def controller_of(value, where: str) -> Controller:
-    """``value`` if it is a :class:`~rmptree.Controller`, else ParameterError saying what runs."""
+    """``value`` if it is a :class:`~rmptree.Controller` with a ``dim``, else ParameterError saying what runs."""
     if not isinstance(value, Controller):
         raise ParameterError(
             f"{where}: the tree must be an rmptree Controller (a Tree, a presets.reach tree, or a subclass "
             f"of rmptree.Controller with dim and resolve), got {type(value).__name__}"
+        )
+    dim = getattr(value, "dim", None)  # the one member the base cannot give
+    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1:
+        raise ParameterError(
+            f"{where}: {type(value).__name__}.dim must be a positive integer (the number of joints), got {dim!r}"
         )
     return value
 

@@ -77,8 +77,11 @@ def test_what_is_not_a_controller_is_refused_where_it_enters(panda):
         rt.rollout(Duck(), [0.0, 0.0], steps=1)
     with pytest.raises(ParameterError, match="simulate: the tree must be an rmptree Controller"):
         simulate(Duck(), steps=1)
-    with pytest.raises(TypeError, match="resolve"):  # the one member without a default
+    with pytest.raises(TypeError, match="resolve"):  # one of the two members without a default
         type("NoResolve", (rt.Controller,), {"dim": 2})()
+    no_dim = type("NoDim", (rt.Controller,), {"resolve": lambda self, q, qd, **kw: None})()
+    with pytest.raises(ParameterError, match=r"rollout: NoDim.dim must be a positive integer.*got None"):
+        rt.rollout(no_dim, [0.0], steps=1)
     with pytest.raises(ParameterError, match="TargetSequence: the tree must have a goal"):
         rt.TargetSequence(rt.Tree(2), [("a", [0.1, 0.2, 0.3])])
     with pytest.raises(NotSupportedError, match="Tree has no goal"):
