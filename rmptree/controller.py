@@ -5,7 +5,7 @@ A runner (:func:`~rmptree.rollout`, :func:`rmptree.sim.simulate`, the benchmark,
 joint state (q, q̇) and asks ``resolve(q, q̇)`` for the joint acceleration q̈ to command. The other members
 tell it how to run the controller: the robot it drives, the world it avoids (for contact checks and
 simulators), the joint limits it keeps itself, the longest step it tolerates, and its goal (to time when it
-is reached).
+is reached, and to move it).
 
 :class:`~rmptree.Tree` implements it, so the presets' trees and the guided tree do. A controller of your own
 subclasses :class:`Controller`, sets ``dim`` and writes ``resolve``; every other member has a default:
