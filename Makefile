@@ -1,15 +1,17 @@
 # The two commands of the README: `make demo` and `make test`. Both create .venv when it is
-# missing or older than pyproject.toml (a stamp file), so a second call is fast.
+# missing or older than pyproject.toml (a stamp file), so a second call is fast. `make docs` builds the
+# documentation site into site/ with warnings as errors (its tools have a stamp of their own).
 PYTHON ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.installed-docs
 BIN := $(VENV)/bin
 DEMO ?=
 DEMOS ?=  # empty: every demo
 
 export RERUN_ANALYTICS := 0
 
-.PHONY: demo test lint format bench screenshots clean-venv
+.PHONY: demo test docs lint format bench screenshots clean-venv
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +24,13 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	@touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 lint: $(STAMP)
 	$(BIN)/ruff check rmptree tests examples
