@@ -8,9 +8,8 @@ held, M_FF p_F = −g_F (g = M(x − x*), by :func:`cholesky_solve`, at most n �
 (adding the bound it meets to W), and at a minimiser of the subspace reads the multipliers: a coordinate on
 its upper bound needs gᵢ ≤ 0, on its lower one gᵢ ≥ 0; the one violating most leaves W. For a strictly
 convex QP this ends in finitely many iterations at the unique minimiser (the KKT conditions hold exactly, up
-to rounding); a coordinate with l = u stays fixed. For 7 joints it takes 1-3 iterations, ~1 µs, against
-~6 µs for a call of DAQP (which remains the fallback, should the iteration cap be reached, and the tests'
-reference).
+to rounding); a coordinate with l = u stays fixed. For 7 joints it takes 1-3 iterations, a fraction of a call
+of DAQP, which remains the fallback (should the iteration cap be reached) and the tests' reference.
 """
 
 from __future__ import annotations

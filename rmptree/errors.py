@@ -72,7 +72,7 @@ class LimitError(RmpTreeError, ValueError):
 
 
 class NotSupportedError(RmpTreeError, NotImplementedError):
-    """A feature that is not offered yet (e.g. obstacles in ``presets.reach`` before the world issue)."""
+    """A feature that is not offered (e.g. the contact check of an obstacle kind without a ``collision_mesh()``)."""
 
 
 class ConfigError(RmpTreeError, ValueError):

@@ -8,8 +8,8 @@ The RMP acceleration q̈* = M⁺f may ask more of a joint than it can give. Over
 - its position, viably: after the step it can still stop before its limit, braking at aᵢ after a reaction
   time τᵢ (the time a jerk-limited command needs to turn its acceleration around, 2aᵢ/jᵢ; 0 without a jerk
   limit), plus h/2: stepped as above, braking from q̇' covers q̇'²/(2a) − q̇'h/2, while the command stage's
-  exact cubic (and the arm) covers q̇'²/(2a); the h/2 makes up the difference, which let a joint braking at
-  full acceleration end ~q̇'h/2 past its limit (1e-5 rad on the Panda at 1 kHz). With x the distance to the
+  exact cubic (and the arm) covers q̇'²/(2a); the h/2 makes up the difference, without which a joint braking
+  at full acceleration ends ~q̇'h/2 past its limit (1e-5 rad on the Panda at 1 kHz). With x the distance to the
   upper limit, stopping needs q̇'(τ + h/2) + q̇'²/(2a) ≤ x − h q̇', so
 
       q̇' ≤ −a(3h/2 + τ) + √(a²(3h/2 + τ)² + 2a x)
@@ -22,7 +22,7 @@ These bounds lᵢ ≤ q̈ᵢ ≤ uᵢ (:class:`StepBox`) are a box. The limit-aw
     q̈ = argmin ½(q̈ − q̈*)ᵀ M (q̈ − q̈*)  subject to  l ≤ q̈ ≤ u
 
 (:func:`project`): the directions the metric weighs most are bent least, so the tree's priorities hold. It is
-solved exactly by a compiled primal active-set method (:mod:`rmptree.boxqp`, ~1-3 µs for 7 joints), with
+solved exactly by a compiled primal active-set method (:mod:`rmptree.boxqp`, 1-3 iterations for 7 joints), with
 DAQP, a dual active-set solver made for small dense QPs, as its fallback and its tests' reference; when q̈*
 is inside the box it is returned as it is, without a solve. A state outside the viable set (outside its
 limits, or too fast to stop) makes some joint's box empty: that joint brakes (its box shrinks to the

@@ -14,7 +14,7 @@ Suites:
   number of obstacles and of spheres (a JSON and a plot in examples/benchmarks/).
 - ``core``: one ``Tree.resolve`` on (a) the RMPflow 2-D example (1 goal, 1 obstacle, 1 damper) and (b) a
   10-robot formation (a 20-D root, a 2-D node per robot with a GoalAttractor, one node per robot pair (45)
-  with a CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1). The reference numpy RMPflow takes 113 µs and 4.3 ms.
+  with a CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1); the reference column is a numpy RMPflow's time on them.
 
 The package, imports going down the list: :mod:`.command` (the entry point :func:`main`: options, the
 table), :mod:`.speed` (the ``speed`` table, its JSON and plot), :mod:`.recording` (the ``record`` suite),

@@ -3,7 +3,7 @@ rows ``(label, median µs, reference µs, target µs)`` (NaN where a case has no
 
 - ``core``: (a) the RMPflow 2-D example (1 goal, 1 obstacle, 1 damper) and (b) a 10-robot formation (a
   20-D root, a 2-D node per robot with a GoalAttractor, one node per robot pair (45) with a
-  CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1). The reference numpy RMPflow takes 113 µs and 4.3 ms.
+  CollisionAvoidance on ‖yᵢ − yⱼ‖/R − 1); the reference is a numpy RMPflow's time on the same trees.
 - ``robot``: the Panda ``presets.reach`` tree plus its ~50 collision spheres (no obstacles), through the
   compiled plan (``rmptree.compiled``) and through the Python passes, with the kinematics and the solve.
 - ``world``: the Panda reach tree avoiding worlds of 10, 100 and 1000 random spheres and boxes (influence
@@ -78,9 +78,8 @@ WORLD_CASES = (
 )
 MANY = 1000  # states of the resolve_many row
 # Geometric fabrics (tud-amr fabrics 0.10) exported to C and compiled, same Panda and goal, N spheres as
-# obstacles: µs per step, measured side by side on this machine when issue 17 was filed (12 s to 11 min of
-# gcc per obstacle count); the reference column of the rows below. Its casadi interpreter: 460 / 1340 / 2390 /
-# 3760 µs.
+# obstacles: µs per step on the project's 2-core machine, the reference column of the rows below (the setup
+# and fabrics' interpreted times: docs/benchmarks.md, "Against geometric fabrics").
 FABRICS_COMPILED = {1: 14.0, 5: 65.0, 10: 142.0, 20: 249.0}
 
 

@@ -108,7 +108,7 @@ def _common(p: argparse.ArgumentParser, default_methods: str) -> None:
     p.add_argument(
         "--no-limits",
         action="store_true",
-        help="run trees as before the joint limits (no limit-aware resolve, no command stage), to compare",
+        help="run trees without the joint limits (no limit-aware resolve, no command stage), to compare",
     )
     p.add_argument(
         "--sim",

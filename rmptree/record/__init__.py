@@ -34,8 +34,8 @@ Worlds (:meth:`Recorder.log_world`, :meth:`Recorder.log_world_state`, :meth:`Rec
 What changes every recorded step is buffered and sent as columns (``send_columns``), not logged call by call:
 a ``log`` call costs 25-50 µs, a buffered row ~1 µs; eigendecompositions, quaternions and poses are computed
 when the rows are sent, batched over the frames. Record at a display rate (:func:`display_every`: ~30 frames
-per simulated second): on the Panda reach (240 Hz) the recording adds ~7 % to the control loop, plus ~5 % at
-close, when the columns are sent and the file written.
+per simulated second), so the recorder's work stays small next to the control loop; the rest is paid at close,
+when the columns are sent and the file written (``rmptree bench record`` measures both).
 
 The package: :mod:`.recorder` (the Recorder: stream, timelines, steps, scalars), :mod:`.columns` (buffers sent
 as columns), :mod:`.drawing` (points, lines, ellipses, leaf geometry, layout), :mod:`.robot` (robots and
