@@ -34,7 +34,7 @@ def read_document(source, what: str, error: type[ConfigError] = ConfigError) -> 
     """(the file's top-level mapping, a label naming the file for messages) from a path, YAML text or a dict;
     a problem raises ``error`` (a ConfigError). A string without a newline that names an existing file, or
     ends in ``.yaml``/``.yml``, is a path; any other string is YAML text. Uses libyaml's parser when PyYAML
-    has it (MotionBenchMaker's 1400 files: ~1.5 s instead of ~15 s)."""
+    has it (about ten times faster than the pure-Python one on MotionBenchMaker's 1400 files)."""
     if isinstance(source, dict):
         return source, f"<{what}>"
     path = None
