@@ -310,14 +310,14 @@ def test_a_backend_failure_names_the_partial_results(registered, tmp_path, monke
     assert info.value.partial == path and len(json.loads(path.read_text())["scenarios"]) == 1
 
 
-def test_the_readme_example_registers_its_method(registered):
+def test_the_guide_example_registers_its_method(registered):
     import re
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme.split("## Benchmark", 1)[1].split("\n## ", 1)[0]
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "benchmarks.md").read_text()
+    section = guide.split("## Your own method", 1)[1].split("\n## ", 1)[0]
     (code,) = re.findall(r"```python\n(.*?)```", section, re.S)
-    exec(compile(code, "README.md", "exec"), {"__name__": "readme_example"})  # not __main__: no run
+    exec(compile(code, "benchmarks.md", "exec"), {"__name__": "guide_example"})  # not __main__: no run
     (record,) = run("reach-3", 1, ["rmpflow-long-range"], progress=False)
     assert record["success"] and record["method"] == "rmpflow-long-range"
 
