@@ -35,8 +35,8 @@ Signed distance and depth [m]: for a separated pair, the distance between the so
 pair, minus the penetration depth: the length of the shortest translation that separates the two solids
 (fcl's EPA on the convex pair: within ~3e-6 m of a support-function reference, shallow or deep; exact for
 spheres and planes). ``fcl.collide`` is asked too whenever a pair comes within 0.1 mm, and a contact it
-reports counts even where the distance said otherwise. Its own depths (libccd's MPR) were measured up to
-6 cm off, so they serve only where no signed distance exists: against a non-convex mesh obstacle (a BVH),
+reports counts even where the distance said otherwise. Its own depths (libccd's MPR) can be
+centimetres off, so they serve only where no signed distance exists: against a non-convex mesh obstacle (a BVH),
 whose depth is therefore an estimate (the largest depth of fcl's triangle contacts; a lower bound from the
 vertices when one solid lies wholly inside the other).
 
@@ -193,7 +193,7 @@ def _pieces(trimesh, vertices, faces):
 
 
 # (hull, fcl.Convex, thickened, excess) per piece of a link's collision mesh, by the mesh (link_meshes caches
-# those per URDF): splitting and hulling the Panda's meshes took 0.2-0.4 s, paid by every checker built.
+# those per URDF): splitting and hulling a robot's meshes is a checker's main cost, paid once per process.
 _HULLS: dict[int, tuple[object, list]] = {}
 
 

@@ -26,7 +26,7 @@ its own velocity steps; either way the record measures the positions the run wen
 cycle or sub-step (≥ 1 kHz for the Panda), by finite differences, against the robot's limits: ``max_velocity_ratio``,
 ``max_acceleration_ratio``, ``max_jerk_ratio`` (largest |value|/limit over joints and time), ``executable``
 (all three ≤ 1, to ``EXECUTABLE_TOLERANCE``), and ``guard_steps`` (sub-steps at which the rollout's clamp to the
-limits acted). With ``limits=False`` trees run as before the limits existed (no limit-aware resolve, no command
+limits acted). With ``limits=False`` trees run without the joint limits (no limit-aware resolve, no command
 stage; positions and speeds clamped), for comparison; the ratios are measured all the same.
 
 In MuJoCo (``sim="mujoco"``, ``rmptree bench reach --sim mujoco``; the optional extra ``sim``): each tree drives
@@ -182,7 +182,7 @@ def _second_order(sc, tree, q0, checker, task, on_step, limits: bool):
     substeps = None
     if limits:
         box, execute = bot.limits, True
-    else:  # as before the limits: no limit-aware resolve (the tree's own off too), positions clamped,
+    else:  # without the limits: no limit-aware resolve (the tree's own off too), positions clamped,
         # integrated at the control rate (or finer) so that the measured ratios are those of a 1 kHz command
         tree = WithoutLimits(tree)
         box, execute = Limits(bot.lower, bot.upper, bot.velocity_limit, tuple(bot.joint_names)), False
@@ -610,7 +610,7 @@ def run(
 
     ``workers``: processes on this machine (1 runs here; at most ``os.cpu_count()``); ``backend="ray"`` sends
     the runs to Ray (``ray.init(address)``; None starts a local instance with ``workers`` CPUs). ``limits``
-    False runs the trees as before the joint limits (no limit-aware resolve, no command stage). ``sim``
+    False runs the trees without the joint limits (no limit-aware resolve, no command stage). ``sim``
     "mujoco" runs each tree in MuJoCo (the module docstring; the extra ``sim``); first-order methods are
     refused then.
 

@@ -21,23 +21,17 @@ class GuidanceSettings:
 
     - ``planner``: OMPL's planner by name (``rmptree.plan.planner_names()``); ``time_limit`` s per attempt
     - ``first_time_limit`` s: the first attempt's own limit (None: ``time_limit``), for less waiting where
-      narrow passages are common: a path at ``margin`` takes a median 0.02 s to find, and one not found in
-      0.25 s mostly runs through a narrow passage, which the margin-0 attempt finds sooner. At 0.25 s
-      MotionBenchMaker's 700 planned in a 95th percentile of 0.52 s (1.57 s; ``cage``: median 0.40 s,
-      p95 1.23 s, against 1.44 s and 2.32 s), but more runs followed margin-0 paths and fewer reached
-      (98.0 %, against 98.6 %; shelf-direct 99.5 %, against 100 %)
+      narrow passages are common: most paths at ``margin`` are found quickly, and one not found in a fraction
+      of a second mostly runs through a narrow passage, which the margin-0 attempt finds sooner; it trades
+      success for planning time (measured: docs/benchmarks.md, Guidance settings)
     - ``margin`` m: the clearance the planned states keep with the collision spheres; ``funnel`` m: how far
       (sphere travel) from the start and the goal the collision meshes decide instead of the spheres
       (:class:`~rmptree.plan.FunnelValidity`; a grasp inside a cage sits closer to its bars than the spheres)
     - ``tight_margin`` m: the margin of a second attempt when the first found no path (None: no such attempt);
-      the spheres stand 10-15 mm out of the meshes, so a path at 0 still clears them (MotionBenchMaker's cage
-      problems: 6 of 6 planned at 0 m that found no path at 0.01 m in 1.4 s). ``tight_planner``: that
+      the spheres stand 10-15 mm out of the meshes, so a path at 0 still clears them. ``tight_planner``: that
       attempt's planner (None: ``planner``). LBKPIECE1, OMPL's lazy bi-directional KPIECE, checks a motion
       only once it joins a candidate path and spreads its trees over a projection's cells: it finds the
-      narrow passages that made the first attempt fail. On 7 cage problems where RRT-Connect at 0 m found no
-      path in 1.4 s (5 of them not in 4 s either), it found all 7, in a median 0.32 s. Over MotionBenchMaker's
-      700 it took the success from 98.0 to 98.6 % and cage's 95th percentile of planning from 3.26 to 2.32 s;
-      as the first planner too it did no better there (98.0 %) and lost a shelf-direct run (100 → 99.5 %)
+      narrow passages that made the first attempt fail (measured: docs/benchmarks.md, Guidance settings)
     - ``approach`` m: the pre-grasp retreat of the last attempt (0: no such attempt)
     - ``ik_seeds``: seeds of the IK when no goal configuration is given
     - ``replans``: at most this many replans per goal (the next trigger hands over to the reactive tree);
@@ -48,18 +42,16 @@ class GuidanceSettings:
       ``end_weight``: the share of the path leaf's weight left at the end
     - the path leaf's ``lookahead`` L rad, ``weight`` w, ``gain`` k [1/s²], ``damping`` d [1/s], ``threshold``
       θ rad (:class:`~rmptree.guidance.PathAttractor`); w None: the family's (``PATH_WEIGHTS``). The arm runs
-      along the path at about k·θ/d = 2 rad/s (the velocity cap and limits permitting); on MotionBenchMaker's
-      first 3 box, table_under_pick and bookshelf_thin problems k = 50 reaches in a median 5.2 s, k = 30
-      (1.2 rad/s) in 6.1 s, no contact either
+      along the path at about k·θ/d = 2 rad/s (the velocity cap and limits permitting)
     - ``slow_within`` m, ``slowest``: the arm slows down where the path runs close to the obstacles. The path
       leaf's damping is d/v, v = φ + (1 − φ)·min(1, c/c_s), φ = ``slowest``, c_s = ``slow_within``, c the
       smallest sphere clearance of the path over the next two look-aheads (0: full speed everywhere): the
-      speed along the path is about v·k·θ/d, and the pull's saturation k·θ stays (a lower gain instead let the
-      avoidance push the hand off the path). At full speed, arms on paths that turn 1 cm from a shelf's board
-      cut the turn and ended under the shelf (shelf-direct 72 and 190); slowed, they follow it
+      speed along the path is about v·k·θ/d, and the pull's saturation k·θ stays (a lower gain would let the
+      avoidance push the hand off the path): at full speed an arm on a path that turns 1 cm from a board cuts
+      the turn; slowed, it follows it
     - defaults: up to three attempts of 1.4 s (at ``margin``, at ``tight_margin``, to the pre-grasp); the
-      margin-0 attempt second, before the pre-grasp, put MotionBenchMaker's 95th percentile of planning time
-      at 1.86 s (3.15 s the other way round) and its success at 98.4 % (98.1 %)
+      margin-0 attempt second, before the pre-grasp, which plans faster and reaches more often than the other
+      order (docs/benchmarks.md)
     - ``seed``: OMPL's random seed, set before each plan to ``seed`` + the plans made so far (a run's plans are
       reproducible, and a replan from where a path left the arm is not that path again)
     """

@@ -75,18 +75,15 @@ from .settings import Guidance, GuidanceSettings
 
 # The path leaf's weight w by family (GuidanceSettings.weight None): the RMPflow leaves' metrics are ~0.1-30,
 # the Lula ones' 50-10⁴ (the posture's 50 with the damping's inertia 100, the obstacles' up to 10⁴ within
-# 0.5 m), so on MotionBenchMaker's box/0001 w = 100 and 300 leave the Lula tree 0.8 m short after 7 s and
-# w = 3000 follows the path in (4.2 s, no contact). The RMPflow obstacle leaf weighs ~9 within 2-3 cm of an
-# obstacle: with w = 1, 20 of MotionBenchMaker's guided runs stalled where the path ran that close (table_pick/0044
-# 45 cm short); on those 20, w = 3 reaches 17 with no contact, w = 5 reaches 14 and touches once. Another
-# family gets 1. Over all 700, the Lula tree reaches 96.4 % with w = 10⁴, 91.7 % with 3000 (its first 20 of
-# each family: 97.1 % and 90.7 %), no contact either.
+# 0.5 m), so the Lula tree needs a path weight of the obstacles' order to follow a path in; the RMPflow
+# obstacle leaf weighs ~9 within 2-3 cm of an obstacle, so a path that runs that close needs w above 1 not
+# to stall. Another family gets 1. The values are the measured choice (docs/benchmarks.md, Guidance parameters).
 PATH_WEIGHTS = {"rmpflow": 3.0, "lula": 10000.0}
 # The leaves the gate holds off until the path's end: the path stands in for the pose target and the posture.
 GATED_LEAVES = ("target", "axis_z", "axis_x", "axis_y", "posture")
 STILL = 0.01  # rad of progress: less than this over ``stall`` s is no progress
-# rad: the guidance advances when q has moved this far since it last did (a projection costs ~60 µs; at 1 kHz
-# and 1 rad/s every fifth resolve), a lag of the progress far below the look-ahead
+# rad: the guidance advances when q has moved this far since it last did (a projection costs more than a
+# resolve; at 1 kHz and 1 rad/s every fifth resolve), a lag of the progress far below the look-ahead
 MOVE = 0.005
 CLOSING = 0.005  # m: at the path's end the position error must come down by this within ``stall`` s
 AT_GOAL = 0.02  # m: closer than this, the path's end is the pose target's to finish

@@ -47,7 +47,7 @@ family=MyFamily())``, or register it by name, ``FAMILIES["mine"] = MyFamily()``,
 family="mine")``.
 """
 
-from ..errors import NotSupportedError  # noqa: F401  (re-exported, as it always was)
+from ..errors import NotSupportedError  # noqa: F401  (re-exported)
 from .build import FAMILIES, MAX_STEP, OBSTACLE_INFLUENCE, reach
 from .families import LULA_DEFAULTS, LULA_MAX_ACCELERATION, RMPFLOW_DEFAULTS, LulaFamily, RMPflowFamily
 from .grasp import Grasp, hand_links

@@ -73,15 +73,15 @@ def reach(
     - ``influence``: m, the range of obstacle avoidance (default the family's, ``OBSTACLE_INFLUENCE``)
     - ``self_collision``: True adds a ``self_collision`` node, ``SelfDistances(robot, influence=SELF_INFLUENCE)``
       (pairs of spheres on links that can touch: not adjacent, not disabled by the robot's SRDF), with the
-      family's avoidance leaf; off by default (the posture leaf keeps an arm unfolded, and it costs ~60 µs
-      per resolve on the Panda)
+      family's avoidance leaf; off by default (the posture leaf keeps an arm unfolded, and it adds a second
+      pair query to every resolve)
     - ``params``: {part: {leaf argument: value}} overrides of the family's defaults, for the parts
       "target", "orientation", "posture", "joint_limits", "velocity_cap", "damping", "obstacles",
       "self_collision" (the obstacles' leaf arguments, for the self-collision leaf)
 
     - ``grasp``: the name of one of the world's obstacles (or the obstacle) the hand is to grasp: the hand's
       collision spheres may then come within millimetres of it, and overlap it by up to ``grasp_margin``,
-      while the rest of the arm avoids it as before (nodes "obstacles", the world less it;
+      while the rest of the arm avoids it as it avoids the other obstacles (nodes "obstacles", the world less it;
       "obstacles_grasped", the arm's other spheres to it; "grasp", the hand's spheres to it with a short
       barrier, the family's ``grasp_influence``; see :mod:`rmptree.presets.grasp`). Open the gripper
       (``robots.load(name, gripper="open")``) for a grasp around the object.

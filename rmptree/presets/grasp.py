@@ -24,7 +24,7 @@ grasped obstacle) pairs leave the obstacle avoidance for a barrier of their own:
 Why gate the margin by the goal distance rather than set the barrier back everywhere: the spheres bulge
 unevenly (the Panda's hand sphere at the outer end of its palm bulges ~2 mm sideways, its finger spheres
 ~13 mm inwards), so a barrier set back by 1 cm everywhere lets a hand that meets the object with its side
-on the way in touch it (measured: 8 mm deep); within ρ = 5 cm of a grasp pose, with the fingers 4 cm each
+on the way in touch it (by millimetres); within ρ = 5 cm of a grasp pose, with the fingers 4 cm each
 side of the goal, the object can only be between the fingers or in front of the palm.
 
 The hand is found on the kinematic chain (:func:`hand_links`): the link of the end-effector frame (or the
