@@ -10,8 +10,8 @@ after installing compiles it (seconds, once), later imports read the cache.
 from . import compiled, errors, interop, leaves, linalg, maps, plan, presets, robots, surfaces, world
 from ._version import __version__ as __version__
 from .check import MapCheck, check_map
-from .command import Command, CommandStage
-from .contact import Contact, ContactChecker, ContactReport
+from .command_stage import Command, CommandStage
+from .contact_check import Contact, ContactChecker, ContactReport
 from .controller import Acceleration, Controller
 from .errors import RmpTreeError
 from .limits import Limits

@@ -1,6 +1,6 @@
 """The joint table of a chain of revolute and prismatic joints, and its forward kinematics compiled: the
 kinematics that the compiled resolve (``rmptree.compiled``) and the planner's validity kernels
-(``rmptree.plan.kernels``) share, below both.
+(``rmptree.plan.validity_kernels``) share, below both.
 
 ``frames`` (J, 18) per joint, float64 (the indices it holds are read as ints): the placement's rows 0-2 (12,
 row-major 3 × 4), the unit axis (3), the parent joint, the kind (0 fixed/universe, 1 revolute, 2 prismatic),

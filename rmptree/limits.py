@@ -2,7 +2,7 @@
 
 A real arm refuses a command beyond any of them (a Franka Panda stops with a reflex error). The limit-aware
 resolve (:mod:`rmptree.feasible`) keeps position, velocity and acceleration; the command stage
-(:mod:`rmptree.command`) keeps jerk too.
+(:mod:`rmptree.command_stage`) keeps jerk too.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import positive, root_state
-from .contact import Contact
+from .contact_check import Contact
 from .errors import NoPotentialError, ParameterError, RmpTreeError
 from .limits import Limits
 from .running import (
@@ -52,9 +52,9 @@ class Trajectory:
 
     With a contact check (``rollout(..., contact=...)``): ``contact_clearance`` (T,) [m] the collision meshes'
     clearance at each row (negative when penetrating), ``min_clearance`` [m] its minimum over the run,
-    ``first_contact`` the first row in contact as a :class:`~rmptree.contact.Contact` (or None), and
+    ``first_contact`` the first row in contact as a :class:`~rmptree.contact_check.Contact` (or None), and
     ``start_in_collision`` whether row 0 was already in contact, ``contact_excluded`` the pairs the checker
-    does not judge (the base on its table, :class:`~rmptree.contact.ContactChecker`). Without one, all are None.
+    does not judge (the base on its table, :class:`~rmptree.contact_check.ContactChecker`). Without one, all are None.
 
     Executed (``rollout(..., execute=True)``): ``qdd`` stays the tree's acceleration at each row and
     ``executed_qdd`` (T, n) is the command stage's.
@@ -193,16 +193,16 @@ def rollout(
     ``velocity_limited``, ``guard_steps``), a defect of a limit-aware tree. A start outside the position
     limits raises :class:`~rmptree.errors.LimitError`.
 
-    ``execute``: True (or a :class:`~rmptree.command.CommandStage`) passes every control cycle through the
-    command stage (a jerk-limited tracker, :mod:`rmptree.command`): each step of ``dt`` is split into cycles
+    ``execute``: True (or a :class:`~rmptree.command_stage.CommandStage`) passes every control cycle through the
+    command stage (a jerk-limited tracker, :mod:`rmptree.command_stage`): each step of ``dt`` is split into cycles
     of at most the robot's control period (1 ms when its ``control_rate`` is unknown, and no longer than the tree's
     ``max_step``), each resolved at the executed state, and the returned ``q``, ``qd`` are the executed ones,
     within velocity, acceleration and jerk limits; ``executed_qdd`` is the command's acceleration (``qdd``
     the tree's). Needs ``method="euler"`` and limits with acceleration and jerk.
 
-    ``contact``: a :class:`~rmptree.contact.ContactChecker`, True (one built from the tree's ``robot`` and
+    ``contact``: a :class:`~rmptree.contact_check.ContactChecker`, True (one built from the tree's ``robot`` and
     ``world`` at each call, ~0.2 s: pass a checker to reuse one), or None. After every recorded step, the
-    robot's collision meshes are checked against the world (see :mod:`rmptree.contact`); the trajectory
+    robot's collision meshes are checked against the world (see :mod:`rmptree.contact_check`); the trajectory
     reports the clearance per row and the first contact. A start in collision is reported
     (``start_in_collision``, a first contact at t = 0), not raised. ``stop_on_contact`` ends the run at the
     first row in contact, with ``stopped="contact"``.
@@ -333,7 +333,7 @@ def rollout(
 
 def _command_stage(tree, execute, box: Limits | None, dt: float, method: str):
     """The command stage of ``rollout(..., execute=...)``, or None; its period divides dt."""
-    from .command import CommandStage
+    from .command_stage import CommandStage
 
     if execute is False or execute is None:
         return None

@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ._validate import positive
-from .contact import Contact, ContactChecker
+from .contact_check import Contact, ContactChecker
 from .controller import Controller
 from .errors import ParameterError
 from .limits import Limits
@@ -89,7 +89,7 @@ def control_period(robot, controller: Controller, dt: float, rate: float | None 
 def command_stage(execute, box: Limits | None, period: float, where: str, error=ParameterError):
     """The run's command stage for ``execute``: None (False or None), the one given, or True's, a stage of
     ``period`` s on ``box`` (which needs acceleration and jerk limits)."""
-    from .command import CommandStage
+    from .command_stage import CommandStage
 
     if execute is False or execute is None:
         return None

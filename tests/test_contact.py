@@ -264,7 +264,7 @@ def test_bad_input_raises_the_librarys_errors(panda):
 def test_a_flat_collision_piece_is_thickened_not_refused(tmp_path):
     # A stray triangle (as on the Kinova's and the SO-101's links) has no convex hull for qhull.
     from rmptree._tiny import TINY_URDF
-    from rmptree.contact import FLAT
+    from rmptree.contact_check import FLAT
 
     (tmp_path / "flat.obj").write_text("v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n")
     collision = '<collision><geometry><mesh filename="flat.obj"/></geometry></collision>'

@@ -254,7 +254,7 @@ def mixed_world():
 
 
 def test_compiled_kinematics_match_pinocchio(robot):
-    kernels = pytest.importorskip("rmptree.plan.kernels")
+    kernels = pytest.importorskip("rmptree.plan.validity_kernels")
     pin = pytest.importorskip("pinocchio")
     spheres = SphereKinematics(robot)
     layout, order = kernels.kinematics(spheres)

@@ -352,7 +352,7 @@ class FamilySurvey:
 def survey(items: Iterable[Problem], robot=None) -> list[FamilySurvey]:
     """Per family (in the order met): counts, obstacle kinds, and the starts and goals in contact, judged by
     ``ContactChecker(robot, scene).check(q).clearance < 0`` (robot default: the Panda of the catalogue)."""
-    from ..contact import ContactChecker
+    from ..contact_check import ContactChecker
 
     if robot is None:
         from .. import robots

@@ -32,7 +32,7 @@ def scenarios(
 ):
     """The problems of ``folder`` (``families``, ``per_family`` as :func:`~rmptree.benchmark.mbm.problems`)
     as scenarios of the suite "mbm", seeds 0, 1, … in problem order; see the module docstring."""
-    from ..contact import ContactChecker
+    from ..contact_check import ContactChecker
     from .suites import robot as catalogue_robot
 
     bot = robot if robot is not None else catalogue_robot("panda")

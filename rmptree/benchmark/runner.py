@@ -100,7 +100,7 @@ def _checker(bot, world):
     """A ContactChecker for this world. The robot's convex pieces (~60 ms to build) are kept per process and
     robot; only the world changes between runs (the checker rebuilds obstacle geometry when the world's
     obstacles change)."""
-    from ..contact import ContactChecker
+    from ..contact_check import ContactChecker
 
     checker = _CHECKERS.get(id(bot))
     if checker is None or checker.robot is not bot:
@@ -247,7 +247,7 @@ def _simulated(sc, tree, q0, checker, world, task, on_step, limits: bool):
 
 
 def _first_order(sc, policy: VelocityPolicy, q0, checker, world, task, on_step):
-    from ..contact import Contact
+    from ..contact_check import Contact
 
     bot = policy.robot
     lower, upper = bot.lower, bot.upper

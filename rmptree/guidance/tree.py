@@ -58,7 +58,7 @@ import warnings
 import numpy as np
 
 from .._validate import vector
-from ..contact import ContactChecker
+from ..contact_check import ContactChecker
 from ..errors import ParameterError, UnreachableTargetWarning
 from ..maps.release import ReleasedDistances
 from ..plan.errors import PlanningError

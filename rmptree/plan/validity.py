@@ -20,7 +20,7 @@ then the states of the intervals left.
 
 **Compiled.** With numba (a dependency) and a world of obstacles with compiled formulas (spheres, boxes,
 capsules, cylinders, planes, any rounded box), the same
-checks run in the compiled kernels of :mod:`~rmptree.plan.kernels`: a state, a batch or a whole motion in one
+checks run in the compiled kernels of :mod:`~rmptree.plan.validity_kernels`: a state, a batch or a whole motion in one
 call, each state stopping at its first sphere that breaks the margin, a link's spheres skipped together for
 an obstacle they are far from, a motion stopping at its first state refused outside the funnels (its last
 state first). The answers are the numpy path's (tests compare them; only a tie to the last bit could differ).
@@ -53,10 +53,10 @@ def _plain(x: np.ndarray) -> np.ndarray:
 
 
 def load_kernels():
-    """The compiled kernels (:mod:`~rmptree.plan.kernels`), or None without numba (or when numba cannot set
+    """The compiled kernels (:mod:`~rmptree.plan.validity_kernels`), or None without numba (or when numba cannot set
     them up, e.g. without a writeable cache folder: the numpy path then)."""
     try:
-        from . import kernels
+        from . import validity_kernels as kernels
     except Exception:  # ImportError without numba; numba's own errors otherwise
         return None
     return kernels
@@ -328,7 +328,7 @@ class StateValidity:
         max(c_a − tS, c_b − (1 − t)S) ≥ (c_a + c_b − S)/2). Only the other intervals' states are checked,
         in one batch: in open space a motion costs an eighth of its states.
 
-        Compiled (:mod:`~rmptree.plan.kernels`), the whole check is one call, which stops at the first state
+        Compiled (:mod:`~rmptree.plan.validity_kernels`), the whole check is one call, which stops at the first state
         refused outside the funnels; the refused states it leaves to them are decided here after it."""
         table = self._table()
         if table is not None:

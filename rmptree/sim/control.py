@@ -12,7 +12,7 @@ steps of semi-implicit Euler with constant q̈: q̇_ref ← q̇_ref + T q̈, q_r
 (q̇_ref⁻ the velocity before the update). The reference starts at the measured state and is reset to it when
 it drifts more than ``reset`` [rad or m] from it on some joint (a contact held the arm, a torque saturated).
 
-With a command stage (``simulate(..., execute=True)``, :mod:`rmptree.command`) the reference is the stage's
+With a command stage (``simulate(..., execute=True)``, :mod:`rmptree.command_stage`) the reference is the stage's
 instead: each cycle the stage turns the tree's q̈ into a jerk-limited command, its acceleration ramping from a
 to a' over the cycle; the feedforward is their mean (a + a')/2 (the velocity change the stage commands) and
 the PD acts on the stage's state at the start of the cycle (:meth:`ComputedTorque.track`).

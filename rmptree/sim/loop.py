@@ -14,7 +14,7 @@ shortened so that a whole number of cycles fills each step ``dt``, and to the tr
    ``presets.reach`` trees are);
 4. :class:`~rmptree.sim.control.ComputedTorque` turns q̈ into τ = M(q)q̈_cmd + C(q, q̇)q̇ + g(q) + Dq̇ (with its
    small PD on a reference integrated from q̈), clipped to the URDF's effort limits; with ``execute=True`` the
-   q̈ passes through the jerk-limited command stage first (:mod:`rmptree.command`, as on a real arm) and the
+   q̈ passes through the jerk-limited command stage first (:mod:`rmptree.command_stage`, as on a real arm) and the
    torque tracks the stage's command;
 5. MuJoCo steps ``substeps`` physics steps of T/substeps with τ on the joints' motors (≤ 1 ms each by default),
    the mocap bodies moved before each; its robot–obstacle contacts are counted after every physics step.
@@ -121,7 +121,7 @@ def simulate(
     ``mesh_dir`` and ``moving``); ``rate`` [Hz] the control rate (default the robot's); ``substeps`` the
     physics steps per control cycle (default enough for ≤ 1 ms each); ``kp`` [1/s²], ``kd`` [1/s], ``reset``
     [rad], ``dynamics`` ("pinocchio" or "mujoco"): the computed torque's (:mod:`rmptree.sim.control`).
-    ``execute``: True (or a :class:`~rmptree.command.CommandStage` of the run's period) passes the tree's q̈
+    ``execute``: True (or a :class:`~rmptree.command_stage.CommandStage` of the run's period) passes the tree's q̈
     through the jerk-limited command stage each cycle, as ``rollout(..., execute=True)`` and a real arm do,
     and the computed torque tracks the stage's command (needs limits with acceleration and jerk).
 

@@ -62,7 +62,7 @@ def reach_scenario(
     catalogue's Panda (or ``sc.robot``); ``method(robot, target, world)`` returns the tree (default
     ``presets.reach``); other keyword arguments go to :func:`~rmptree.sim.simulate` (``kp``, ``rate``, ...)."""
     from .. import robots
-    from ..contact import ContactChecker
+    from ..contact_check import ContactChecker
 
     if getattr(sc, "orientation", None) is not None:
         raise SimError(f"rmptree.sim.reach: {sc!r} has a full-pose goal; only position goals are run here")
