@@ -4,7 +4,8 @@ recording in the Rerun viewer.
 
 Demos are the numbered scripts of the checkout's ``examples/`` folder (the parent of the package folder), each
 named from its file: ``01_point_obstacles.py`` is ``point-obstacles`` (:mod:`rmptree.demos`). ``rmptree bench``
-hands its arguments to :func:`rmptree.bench.main` (``rmptree bench reach`` to :mod:`rmptree.benchmark`).
+hands its arguments to :func:`rmptree.benchmark.speed.main` (``rmptree bench reach`` and ``mbm`` to
+:mod:`rmptree.benchmark.motion`).
 """
 
 from __future__ import annotations
@@ -39,7 +40,9 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--list", action="store_true", help="list the demos and exit")
     demo.add_argument("--steps", type=_positive_int, help="cut the run to at most N steps")
     demo.add_argument("--out", type=Path, help="where to write the recording (default: logs/<demo>.rrd)")
-    sub.add_parser("bench", help="run a benchmark suite (arguments go to rmptree.bench)", add_help=False)
+    sub.add_parser(
+        "bench", help="run a benchmark suite (arguments go to rmptree.benchmark.speed)", add_help=False
+    )
     _add_spheres_parser(sub)
     replay = sub.add_parser(
         "replay",
@@ -151,14 +154,14 @@ def _demo(args) -> int:
 
 def _bench(argv: list[str]) -> int:
     if argv[:1] == ["reach"]:  # the reaching benchmark among obstacles, with its own options
-        from .benchmark.command import main as reach
+        from .benchmark.motion.command import main as reach
 
         return reach(argv[1:])
     if argv[:1] == ["mbm"]:  # MotionBenchMaker's problems, with their own options
-        from .benchmark.command import mbm_main
+        from .benchmark.motion.command import mbm_main
 
         return mbm_main(argv[1:])
-    from .bench import main as bench
+    from .benchmark.speed import main as bench
 
     return int(bench(argv) or 0)
 

@@ -1,12 +1,15 @@
 """``rmptree bench``'s parts, without timing anything: the sphere sets of the speed table's scaling rows, its
 table and plot, the suites' table and the command line (timings themselves are never asserted)."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 import rmptree as rt
 from rmptree import cli
-from rmptree.bench import cases, command, speed
+from rmptree.benchmark.speed import cases, command, speed
 
 
 def test_scaling_sphere_sets_have_the_size_asked_for_on_real_links():
@@ -61,3 +64,14 @@ def test_the_speed_cases_share_one_state_and_target():
     np.testing.assert_allclose(
         cases.panda_target(robot) - rt.maps.FramePosition(robot).value(robot.q0), cases.TARGET_OFFSET
     )
+
+
+def test_the_speed_benchmark_keeps_its_command_path():
+    """``python -m rmptree.bench SUITE`` and ``rmptree.bench.main`` are the speed benchmark's."""
+    import rmptree.bench
+
+    assert rmptree.bench.main is command.main
+    out = subprocess.run(
+        [sys.executable, "-m", "rmptree.bench", "--help"], capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0 and "core" in out.stdout

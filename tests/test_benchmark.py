@@ -324,7 +324,7 @@ def test_the_guide_example_registers_its_method(registered):
 
 def test_picture_of_a_state_draws_every_shape(tmp_path):
     from rmptree import robots
-    from rmptree.benchmark import picture
+    from rmptree.benchmark.motion import picture
     from rmptree.world import Box, Capsule, Cylinder, Plane, Sphere, World
 
     bot = robots.load("panda")

@@ -8,7 +8,7 @@ import pytest
 
 import rmptree as rt
 from rmptree import leaves, maps, presets
-from rmptree.bench import cases
+from rmptree.benchmark.speed import cases
 from rmptree.compiled import compile_plan
 from rmptree.errors import NonFiniteError
 from rmptree.evaluation import Evaluation, LazyEvaluation

@@ -119,8 +119,8 @@ def test_a_run_without_limits_leaves_the_callers_tree_as_it_was(panda):
     assert not np.allclose(tree.resolve(q, qd).qdd, tree.resolve(q, qd, limits=False).qdd)
 
     from rmptree.benchmark import run_one
-    from rmptree.benchmark.methods import Method
-    from rmptree.benchmark.suites import scenario
+    from rmptree.benchmark.motion.methods import Method
+    from rmptree.benchmark.motion.suites import scenario
 
     built = []
 

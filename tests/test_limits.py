@@ -252,7 +252,7 @@ def test_execute_refuses_what_it_cannot_do(panda):
 
 def test_benchmark_records_measure_executable_motion():
     from rmptree.benchmark import runner, suites
-    from rmptree.benchmark.methods import get_method
+    from rmptree.benchmark.motion.methods import get_method
 
     sc = suites.scenario("reach-3", 0)
     executed = runner.run_one(sc, get_method("rmpflow")).record

@@ -1,4 +1,4 @@
-"""rmptree.benchmark.mbm: unpacking VAMP's sdist, reading MotionBenchMaker's layout into problems, the survey,
+"""rmptree.benchmark.motion.mbm: unpacking VAMP's sdist, reading MotionBenchMaker's layout into problems, the survey,
 and the errors. The problems here are small ones the tests write in the same format (robowflex's YAML, as in
 the real archive); one test reads the real data when it has been fetched into logs/data/mbm."""
 

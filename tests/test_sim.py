@@ -458,7 +458,7 @@ def test_the_sim_package_imports_without_mujoco(monkeypatch):
 
 @needs_mujoco
 def test_a_benchmark_scenario_in_mujoco(panda):
-    from rmptree.benchmark.suites import scenario
+    from rmptree.benchmark.motion.suites import scenario
     from rmptree.sim.reach import reach_scenario, table
 
     record = reach_scenario(scenario("reach-3", 1), panda)

@@ -154,7 +154,7 @@ def test_fused_and_unfused_evaluation_agree(seed):
 
 
 def test_fusion_groups_a_formation():
-    from rmptree.bench import formation
+    from rmptree.benchmark.speed import formation
 
     tree, q, qd = formation()
     plan = tree.plan()
@@ -432,7 +432,7 @@ def test_each_map_is_evaluated_once_per_solve():
 
 
 def test_moving_a_goal_or_obstacle_between_steps_is_seen_by_fused_groups():
-    from rmptree.bench import formation
+    from rmptree.benchmark.speed import formation
 
     tree, q, qd = formation()
     plain, _, _ = formation()

@@ -1,5 +1,5 @@
 """``python -m rmptree.bench SUITE``: the same as ``rmptree bench SUITE``."""
 
-from .command import main
+from ..benchmark.speed.command import main
 
 raise SystemExit(main())

@@ -1,33 +1,52 @@
-"""A reaching benchmark among obstacles: seeded suites, the methods compared, the runner and the report.
+"""rmptree's benchmarks, in two parts:
+
+- :mod:`.motion`: what the trees do: reaching among obstacles (seeded suites, MotionBenchMaker's problems),
+  the methods compared, success, contacts, clearance and time (``rmptree bench reach``, ``rmptree bench
+  mbm``). Its names are this package's too: ``benchmark.run``, ``benchmark.register_method``, ...
+- :mod:`.speed`: what they cost: the resolve's time on fixed trees and worlds, against the peers
+  (``rmptree bench core|robot|world|record|speed``).
 
     >>> from rmptree import benchmark
     >>> records = benchmark.run("reach-3", 20, ["rmpflow", "pinv-no-avoidance"], workers=2)
     >>> print(benchmark.table(records))
-
-``rmptree bench reach --suite reach-3 --scenarios 200 --workers 2`` runs it from the command line and writes
-``logs/bench/<suite>.json``, ``<suite>.md`` with its plots, and Rerun recordings of each method's worst and
-typical scenario. Modules: :mod:`.suites` (the scenarios), :mod:`.methods` (the methods and
-``register_method``), :mod:`.runner` (runs, workers, Ray), :mod:`.report` (the table, JSON, Markdown, plots,
-recordings), :mod:`.command` (the command line), :mod:`.errors`.
 """
 
-from .errors import BackendError, BenchmarkError
-from .methods import (
+from .motion import (  # the motion benchmark's names and parts (``from rmptree.benchmark import report``)
     DEFAULT_METHODS,
     METHODS,
+    SUITES,
+    BackendError,
+    BenchmarkError,
     GradientStep,
     Method,
     NaturalGradient,
+    ObstacleSpec,
     PseudoinverseStep,
+    Run,
+    Scenario,
     VelocityPolicy,
     get_method,
+    get_suite,
+    mbm,
+    methods,
     register_method,
+    report,
+    run,
+    run_one,
+    runner,
+    scenario,
+    scenarios,
+    suites,
+    summary,
+    table,
 )
-from .report import summary, table
-from .runner import Run, run, run_one
-from .suites import SUITES, ObstacleSpec, Scenario, get_suite, scenario, scenarios
 
 __all__ = [
+    "mbm",
+    "methods",
+    "report",
+    "runner",
+    "suites",
     "BackendError",
     "BenchmarkError",
     "DEFAULT_METHODS",

@@ -1,7 +1,7 @@
 """The benchmark's reaching scenarios in MuJoCo: one seeded scenario, run by :func:`~rmptree.sim.simulate`
 with the benchmark's rules, as one JSON-ready record.
 
-A scenario (:class:`rmptree.benchmark.suites.Scenario`, read by duck typing: ``goal``, ``world()``, ``dt``,
+A scenario (:class:`rmptree.benchmark.motion.suites.Scenario`, read by duck typing: ``goal``, ``world()``, ``dt``,
 ``steps``, ``tolerance``, ``hold``, ``start``, ``approach``) is run with ``presets.reach(robot, goal,
 world=world)`` (or the tree ``method(robot, target, world)`` returns), through the jerk-limited command stage
 as the benchmark runs trees (``simulate(..., execute=True)``), from the scenario's start, through its
@@ -183,7 +183,7 @@ def table(records: Sequence[dict]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rmptree.sim.reach SUITE --seeds N [--first S] [--json PATH]``."""
-    from ..benchmark.suites import scenario
+    from ..benchmark.motion.suites import scenario
 
     parser = argparse.ArgumentParser(prog="python -m rmptree.sim.reach", description=__doc__.splitlines()[0])
     parser.add_argument(

@@ -1,6 +1,7 @@
 """MotionBenchMaker's problems as benchmark scenarios (``rmptree bench mbm``).
 
-Each problem (:mod:`rmptree.benchmark.mbm`) becomes a full-pose :class:`~rmptree.benchmark.suites.Scenario`:
+Each problem (:mod:`rmptree.benchmark.motion.mbm`) becomes a full-pose
+:class:`~rmptree.benchmark.motion.suites.Scenario`:
 the start configuration, the goal pose of the robot's ``ee_frame`` at the goal configuration (reached within
 1 cm and 0.1 rad), the goal configuration itself for methods that can use it, and the scene read from its
 file. MotionBenchMaker's goals are grasps: the goal configuration's hand touches the object to grasp. By
@@ -30,9 +31,9 @@ def hand_links(robot) -> set[str]:
 def scenarios(
     folder=DEFAULT_FOLDER, families=None, per_family=None, *, keep_target: bool = False, robot=None
 ):
-    """The problems of ``folder`` (``families``, ``per_family`` as :func:`~rmptree.benchmark.mbm.problems`)
+    """The problems of ``folder`` (``families``, ``per_family`` as :func:`~rmptree.benchmark.motion.mbm.problems`)
     as scenarios of the suite "mbm", seeds 0, 1, … in problem order; see the module docstring."""
-    from ..contact_check import ContactChecker
+    from ...contact_check import ContactChecker
     from .suites import robot as catalogue_robot
 
     bot = robot if robot is not None else catalogue_robot("panda")

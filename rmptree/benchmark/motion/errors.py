@@ -3,7 +3,7 @@ that does not answer) and a run that could not finish. Both derive from :class:`
 
 from __future__ import annotations
 
-from ..errors import RmpTreeError
+from ...errors import RmpTreeError
 
 
 class BenchmarkError(RmpTreeError, ValueError):

@@ -127,7 +127,7 @@ def _run(prog: str, suite: str, scenarios, args, argv) -> int:
     from .runner import run
 
     if args.out is None:
-        from ..record import default_log_dir
+        from ...record import default_log_dir
 
         out = default_log_dir() / "bench"
     else:

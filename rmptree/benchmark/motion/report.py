@@ -367,7 +367,7 @@ def rerun_cases(
                 continue
             path = out / f"{stem}_{method}_{kind}_seed{rec['seed']}.rrd" if record else None
             if path is not None:
-                from ..record import Recorder, display_every
+                from ...record import Recorder, display_every
 
                 sc = find(rec["seed"])
                 with Recorder(path, app_id=f"rmptree_bench_{suite}", every=display_every(sc.dt)) as recorder:
@@ -385,7 +385,7 @@ def _end_picture(out: Path, suite: str, method: str, rec: dict) -> Path:
 
 
 def draw_end(sc, run, rec: dict, path: Path) -> Path:
-    """A picture of where a run ended (:func:`~rmptree.benchmark.picture.draw_state`): the robot's last
+    """A picture of where a run ended (:func:`~rmptree.benchmark.motion.picture.draw_state`): the robot's last
     configuration among the scenario's obstacles at that time, the goal, and why the run ended."""
     from .picture import draw_state
     from .suites import robot

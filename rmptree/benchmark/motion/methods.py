@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..controller import substeps
+from ...controller import substeps
 from .errors import BenchmarkError
 
 EE_SPEED = 0.67  # m/s: the first-order methods' end-effector speed limit (rmpflow's terminal speed, 20/30)
@@ -54,7 +54,7 @@ class FrameKinematics:
     kinematic state is left alone)."""
 
     def __init__(self, robot, frame: str | None = None):
-        from .._pinocchio import pinocchio
+        from ..._pinocchio import pinocchio
 
         self.robot, self._pin = robot, pinocchio()
         self.frame = robot.frame_id(frame or robot.ee_frame)
@@ -173,25 +173,25 @@ class GradientStep(VelocityPolicy):
 
 
 def rmpflow(robot, target, world):
-    from .. import presets
+    from ... import presets
 
     return presets.reach(robot, target, world=world)
 
 
 def lula(robot, target, world):
-    from .. import presets
+    from ... import presets
 
     return presets.reach(robot, target, world=world, family="lula")
 
 
 def rmpflow_first_order(robot, target, world):
-    from .. import presets
+    from ... import presets
 
     return NaturalGradient(presets.reach(robot, target, world=world))
 
 
 def rmpflow_guided(robot, target, world, start=None, goal_configuration=None, grasp=None):
-    from .. import presets
+    from ... import presets
 
     return presets.reach(
         robot, target, world=world, grasp=grasp, plan=True, start=start, goal_configuration=goal_configuration
@@ -199,7 +199,7 @@ def rmpflow_guided(robot, target, world, start=None, goal_configuration=None, gr
 
 
 def lula_guided(robot, target, world, start=None, goal_configuration=None, grasp=None):
-    from .. import presets
+    from ... import presets
 
     return presets.reach(
         robot,

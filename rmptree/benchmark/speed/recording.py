@@ -22,9 +22,9 @@ DT, STEPS = 1 / 240, 1440  # s, and steps per rollout (6 s simulated)
 
 def bench_record(runs: int = 9) -> list[Row]:
     """Rows: the unrecorded step, the recorded one (+ paired overhead), the recorder's own share, the close."""
-    from .. import presets, robots
-    from ..record import Recorder, display_every
-    from ..rollout import rollout
+    from ... import presets, robots
+    from ...record import Recorder, display_every
+    from ...rollout import rollout
 
     now = bench_clock()  # read once: CPU time, or wall time with --wall
     robot = robots.load("panda")

@@ -55,8 +55,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controller import Controller, WithoutLimits
-from ..rollout import Cycles
+from ...controller import Controller, WithoutLimits
+from ...rollout import Cycles
 from .errors import BackendError, BenchmarkError
 from .methods import DEFAULT_METHODS, METHODS, Method, VelocityPolicy, get_method
 from .suites import APPROACH_RADIUS, Scenario, get_suite, robot, scenario
@@ -100,7 +100,7 @@ def _checker(bot, world):
     """A ContactChecker for this world. The robot's convex pieces (~60 ms to build) are kept per process and
     robot; only the world changes between runs (the checker rebuilds obstacle geometry when the world's
     obstacles change)."""
-    from ..contact_check import ContactChecker
+    from ...contact_check import ContactChecker
 
     checker = _CHECKERS.get(id(bot))
     if checker is None or checker.robot is not bot:
@@ -175,8 +175,8 @@ def rotation_angle(R: np.ndarray) -> float:
 
 
 def _second_order(sc, tree, q0, checker, task, on_step, limits: bool):
-    from ..limits import Limits
-    from ..rollout import rollout
+    from ...limits import Limits
+    from ...rollout import rollout
 
     bot = checker.robot
     substeps = None
@@ -207,7 +207,7 @@ def _simulated(sc, tree, q0, checker, world, task, on_step, limits: bool):
     """The tree driving the robot in MuJoCo (:func:`rmptree.sim.simulate`) with the rollout's step, horizon,
     stop rule and mesh check, through the command stage (``limits=False``: without it, nor the limit-aware
     resolve); returns the rollout's six values and the record's MuJoCo fields."""
-    from ..sim import simulate
+    from ...sim import simulate
 
     traj = simulate(
         tree if limits else WithoutLimits(tree),
@@ -247,7 +247,7 @@ def _simulated(sc, tree, q0, checker, world, task, on_step, limits: bool):
 
 
 def _first_order(sc, policy: VelocityPolicy, q0, checker, world, task, on_step):
-    from ..contact_check import Contact
+    from ...contact_check import Contact
 
     bot = policy.robot
     lower, upper = bot.lower, bot.upper
@@ -526,8 +526,8 @@ def check_sim(sim) -> str | None:
 
 def _check_simulator(sim: str, methods: list[Method]) -> None:
     """BenchmarkError before anything runs: MuJoCo missing (naming the extra), or a first-order method."""
-    from ..sim.backend import mujoco
-    from ..sim.errors import MissingSimulatorError
+    from ...sim.backend import mujoco
+    from ...sim.errors import MissingSimulatorError
 
     first = [m.name for m in methods if m.order == 1]
     if first:
@@ -604,7 +604,7 @@ def run(
     sim: str | None = None,
 ) -> list[dict]:
     """Run ``scenarios`` scenarios of ``suite`` (seeds ``first_seed`` …), or the given list of
-    :class:`~rmptree.benchmark.suites.Scenario` (``suite`` then only names them, e.g. "mbm"), with each
+    :class:`~rmptree.benchmark.motion.suites.Scenario` (``suite`` then only names them, e.g. "mbm"), with each
     method (names, default all the built-in ones) and return the records sorted by method and seed; with
     ``json_path`` they are also written there as they come in (see :class:`Results`).
 

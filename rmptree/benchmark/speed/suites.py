@@ -13,7 +13,7 @@ rows ``(label, median µs, reference µs, target µs)`` (NaN where a case has no
 
 from __future__ import annotations
 
-from .. import maps
+from ... import maps
 from .breakdown import resolve_breakdown
 from .cases import (
     active_pairs,

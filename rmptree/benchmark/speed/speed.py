@@ -1,7 +1,7 @@
 """``rmptree bench speed``: the per-``resolve`` timings of the core, robot and world suites in one table, with
 their spread, and how the time scales with obstacles and with collision spheres.
 
-Every case is timed by :func:`~rmptree.bench.timing.median_us` (the median of 7 batches of CPU time); the
+Every case is timed by :func:`~rmptree.benchmark.speed.timing.median_us` (the median of 7 batches of CPU time); the
 spread is the fastest and slowest batch. ``--json PATH`` (default ``examples/benchmarks/speed.json``, kept in
 the repository so a change that slows the library shows in its diff) stores the table; with matplotlib, the
 scaling plot goes beside it as ``speed.png``.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..demos import examples_dir
+from ...demos import examples_dir
 from .cases import (
     active_pairs,
     formation,

@@ -68,7 +68,7 @@ class ObstacleSpec:
 
     def build(self, name: str):
         """The obstacle as a :mod:`rmptree.world` shape (a fresh one), with its trajectory if it moves."""
-        from ..world import Box, Sphere
+        from ...world import Box, Sphere
 
         p0, v = np.array(self.position), np.array(self.velocity)
         trajectory = _line(p0, v) if self.moving else None
@@ -141,10 +141,10 @@ class Scenario:
     grasp: str | None = None
 
     def world(self):
-        from ..world import World
+        from ...world import World
 
         if self.scene_path is not None:
-            from ..interop.moveit import load_scene
+            from ...interop.moveit import load_scene
 
             world = load_scene(self.scene_path)
             for name in self.removed:
@@ -212,14 +212,14 @@ class _Start:
 @functools.lru_cache(maxsize=4)
 def robot(name: str = "panda"):
     """The catalogue robot, loaded once per process (every run of a process shares it)."""
-    from .. import robots
+    from ... import robots
 
     return robots.load(name)
 
 
 @functools.lru_cache(maxsize=4)
 def _start(name: str = "panda") -> _Start:
-    from ..maps import LinkSpheres
+    from ...maps import LinkSpheres
 
     bot = robot(name)
     spheres = LinkSpheres(bot)

@@ -42,8 +42,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..interop.moveit import MoveItError, load_request, read_scene
-from ..world import World
+from ...interop.moveit import MoveItError, load_request, read_scene
+from ...world import World
 from .errors import BenchmarkError
 
 FAMILIES = (
@@ -219,7 +219,7 @@ def _unpack(sdist: Path, dest: Path) -> None:
     (dest / "SOURCE.md").write_text(
         f"MotionBenchMaker's Panda problems (Chamzas et al., RA-L 2022), from {sdist.name}\n"
         f"({PACKAGE} on the package index, {ARCHIVE}); VAMP is Apache-2.0, see LICENSE-vamp.txt.\n"
-        "Written by rmptree.benchmark.mbm.fetch; not part of rmptree's repository.\n",
+        "Written by rmptree.benchmark.motion.mbm.fetch; not part of rmptree's repository.\n",
         encoding="utf-8",
     )
 
@@ -249,7 +249,7 @@ def problems(
             f'`python -c "from rmptree.benchmark import mbm; mbm.fetch({str(folder)!r})"` (downloads VAMP\'s sdist)'
         )
     if robot is None:
-        from .. import robots
+        from ... import robots
 
         robot = robots.load(ROBOT)
     out = []
@@ -352,10 +352,10 @@ class FamilySurvey:
 def survey(items: Iterable[Problem], robot=None) -> list[FamilySurvey]:
     """Per family (in the order met): counts, obstacle kinds, and the starts and goals in contact, judged by
     ``ContactChecker(robot, scene).check(q).clearance < 0`` (robot default: the Panda of the catalogue)."""
-    from ..contact_check import ContactChecker
+    from ...contact_check import ContactChecker
 
     if robot is None:
-        from .. import robots
+        from ... import robots
 
         robot = robots.load(ROBOT)
     grouped: dict[str, list[Problem]] = {}

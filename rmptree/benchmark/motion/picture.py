@@ -39,7 +39,7 @@ def _shape_mesh(obstacle):
 
 def _meshes(robot, world, q) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """(robot triangles, obstacle triangles), each a list of (F, 3, 3) arrays in the world frame."""
-    from ..record.meshes import link_meshes
+    from ...record.meshes import link_meshes
 
     arm = []
     for link, mesh in link_meshes(robot, collision=True).items():

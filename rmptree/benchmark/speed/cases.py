@@ -13,8 +13,8 @@ import itertools
 
 import numpy as np
 
-from .. import leaves, maps
-from ..tree import Tree
+from ... import leaves, maps
+from ...tree import Tree
 
 WORLD_INFLUENCE = 0.3  # m, the reach of obstacle avoidance in the world suite
 TARGET_OFFSET = np.array([0.1, -0.2, -0.1])  # m, the reach target from the end effector at q0 (world frame)
@@ -69,7 +69,7 @@ def panda_target(robot) -> np.ndarray:
 def panda_reach_tree():
     """The Panda with ``presets.reach`` plus its collision spheres as one LinkSpheres node (no obstacles):
     (tree, robot, q, q̇)."""
-    from .. import presets, robots
+    from ... import presets, robots
 
     robot = robots.load("panda")
     tree = presets.reach(robot, panda_target(robot))
@@ -81,7 +81,7 @@ def panda_reach_tree():
 def random_world(robot, q, n_obstacles: int, n_near: int, seed: int = 0):
     """A World of ``n_obstacles`` random spheres and boxes (seeded): ``n_near`` of them placed 2–20 cm from
     a collision sphere of the robot at q (so within a 0.3 m influence), the rest 1.5–6 m from the base."""
-    from ..world import Box, Sphere, World
+    from ...world import Box, Sphere, World
 
     rng = np.random.default_rng(seed)
     centres = maps.LinkSpheres(robot).value(q).reshape(-1, 3)
@@ -110,7 +110,7 @@ def random_world(robot, q, n_obstacles: int, n_near: int, seed: int = 0):
 def sphere_world(robot, q, n: int, seed: int = 0):
     """A World of ``n`` spheres of radius 3-15 cm, each 2-20 cm from a collision sphere of the robot at q (all
     within a 0.3 m influence), seeded: the setup of the compiled-fabrics comparison (N spheres as obstacles)."""
-    from ..world import Sphere, World
+    from ...world import Sphere, World
 
     rng = np.random.default_rng(seed)
     centres = maps.LinkSpheres(robot).value(q).reshape(-1, 3)
@@ -128,7 +128,7 @@ def sphere_world(robot, q, n: int, seed: int = 0):
 
 def panda_sphere_world_tree(n: int, seed: int = 0):
     """The Panda reach tree avoiding :func:`sphere_world` (n spheres near the arm): (tree, robot, q, q̇)."""
-    from .. import presets, robots
+    from ... import presets, robots
 
     robot = robots.load("panda")
     q, qd = panda_state(robot)
@@ -139,7 +139,7 @@ def panda_sphere_world_tree(n: int, seed: int = 0):
 def panda_world_tree(n_obstacles: int | None, n_near: int, seed: int = 0):
     """The Panda ``presets.reach`` tree avoiding a :func:`random_world` (its ``obstacles`` node and leaf; no
     world for ``n_obstacles=None``), at the configuration of :func:`panda_reach_tree`: (tree, robot, q, q̇)."""
-    from .. import presets, robots
+    from ... import presets, robots
 
     robot = robots.load("panda")
     q, qd = panda_state(robot)
@@ -157,7 +157,7 @@ def active_pairs(tree, q, qd) -> int:
 
 def sphere_set(robot, n: int):
     """``n`` of the robot's spheres: every k-th for fewer, copies shifted by 1 mm for more (same links)."""
-    from ..spheres import SphereSet
+    from ...spheres import SphereSet
 
     s = robot.spheres
     idx = np.resize(np.arange(len(s.radii)), n) if n > len(s.radii) else np.linspace(0, len(s.radii) - 1, n)
@@ -168,7 +168,7 @@ def sphere_set(robot, n: int):
 
 def panda_reach_tree_with_spheres(n: int):
     """:func:`panda_reach_tree` with ``n`` spheres (:func:`sphere_set`) in its sphere node."""
-    from .. import presets, robots
+    from ... import presets, robots
 
     robot = robots.load("panda")
     tree = presets.reach(robot, panda_target(robot))
