@@ -42,12 +42,15 @@ def refresh_stale_caches(root: Path = Path(__file__).parent) -> bool:
     """Delete the package's numba cache files when any module defining kernels changed since they were made.
 
     numba keys a cached kernel on its own file only, so a kernel compiled into another (the compiled plan
-    calls the leaves' kernels) would keep an edited callee's old code. The fingerprint of every such
+    calls the leaves' kernels) would keep an edited callee's old code, or the old value of a constant it
+    reads (the layouts' field indices, ``rmptree.layout``). The fingerprint of every such
     module's source lives in ``__pycache__/kernels.sha1``; an unwritable folder (an installed package:
     reinstalling renews every file anyway) is left as it is. Returns whether caches were deleted."""
     try:
         sources = sorted(
-            p for p in root.rglob("*.py") if "@kernel(" in (text := p.read_text()) or "@njit" in text
+            p
+            for p in root.rglob("*.py")
+            if "@kernel(" in (text := p.read_text()) or "@njit" in text or "Layout(" in text
         )
         digest = hashlib.sha1()
         for path in sources:
@@ -78,17 +81,22 @@ def contiguous(signature):
     return c(signature.return_type)(*map(c, signature.args))
 
 
-def kernel(signature, inline: bool = False, fast: bool = False):
+def kernel(signature, inline: bool = False, fast: bool = False, shared: bool = False):
     """Compile the decorated function now (or read it from the cache) for ``signature`` (numba's types, e.g.
     ``f8(In1, f8)``; inputs read-only so that kept, read-only arrays pass); an ``inline`` one is compiled into
     the kernels that call it (its signature documents it). With ``fast``, also for its
-    :func:`contiguous` form, which numba picks when every array is C-contiguous (the common case). Kernels
+    :func:`contiguous` form, which numba picks when every array is C-contiguous (the common case). A
+    ``shared`` one is both: compiled into the kernels that call it (a map's or leaf's formula inside the
+    compiled plan, without a call's cost) and now for ``signature`` (its Python class calls it). Kernels
     release the GIL (``nogil``): threads may run them side by side."""
 
     def compile_(fn):
         start = time.perf_counter()
-        options = dict(cache=True, error_model="numpy", inline="always" if inline else "never", nogil=True)
-        if inline:  # compiled into each kernel that calls it (and on its own only if called from Python)
+        inlined = inline or shared
+        options = dict(cache=True, error_model="numpy", inline="always" if inlined else "never", nogil=True)
+        if shared:
+            compiled = njit(signature, **options)(fn)
+        elif inline:  # compiled into each kernel that calls it (and on its own only if called from Python)
             compiled = njit(**options)(fn)
         else:
             compiled = njit([contiguous(signature), signature] if fast else signature, **options)(fn)

@@ -208,17 +208,23 @@ class Tree:
 
     def __str__(self) -> str:
         lines = [f"Tree(dim={self.dim})", f"{self.root.name}  R^{self.dim}"]
+        # The parts that keep the tree on the Python passes, marked with why.
+        compiled = self.compiled_plan() if self.compiled and self.plan().leaves else None
+        why = {id(part): reason for _, part, reason in getattr(compiled, "reasons", ())}
+        if id(self.root) in why:
+            lines[1] += f"  [Python passes: {why[id(self.root)]}]"
 
         def walk(node: Node, prefix: str) -> None:
             items = node.declared
             for k, item in enumerate(items):
                 last = k == len(items) - 1
                 branch, extend = ("└── ", "    ") if last else ("├── ", "│   ")
+                mark = f"  [Python passes: {why[id(item)]}]" if id(item) in why else ""
                 if isinstance(item, Leaf):
-                    lines.append(f"{prefix}{branch}{item!r}")
+                    lines.append(f"{prefix}{branch}{item!r}{mark}")
                 else:
                     label = f"{item.name}: " if item.name != item.map.label() else ""
-                    lines.append(f"{prefix}{branch}{label}{item.map!r} → {_space(item.dim)}")
+                    lines.append(f"{prefix}{branch}{label}{item.map!r} → {_space(item.dim)}{mark}")
                     walk(item, prefix + extend)
 
         walk(self.root, "")
@@ -282,8 +288,9 @@ class Tree:
         )
 
     def compiled_plan(self):
-        """The tree's :class:`~rmptree.compiled.CompiledPlan` (made at the first use after a change), or None
-        when some part of it is not a built-in the compiled kernel evaluates."""
+        """The tree's :class:`~rmptree.compiled.CompiledPlan` (made at the first use after a change), or, when
+        some map or leaf has no compiled formula, a :class:`~rmptree.compiled.NotCompiled` (false) naming
+        each such part and why (``print(tree)`` marks them too)."""
         plan = self._plan if self._plan is not None else self.plan()
         kept = self._compiled
         if kept is None or kept[0] is not plan:
@@ -297,7 +304,7 @@ class Tree:
     def _compiled_terms(self, q: np.ndarray, qd: np.ndarray):
         """(M, f, λ) from the compiled plan, or None when the tree (or this call) needs the Python passes."""
         compiled = self.compiled_plan()
-        return None if compiled is None else compiled.evaluate(q, qd)
+        return compiled.evaluate(q, qd) if compiled else None
 
     def resolve_many(self, Q, QD, *, limits: Limits | bool | None = None, dt: float | None = None):
         """:meth:`resolve` at B states at once: Q, QD (B, n) → :class:`~rmptree.results.ResolvedMany` (the

@@ -9,7 +9,7 @@ import pytest
 import rmptree as rt
 from rmptree import leaves, maps, presets
 from rmptree.bench import cases
-from rmptree.compiled import compile_plan
+from rmptree.compiled import CompiledPlan, NotCompiled, compile_plan
 from rmptree.errors import NonFiniteError
 from rmptree.evaluation import Evaluation, LazyEvaluation
 from rmptree.world import Box, Capsule, Cylinder, Sphere, World
@@ -56,7 +56,7 @@ def test_preset_trees_resolve_alike_compiled_or_not(panda, family):
     rng = np.random.default_rng(0)
     world = cases.random_world(panda, panda.q0, 30, 8, seed=2)
     tree = presets.reach(panda, cases.panda_target(panda), world=world, family=family)
-    compiled = compile_plan(tree, tree.plan()) is not None
+    compiled = bool(compile_plan(tree, tree.plan()))
     assert compiled == (family == "rmpflow")  # lula's leaves are not in the compiled set: the Python passes
     for q, qd in states(panda, rng):
         a, b, was = both(tree, q, qd)
@@ -155,7 +155,7 @@ def test_a_users_leaf_keeps_the_tree_on_the_python_passes(panda):
     tree = rt.Tree(panda.dof)
     tree.root.add(maps.FramePosition(panda)).add(Pull())
     tree.root.add(leaves.Damper())
-    assert compile_plan(tree, tree.plan()) is None
+    assert not compile_plan(tree, tree.plan())
     res = tree.resolve(panda.q0, np.zeros(panda.dof))
     assert isinstance(res.evaluation, Evaluation) and np.isfinite(res.qdd).all()
 
@@ -280,7 +280,7 @@ def test_self_collision_resolves_alike_compiled_or_not(panda):
     rng = np.random.default_rng(8)
     world = cases.random_world(panda, panda.q0, 10, 3, seed=5)
     tree = presets.reach(panda, cases.panda_target(panda), world=world, self_collision=True)
-    assert compile_plan(tree, tree.plan()) is not None
+    assert isinstance(compile_plan(tree, tree.plan()), CompiledPlan)
     for q, qd in states(panda, rng, 5):
         a, b, was = both(tree, q, qd)
         assert was
@@ -300,7 +300,7 @@ def test_orientation_targets_resolve_alike_compiled_or_not(panda, orientation):
     T = panda.fk(panda.q0)
     target = T if orientation == "pose" else T[:3, 3]
     tree = presets.reach(panda, target, world=world, orientation=None if orientation == "pose" else "down")
-    assert compile_plan(tree, tree.plan()) is not None
+    assert isinstance(compile_plan(tree, tree.plan()), CompiledPlan)
     for q, qd in states(panda, rng, 5):
         a, b, was = both(tree, q, qd)
         assert was

@@ -14,6 +14,6 @@ projection. The result is the same (to rounding) as the Python passes'; its ``ev
 them at first access, at the same (q, q̇) (a recording reads it; a control loop that does not never pays).
 """
 
-from .program import CompiledPlan, compile_plan
+from .program import CompiledPlan, NotCompiled, compile_plan
 
-__all__ = ["CompiledPlan", "compile_plan"]
+__all__ = ["CompiledPlan", "NotCompiled", "compile_plan"]

@@ -2,13 +2,16 @@
 
 The tables (made by :mod:`rmptree.compiled.program`):
 
-- ``steps`` (S, 8) int: kind, parent node, node, dim, parent dim, float-parameter offset, int-parameter
-  offset, linear (1: J̇ẋ ≡ 0), in pushforward order (parents first)
-- ``leaves`` (L, 3) int: kind, node, float-parameter offset
+- ``steps`` (S, 7) int: kind (``rmptree.layout.MapKind``), parent node, node, dim, parent dim, the offset of
+  its directory in ``ip``, linear (1: J̇ẋ ≡ 0), in pushforward order (parents first)
+- ``leaves`` (L, 3) int: kind (``rmptree.layout.LeafKind``), node, the offset of its directory in ``ip``
 - ``nodes`` (N, 4) int: offsets of the node's x (also of ẋ, J̇ẋ and its force sum), of its J (dim × parent
   dim, row-major), of its metric sum, and its form (1: a diagonal, 2: a matrix; the root is a matrix)
 
-Each map and leaf is evaluated by its own compiled formula, the one its Python class calls.
+A term's directory ``at`` holds where each of its parameters starts and ends in ``fp`` (its ints in ``ip``):
+the kernel reads them by the layout's field indices, declared beside each formula (``GOAL.gain``; see
+``rmptree.layout``). Each map and leaf is evaluated by its own compiled formula, the one its Python class
+calls.
 """
 
 from __future__ import annotations
@@ -16,19 +19,49 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import In1, In2, In3, Ints, Out1, OutInts, contiguous, f8, i8, inputs, kernel
-from ..leaves.arm import robust_pull, velocity_cap
+from ..layout import LeafKind, MapKind
+from ..leaves.arm import AXIS_TARGET, CAP, POSTURE, axis_pull, robust_pull, velocity_cap
+from ..leaves.barrier import BARRIER
 from ..leaves.barrier import evaluate as barrier
-from ..leaves.rmpflow import attract, collision_avoidance
-from ..maps.distance import distances
-from ..maps.kinematics import point_columns
-from ..maps.self_collision import sphere_pairs
+from ..leaves.rmpflow import COLLISION, DAMPER, GOAL, attract, collision_avoidance, damper
+from ..maps.distance import DISTANCE, distances
+from ..maps.generic import AFFINE, affine
+from ..maps.kinematics import AXIS, POINTS, frame_axis, point_columns
+from ..maps.obstacles import OBSTACLES
+from ..maps.self_collision import SELF, sphere_pairs
 from ..terms import pull_dense, pull_diagonal
 from ..world.pairs import near_pairs
 
-POINTS, AFFINE, OBSTACLES, DISTANCE, SELF, AXIS = 1, 2, 3, 4, 5, 6  # maps
-GOAL, POSTURE, BARRIER, CAP, DAMPER, COLLISION, AXIS_TARGET = 1, 2, 3, 4, 5, 6, 7  # leaves
+# The layouts' field indices, constants in the kernel.
+G, P, B, C, D, CO, AT = (x.index for x in (GOAL, POSTURE, BARRIER, CAP, DAMPER, COLLISION, AXIS_TARGET))
+PT, AF, OB, DI, SE, AX = (x.index for x in (POINTS, AFFINE, OBSTACLES, DISTANCE, SELF, AXIS))
 DIAGONAL, MATRIX = 1, 2
 Tables = inputs(2, i8)
+
+
+@kernel(f8(In1, Ints, i8, i8), inline=True)
+def value(fp, ip, at, k):
+    """The float parameter ``k`` (a layout's field index) of the term whose directory is at ``ip[at:]``."""
+    return fp[ip[at + k]]
+
+
+@kernel(In1(In1, Ints, i8, i8), inline=True)
+def part(table, ip, at, k):
+    """The values of parameter ``k`` of the term whose directory is at ``ip[at:]``, in ``table`` (``fp``, or
+    ``ip`` for its ints)."""
+    return table[ip[at + k] : ip[at + k + 1]]
+
+
+@kernel(i8(In1, In1, i8, i8, i8, Out1), inline=True)
+def rate(Js, xd, jo, dim, pdim, yd):
+    """ẏ = J ẋ into ``yd`` (J the dim × pdim rows of ``Js`` from ``jo``): a node's velocity, for the maps that do
+    not give it themselves. Returns dim."""
+    for r in range(dim):
+        v = 0.0
+        for c in range(pdim):
+            v += Js[jo + r * pdim + c] * xd[c]
+        yd[r] = v
+    return dim
 
 
 @kernel(  # every array C-contiguous: the buffers are the program's own, the inputs made so by the caller
@@ -103,53 +136,56 @@ def evaluate(
     acc_M[:] = 0.0
     acc_f[:] = 0.0
     for s in range(steps.shape[0]):
-        kind, p, i, dim, pdim, po, io = (
+        kind, p, i, dim, pdim, at = (
             steps[s, 0],
             steps[s, 1],
             steps[s, 2],
             steps[s, 3],
             steps[s, 4],
             steps[s, 5],
-            steps[s, 6],
         )
         xo, jo, pxo = nodes[i, 0], nodes[i, 1], nodes[p, 0]
         x, xd = xs[pxo : pxo + pdim], xds[pxo : pxo + pdim]
-        if kind == AFFINE:
+        if kind == MapKind.AFFINE:
+            A = part(fp, ip, at, AF.A)
+            affine(A.reshape(dim, pdim), part(fp, ip, at, AF.b), x, xs[xo : xo + dim])
+            for r in range(dim * pdim):  # J = A, J̇ẋ = 0
+                Js[jo + r] = A[r]
             for r in range(dim):
-                y, v = fp[po + dim * pdim + r], 0.0
+                As[xo + r] = 0.0
+            rate(Js, xd, jo, dim, pdim, xds[xo : xo + dim])
+        elif kind == MapKind.IDENTITY:
+            for r in range(dim):
+                xs[xo + r], xds[xo + r], As[xo + r] = x[r], xd[r], 0.0
                 for c in range(pdim):
-                    a = fp[po + r * pdim + c]
-                    y += a * x[c]
-                    v += a * xd[c]
-                    Js[jo + r * pdim + c] = a
-                xs[xo + r], xds[xo + r], As[xo + r] = y, v, 0.0
-        elif kind == POINTS:
-            count = dim // 3
+                    Js[jo + r * pdim + c] = 1.0 if r == c else 0.0
+        elif kind == MapKind.POINTS:
+            joints = part(ip, ip, at, PT.joints)
+            count = joints.shape[0]
             J3, Y3 = np.empty((3, count, pdim)), np.empty((3, 3, count))
-            offsets = fp[po : po + 4 * count].reshape(count, 4)
-            mask = fp[po + 4 * count : po + 4 * count + count * pdim].reshape(count, pdim)
-            point_columns(T, K, BcV, offsets, ip[io : io + count], mask, J3, Y3)
-            for m in range(count):
+            anchors = part(fp, ip, at, PT.anchors).reshape(count, 4)
+            point_columns(T, K, BcV, anchors, joints, part(fp, ip, at, PT.masks).reshape(count, pdim), J3, Y3)
+            for m in range(count):  # component-major columns to the node's rows (x, y, z of each point)
                 for c in range(3):
                     r = 3 * m + c
                     xs[xo + r], xds[xo + r], As[xo + r] = Y3[0, c, m], Y3[1, c, m], Y3[2, c, m]
                     for k in range(pdim):
                         Js[jo + r * pdim + k] = J3[c, m, k]
-        elif kind == OBSTACLES:
+        elif kind == MapKind.OBSTACLES:
             M = cand.shape[0]
             block = np.empty((7, M))
             rows = Js[jo : jo + M * pdim].reshape(M, pdim)
-            dim = near_pairs(Y, Jc, cand, cols, codes, radii, fp[po], vo, keep, block, rows)
+            influence = value(fp, ip, at, OB.influence)
+            dim = near_pairs(Y, Jc, cand, cols, codes, radii, influence, vo, keep, block, rows)
             for r in range(dim):
                 xs[xo + r], xds[xo + r], As[xo + r] = block[0, r], block[5, r], block[6, r]
-        elif kind == SELF:  # sphere pairs of the robot itself: N spheres, M candidates
-            count, M = ip[io], ip[io + 1]
+        elif kind == MapKind.SELF:  # sphere pairs of the robot itself: N spheres, M candidates
+            joints, pairs = part(ip, ip, at, SE.joints), part(ip, ip, at, SE.pairs)
+            rsum = part(fp, ip, at, SE.rsum)
+            count, M = joints.shape[0], rsum.shape[0]
             J3, Y3 = np.empty((3, count, pdim)), np.empty((3, 3, count))
-            offsets = fp[po : po + 4 * count].reshape(count, 4)
-            mask = fp[po + 4 * count : po + 4 * count + count * pdim].reshape(count, pdim)
-            point_columns(T, K, BcV, offsets, ip[io + 2 : io + 2 + count], mask, J3, Y3)
-            rsum = fp[po + 4 * count + count * pdim : po + 4 * count + count * pdim + M]
-            pairs = ip[io + 2 + count : io + 2 + count + 2 * M]
+            anchors = part(fp, ip, at, SE.anchors).reshape(count, 4)
+            point_columns(T, K, BcV, anchors, joints, part(fp, ip, at, SE.masks).reshape(count, pdim), J3, Y3)
             found = np.empty(M, dtype=np.int64)
             dim = sphere_pairs(
                 J3,
@@ -158,100 +194,103 @@ def evaluate(
                 pairs[:M],
                 pairs[M:],
                 rsum,
-                fp[po + 4 * count + count * pdim + M],
+                value(fp, ip, at, SE.influence),
                 found,
                 xs[xo : xo + M],
                 Js[jo : jo + M * pdim].reshape(M, pdim),
                 As[xo : xo + M],
                 xds[xo : xo + M],
             )
-        elif kind == AXIS:  # a frame's axis a = R_j e: J[:, k] = (Ja[:, k] × a)·mask, J̇q̇ = B_j a, ẏ = J q̇
-            j = ip[io]
-            for r in range(3):
-                xs[xo + r] = T[j, r, 0] * fp[po] + T[j, r, 1] * fp[po + 1] + T[j, r, 2] * fp[po + 2]
-            for r in range(3):
-                acc, v = 0.0, 0.0
-                for c in range(3):
-                    acc += BcV[j, r, c] * xs[xo + c]
-                for k in range(pdim):
-                    e = (xs[xo] * K[0, r, k] + xs[xo + 1] * K[1, r, k] + xs[xo + 2] * K[2, r, k]) * fp[
-                        po + 3 + k
-                    ]
-                    Js[jo + r * pdim + k] = e
-                    v += e * xd[k]
-                As[xo + r], xds[xo + r] = acc, v
-        elif kind == DISTANCE:
-            J3 = Js[jo : jo + pdim].reshape(1, 1, pdim)
+        elif kind == MapKind.AXIS:
+            frame_axis(
+                T,
+                K,
+                BcV,
+                ip[ip[at + AX.joint]],
+                part(fp, ip, at, AX.axis),
+                part(fp, ip, at, AX.mask),
+                xd,
+                xs[xo : xo + 3],
+                Js[jo : jo + 3 * pdim].reshape(3, pdim),
+                As[xo : xo + 3],
+                xds[xo : xo + 3],
+            )
+        elif kind == MapKind.DISTANCE:
             distances(
                 x.reshape(1, pdim),
                 xd.reshape(1, pdim),
-                fp[po : po + pdim].reshape(1, pdim),
-                fp[po + pdim : po + pdim + 1],
+                part(fp, ip, at, DI.center).reshape(1, pdim),
+                part(fp, ip, at, DI.radius),
                 xs[xo : xo + 1],
-                J3,
+                Js[jo : jo + pdim].reshape(1, 1, pdim),
                 As[xo : xo + 1],
             )
-            v = 0.0
-            for c in range(pdim):
-                v += Js[jo + c] * xd[c]
-            xds[xo] = v
+            rate(Js, xd, jo, 1, pdim, xds[xo : xo + 1])
         dims[i] = dim
     floor, own = np.inf, False
     for e in range(leaves.shape[0]):
-        kind, i, po = leaves[e, 0], leaves[e, 1], leaves[e, 2]
+        kind, i, at = leaves[e, 0], leaves[e, 1], leaves[e, 2]
         dim, xo, mo, form = dims[i], nodes[i, 0], nodes[i, 2], nodes[i, 3]
         if dim == 0:
             continue
         x, xd = xs[xo : xo + dim], xds[xo : xo + dim]
         m, f = np.empty(dim), np.empty(dim)
-        if kind == GOAL:
+        if kind == LeafKind.GOAL:
             w = np.empty(1)
             attract(
                 x.reshape(1, dim),
                 xd.reshape(1, dim),
                 False,
-                fp[po],
-                fp[po + 1],
-                fp[po + 2],
-                fp[po + 3],
-                fp[po + 4],
-                fp[po + 5],
-                fp[po + 6],
+                value(fp, ip, at, G.w_u),
+                value(fp, ip, at, G.w_l),
+                value(fp, ip, at, G.sigma),
+                value(fp, ip, at, G.alpha),
+                value(fp, ip, at, G.eta),
+                value(fp, ip, at, G.gain),
+                value(fp, ip, at, G.tol),
                 w,
                 f.reshape(1, dim),
             )
             m[:] = w[0]
-        elif kind == POSTURE:
-            robust_pull(x, xd, fp[po + 4 : po + 4 + dim], False, fp[po + 1], fp[po + 2], fp[po + 3], f)
-            m[:] = fp[po]
-        elif kind == BARRIER:
-            nell = int(fp[po + 9])
+        elif kind == LeafKind.POSTURE:
+            weight, theta = value(fp, ip, at, P.weight), value(fp, ip, at, P.theta)
+            wk, wd = weight * value(fp, ip, at, P.gain), weight * value(fp, ip, at, P.damping)
+            robust_pull(x, xd, part(fp, ip, at, P.target), False, wk, wd, theta, f)
+            m[:] = weight
+        elif kind == LeafKind.BARRIER:
             barrier(
                 x,
                 xd,
-                fp[po + 10 : po + 10 + nell],
-                fp[po],
-                fp[po + 1],
-                fp[po + 2],
-                fp[po + 3],
-                fp[po + 4],
-                fp[po + 5],
-                fp[po + 6],
-                fp[po + 7],
+                part(fp, ip, at, B.length_scale),
+                value(fp, ip, at, B.soften),
+                value(fp, ip, at, B.weight),
+                value(fp, ip, at, B.cutoff),
+                value(fp, ip, at, B.epsilon),
+                value(fp, ip, at, B.gain),
+                value(fp, ip, at, B.damping),
+                value(fp, ip, at, B.brake),
+                value(fp, ip, at, B.lookahead),
                 m,
                 f,
             )
-        elif kind == CAP:
-            if not velocity_cap(xd, fp[po + 2 : po + 2 + 2 * dim].reshape(2, dim), fp[po], fp[po + 1], m, f):
+        elif kind == LeafKind.CAP:
+            vmax, onset = part(fp, ip, at, C.max_velocity), value(fp, ip, at, C.onset)
+            if not velocity_cap(
+                xd, vmax, onset, value(fp, ip, at, C.weight), value(fp, ip, at, C.gain), m, f
+            ):
                 continue  # silent below its onset
-        elif kind == DAMPER:
-            for r in range(dim):
-                m[r], f[r] = fp[po], -(fp[po + 1] * fp[po]) * xd[r]
-        elif kind == AXIS_TARGET:  # M = w·I, f = −wk(x − t) − wd·ẋ
-            for r in range(dim):
-                m[r], f[r] = fp[po], -fp[po + 1] * (x[r] - fp[po + 3 + r]) - fp[po + 2] * xd[r]
-        else:  # COLLISION
-            collision_avoidance(x, xd, fp[po], fp[po + 1], fp[po + 2], m, f)
+        elif kind == LeafKind.DAMPER:
+            damper(xd, value(fp, ip, at, D.w), value(fp, ip, at, D.eta), m, f)
+        elif kind == LeafKind.AXIS_TARGET:
+            weight, target = value(fp, ip, at, AT.weight), part(fp, ip, at, AT.target)
+            axis_pull(x, xd, target, weight, value(fp, ip, at, AT.gain), value(fp, ip, at, AT.damping), m, f)
+        elif kind == LeafKind.COLLISION:
+            epsilon, alpha, eta = (
+                value(fp, ip, at, CO.epsilon),
+                value(fp, ip, at, CO.alpha),
+                value(fp, ip, at, CO.eta),
+            )
+            collision_avoidance(x, xd, epsilon, alpha, eta, m, f)
         for r in range(dim):
             acc_M[mo + (r * dim + r if form == MATRIX else r)] += m[r]
             acc_f[xo + r] += f[r]
@@ -261,7 +300,7 @@ def evaluate(
         for r in range(n):
             floor = min(floor, acc_M[nodes[0, 2] + r * n + r])
     for s in range(steps.shape[0] - 1, -1, -1):
-        p, i, pdim, linear = steps[s, 1], steps[s, 2], steps[s, 4], steps[s, 7]
+        p, i, pdim, linear = steps[s, 1], steps[s, 2], steps[s, 4], steps[s, 6]
         dim, xo, jo, mo, form = dims[i], nodes[i, 0], nodes[i, 1], nodes[i, 2], nodes[i, 3]
         J = Js[jo : jo + dim * pdim].reshape(dim, pdim)
         curvature = As[xo : xo + (0 if linear else dim)]

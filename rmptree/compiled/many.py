@@ -339,7 +339,7 @@ def _kernel_arguments(tree, limits, dt):
     if tree.max_acceleration is not None:
         return None
     cp = tree.compiled_plan()
-    if cp is None or not cp.pack():
+    if not cp or not cp.pack():
         return None
     robot = cp.robot
     if robot is not None:

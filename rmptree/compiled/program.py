@@ -1,21 +1,22 @@
 """A tree's plan turned into the compiled kernel's tables (:mod:`rmptree.compiled.kernel`), and one call of it.
 
-Each supported map and leaf class has a packer: the map's or leaf's parameters as the kernel reads them.
-Maps' fixed parameters (an affine map's matrix, the points' offsets and masks) are packed once; an affine
-offset or a distance's centre when the map's ``version`` moved; the leaves' parameters at every call (a dozen
-floats each), so a gain or a target set between calls takes effect as in the Python passes.
+Every map and leaf class whose formula is a compiled kernel declares it (its ``compiled``, a
+:class:`~rmptree.layout.Compiled`); the plan packs each term's parameters by that declaration. Maps'
+parameters (an affine map's matrix, the points' anchors and masks) are packed once, and again when the map's
+``version`` moved (an affine offset, a distance's centre, an influence set between calls); the leaves' at
+every call (a dozen floats each), so a gain or a target set between calls takes effect as in the Python
+passes. A tree with a part the kernel does not evaluate gets a :class:`NotCompiled` naming each such part and
+why.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from .. import leaves as L
-from .. import maps as mp
-from ..maps.generic import Identity
+from ..layout import MapKind, Packed, flat, python_reason
+from ..maps.base import VERSION
 from . import kernel as k
+from .kernel import DIAGONAL, MATRIX
 
 _NO_INTS = np.zeros(0, dtype=np.int64)
 _NO_COLS = np.zeros((16, 0))
@@ -24,164 +25,152 @@ _STILL = np.zeros((3, 0))
 _NO_KINEMATICS = np.zeros((1, 1, 1))
 
 
-class Unsupported(Exception):
-    """A map or leaf (or a plan's shape) the compiled kernel does not evaluate."""
+class NotCompiled:
+    """Why a tree takes the Python passes: ``reasons``, (path, part, why) of each node's map or leaf that
+    keeps it off the compiled plan (``part`` the node or the leaf). False as a truth value, like a missing
+    plan; printed, it lists the reasons."""
+
+    def __init__(self, reasons: list[tuple[str, object, str]]):
+        self.reasons = tuple(reasons)
+
+    def __bool__(self) -> bool:
+        return False
+
+    def __str__(self) -> str:
+        lines = [f"{path}: {why}" for path, _, why in self.reasons]
+        return "the Python passes, not the compiled plan:\n  " + "\n  ".join(lines)
+
+    def __repr__(self) -> str:
+        return f"NotCompiled({'; '.join(f'{path}: {why}' for path, _, why in self.reasons)})"
 
 
-def compile_plan(tree, plan) -> CompiledPlan | None:
-    """The compiled form of ``plan`` (a :class:`~rmptree.order.Plan` of ``tree``), or None when some part of
-    it is not a built-in the kernel knows (the Python passes then run)."""
-    try:
-        return CompiledPlan(tree, plan)
-    except Unsupported:
-        return None
+def compile_plan(tree, plan) -> CompiledPlan | NotCompiled:
+    """The compiled form of ``plan`` (a :class:`~rmptree.order.Plan` of ``tree``), or a :class:`NotCompiled`
+    naming the parts the kernel does not evaluate (the Python passes then run)."""
+    reasons = python_parts(plan)
+    return NotCompiled(reasons) if reasons else CompiledPlan(tree, plan)
 
 
-def _leaf_params(leaf, dim: int) -> list[float]:
-    """The floats the kernel reads for ``leaf`` on a node of dimension ``dim`` (see the kernel's layout)."""
-    t = type(leaf)
-    if t is L.GoalAttractor:
-        return [leaf.w_u, leaf.w_l, leaf.sigma, leaf.alpha, leaf.eta, leaf.gain, leaf.tol]
-    if t is L.PostureTarget:
-        w, theta = leaf.weight, math.inf if leaf.threshold is None else leaf.threshold
-        return [w, w * leaf.gain, w * leaf.damping, theta, *leaf.target.tolist()]
-    if t is L.ObstacleAvoidance:
-        head = [leaf.soften, leaf.weight, leaf.cutoff, leaf.epsilon, leaf.gain, leaf.damping]
-        return head + [leaf.brake or 0.0, leaf.lookahead, 0.0, 1.0, leaf.length_scale]
-    if t is L.JointLimitAvoidance:
-        ell = leaf.length_scales(dim).tolist()
-        head = [leaf.soften, leaf.weight, math.inf, leaf.epsilon, leaf.gain, leaf.damping]
-        return head + [0.0, 0.0, 0.0, float(len(ell)), *ell]
-    if t is L.VelocityCap:
-        return [leaf.weight, leaf.gain, *leaf.speeds(dim).reshape(-1).tolist()]
-    if t is L.Damper:
-        return [leaf.w, leaf.eta]
-    if t is L.CollisionAvoidance:
-        return [leaf.epsilon, leaf.alpha, leaf.eta]
-    if t is L.AxisTarget:
-        w = leaf.weight
-        return [w, w * leaf.gain, w * leaf.damping, *leaf.target.tolist()]
-    raise Unsupported(t.__name__)
+def python_parts(plan) -> list[tuple[str, object, str]]:
+    """(path, node or leaf, why) of every part of ``plan`` that keeps it off the compiled plan."""
+    nodes, paths, out = plan.nodes, plan.paths, []
+
+    def note(i: int, why: str) -> None:
+        out.append((paths[id(nodes[i])], nodes[i], why))
+
+    for p, group in plan.groups:
+        kind = type(group.members[0].map).__name__
+        note(p, f"{len(group.members)} alike {kind} children fused into one batch (fuse=True), not compiled")
+    robot, pairs = None, []
+    for step in plan.steps:
+        m, i = step.map, step.index
+        why = python_reason(m)
+        if why is not None:
+            note(i, why)
+            continue
+        kind = type(m).compiled.layout.kind
+        if m.reads_kinematics:
+            if step.parent != 0:
+                note(
+                    i, "a robot map below the root (the compiled plan reads the kinematics at the root only)"
+                )
+            elif robot is not None and m.robot is not robot:
+                note(i, f"a map of a second robot, {m.robot.name} (the compiled plan takes one)")
+            robot = robot or m.robot
+        if kind == MapKind.OBSTACLES:
+            pairs.append(i)
+            if len(pairs) > 1:
+                note(i, "a second node of obstacle pairs (the compiled plan takes one)")
+    for pos, i, leaf in plan.own_leaves:
+        why = python_reason(leaf)
+        if why is None and i in plan.varying and not type(leaf).compiled.layout.elementwise:
+            why = f"{type(leaf).__name__} is not elementwise, and its node's dimension varies (pairs)"
+        if why is not None:
+            out.append((plan.leaf_paths[pos], leaf, why))
+    return out
 
 
-_LEAF_KINDS = {
-    L.GoalAttractor: k.GOAL,
-    L.PostureTarget: k.POSTURE,
-    L.ObstacleAvoidance: k.BARRIER,
-    L.JointLimitAvoidance: k.BARRIER,
-    L.VelocityCap: k.CAP,
-    L.Damper: k.DAMPER,
-    L.CollisionAvoidance: k.COLLISION,
-    L.AxisTarget: k.AXIS_TARGET,
-}
-_POINT_MAPS = (mp.FramePosition, mp.LinkSpheres)
+def _label(obj, path: str) -> str:
+    return f"{type(obj).__name__} at {path}"
+
+
+def _directory(packed: Packed, ints: list, values_at: int, constants_at: int) -> int:
+    """Append a term's directory (each parameter's start and end, in its layout's order) and its ints to
+    ``ints``, its values being at ``values_at`` in the float table and its constants at ``constants_at``;
+    returns the directory's offset in ``ip``."""
+    at = len(ints)
+    base = {"values": values_at, "constants": constants_at, "ints": at + 2 * len(packed.names)}
+    for name in packed.names:
+        table, start, end = packed.spans[name]
+        ints += [base[table] + start, base[table] + end]
+    ints += packed.ints
+    return at
 
 
 class CompiledPlan:
     """The tables of one plan and its buffers; :meth:`evaluate` runs both passes in one kernel call."""
 
     def __init__(self, tree, plan):
-        if plan.groups:
-            raise Unsupported("fused groups")
         nodes = plan.nodes
         self.n = n = tree.dim
         self.robot = None
         self.obstacles = None  # (node index, map) of the one node of obstacle pairs
-        in_steps = {s.index for s in plan.steps}
         parents = {s.parent for s in plan.steps}
         steps, fixed, ints = [], [], []
-        self._versioned = []  # (map, offset, last version): offsets and centres re-read after a change
-        self._influences = []  # (self-distance map, offset of its influence)
+        self._maps = []  # [map, offset of its read values in fp, count, last version]: re-read after a change
         x_end, j_end, m_end = n, 0, n * n  # the root first: x at 0, its metric sum a matrix at 0
-        table = {0: (0, 0, 0, k.MATRIX)}
-        # Nodes of fixed dimension first, then self-distances (their capacity fixed: the candidate pairs), then
-        # the one node of obstacle pairs, whose capacity (the candidates of this call) varies.
-        ordered = [s for s in plan.steps if nodes[s.index].dim is not None or type(s.map) is mp.SelfDistances]
-        varying = [s for s in plan.steps if s not in ordered]
-        if len(varying) > 1:
-            raise Unsupported("more than one node of obstacle pairs")
+        table = {0: (0, 0, 0, MATRIX)}
+        # Nodes of fixed dimension (and capacity: a robot's own sphere pairs) first, then the one node of
+        # obstacle pairs, whose capacity (the candidates of this call) varies.
+        kinds = {s.index: type(s.map).compiled.layout.kind for s in plan.steps}
+        varying = [s for s in plan.steps if kinds[s.index] == MapKind.OBSTACLES]
+        ordered = [s for s in plan.steps if s not in varying]
         for step in ordered + varying:
             i, p, m = step.index, step.parent, step.map
-            pdim = nodes[p].dim
-            t = type(m)
-            po = len(fixed)
-            io = len(ints)
+            kind = kinds[i]
             if m.reads_kinematics:
-                if p != 0 or (self.robot is not None and m.robot is not self.robot):
-                    raise Unsupported("robot maps below the root, or of two robots")
                 self.robot = m.robot
-            if t in _POINT_MAPS:
-                kind, dim = k.POINTS, m.output_dim
-                offsets, masks = m.table()
-                fixed += offsets.reshape(-1).tolist() + masks.reshape(-1).tolist()
-                ints += m.joints.tolist()
-            elif t is mp.Affine or t is mp.JointLimitGaps or t is Identity:
-                kind, dim = k.AFFINE, nodes[i].dim
-                A = np.eye(dim) if t is Identity else m.A
-                b = np.zeros(dim) if t is Identity else m.b
-                fixed += A.reshape(-1).tolist() + b.tolist()
-                if t is mp.Affine:
-                    self._versioned.append([m, po + A.size, -1])
-            elif t is mp.ObstacleDistances:
-                if step.index not in (s.index for s in varying):
-                    raise Unsupported("obstacles on a node of fixed dimension")
-                kind, dim = k.OBSTACLES, 0
-                fixed += [m.influence]
+            packed = Packed(type(m).compiled, m, nodes[i].dim, _label(m, plan.paths[id(nodes[i])]))
+            at = _directory(packed, ints, len(fixed), len(fixed) + len(packed.values))
+            self._maps.append([m, len(fixed), len(packed.values), m.version])
+            fixed += packed.values + packed.constants
+            if kind == MapKind.OBSTACLES:
                 self.obstacles = (i, m)
-            elif t is mp.SelfDistances:
-                offsets, masks = m.spheres.table()
-                ci, cj = m.candidate_pairs
-                kind, dim = k.SELF, len(ci)  # dim: the capacity; the kernel gives the pairs kept
-                fixed += offsets.reshape(-1).tolist() + masks.reshape(-1).tolist() + m.rsum.tolist()
-                self._influences.append((m, len(fixed)))  # re-read at every call, like the leaves
-                fixed += [m.influence]
-                ints += (
-                    [len(m.spheres.joints), len(ci)] + m.spheres.joints.tolist() + ci.tolist() + cj.tolist()
-                )
-            elif t is mp.FrameAxis:
-                kind, dim = k.AXIS, 3
-                fixed += m.joint_axis.tolist() + m.mask.tolist()
-                ints += [m.joint]
-            elif t is mp.Distance:
-                kind, dim = k.DISTANCE, 1
-                fixed += m.center.tolist() + [m.radius]
-                self._versioned.append([m, po, -1])
+                dim = 0  # its capacity varies: its rows come last
+            elif kind == MapKind.SELF:
+                dim = packed.size("rsum")  # the candidates (the kernel keeps those within reach)
             else:
-                raise Unsupported(t.__name__)
-            form = k.MATRIX if i in parents else k.DIAGONAL
-            if form == k.MATRIX and kind in (k.SELF, k.OBSTACLES):
-                raise Unsupported("a node below pairs")
-            if kind == k.OBSTACLES:
-                table[i] = (x_end, j_end, m_end, form)  # last: its capacity varies per call
-            else:
-                table[i] = (x_end, j_end, m_end, form)
-                x_end, j_end, m_end = (
-                    x_end + dim,
-                    j_end + dim * pdim,
-                    m_end + (dim * dim if form == k.MATRIX else dim),
-                )
-            steps.append([kind, p, i, dim, pdim, po, io, int(m.is_linear)])
-        if self.obstacles is not None and self.obstacles[0] in parents:
-            raise Unsupported("a node below the obstacle pairs")
-        self._fixed_end = len(fixed)
+                dim = nodes[i].dim
+            pdim = nodes[p].dim
+            form = MATRIX if i in parents else DIAGONAL
+            table[i] = (x_end, j_end, m_end, form)
+            x_end, j_end = x_end + dim, j_end + dim * pdim
+            m_end += dim * dim if form == MATRIX else dim
+            steps.append([kind, p, i, dim, pdim, at, int(m.is_linear)])
+        self._map_list = [s.map for s in plan.steps]
+        self._versions = sum(map(VERSION, self._map_list))
         self.ends = (x_end, j_end, m_end)
+        # The leaves: their constants with the maps' parameters, the values they read after them (at every call).
+        packs = [
+            (i, leaf, Packed(type(leaf).compiled, leaf, nodes[i].dim, _label(leaf, plan.leaf_paths[pos])))
+            for pos, i, leaf in plan.own_leaves
+        ]
+        constants = []
+        for _, _, packed in packs:
+            constants.append(len(fixed))
+            fixed += packed.constants
+        self._fixed_end = offset = len(fixed)
         leaves, self._leaves = [], []
-        offset = self._fixed_end
-        for _, i, leaf in plan.own_leaves:
-            kind = _LEAF_KINDS.get(type(leaf))
-            if kind is None or (i != 0 and i not in in_steps):
-                raise Unsupported(type(leaf).__name__)
-            dim = nodes[i].dim
-            if dim is None and kind not in (k.BARRIER, k.DAMPER, k.COLLISION):
-                raise Unsupported(f"{type(leaf).__name__} on pairs")
-            size = len(_leaf_params(leaf, dim if dim is not None else 1))
-            leaves.append([kind, i, offset])
-            self._leaves.append((leaf, dim, offset, size))
-            offset += size
+        for (i, leaf, packed), at_constants in zip(packs, constants):
+            at = _directory(packed, ints, offset, at_constants)
+            term = type(leaf).compiled
+            offset += len(packed.values)
+            leaves.append([term.layout.kind, i, at])
+            self._leaves.append((leaf, term.read, term.vectors, offset - self._fixed_end))
         self.fp = np.zeros(offset)
         self.fp[: self._fixed_end] = fixed
         self.ip = np.array(ints, dtype=np.int64)
-        self.steps = np.array(steps, dtype=np.int64).reshape(-1, 8)
+        self.steps = np.array(steps, dtype=np.int64).reshape(-1, 7)
         self.leaves = np.array(leaves, dtype=np.int64).reshape(-1, 3)
         self.nodes = np.zeros((len(nodes), 4), dtype=np.int64)
         for i, row in table.items():
@@ -233,24 +222,34 @@ class CompiledPlan:
         self._capacity = capacity
 
     def pack(self) -> bool:
-        """Write the current parameters into the float table; False when one changed size (re-plan)."""
+        """Write the current parameters into the float table: the maps' after a change of their ``version``,
+        the leaves' always; False when one changed size (the Python passes run)."""
         fp = self.fp
-        for entry in self._versioned:
-            m, offset, seen = entry
-            if m.version != seen:
-                values = m.b.tolist() if type(m) is mp.Affine else m.center.tolist() + [m.radius]
-                fp[offset : offset + len(values)] = values
-                entry[2] = m.version
-        if self.obstacles is not None:
-            fp[self.steps[-1, 5]] = self.obstacles[1].influence
-        for m, offset in self._influences:
-            fp[offset] = m.influence
+        versions = sum(map(VERSION, self._map_list))
+        if versions != self._versions:
+            for entry in self._maps:
+                m, offset, count, seen = entry
+                if m.version != seen:
+                    values = type(m).compiled.values(m)
+                    if len(values) != count:
+                        return False
+                    fp[offset : offset + count] = values
+                    entry[3] = m.version
+            self._versions = versions
         values = []
-        for leaf, dim, _, size in self._leaves:
-            part = _leaf_params(leaf, dim if dim is not None else 1)
-            if len(part) != size:  # a target or a speed vector of another length: re-plan (Python passes)
+        for leaf, read, vectors, end in self._leaves:
+            if not vectors:
+                values += read(leaf)
+                continue
+            got = read(leaf)
+            values += got[:-vectors]
+            for v in got[-vectors:]:
+                if type(v) is np.ndarray:
+                    values += v.tolist() if v.ndim == 1 else v.ravel().tolist()
+                else:
+                    values += flat(v)
+            if len(values) != end:  # a target or a speed vector of another length
                 return False
-            values += part
         fp[self._fixed_end :] = values
         return True
 

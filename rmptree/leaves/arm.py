@@ -15,11 +15,16 @@ import math
 import numpy as np
 from numba import types
 
-from .._jit import In1, In2, Out1, f8, i8, kernel
+from .._jit import In1, Out1, f8, i8, kernel
 from .._validate import floats, positive, vector
 from ..errors import ParameterError, ShapeError
+from ..layout import Compiled, Layout, LeafKind
 from . import barrier
 from .base import Leaf, silent
+
+POSTURE = Layout(LeafKind.POSTURE, floats="weight gain damping theta", vectors="target[dim]")
+CAP = Layout(LeafKind.CAP, floats="weight gain onset", vectors="max_velocity")
+AXIS_TARGET = Layout(LeafKind.AXIS_TARGET, floats="weight gain damping", vectors="target[3]")
 
 _ANY = np.logical_or.reduce  # ndarray.any() goes through a Python wrapper first
 
@@ -40,8 +45,10 @@ class PostureTarget(Leaf):
 
     Units: q in rad (m for prismatic joints); ``gain`` k [1/s²], ``damping`` d [1/s], ``threshold`` θ [rad],
     ``weight`` w dimensionless. Defaults: weight 0.1, gain 4, damping 4, threshold 0.5.
-    ``target`` is settable between steps.
+    ``target`` is settable between steps. Compiled: :func:`robust_pull`.
     """
+
+    compiled = Compiled(POSTURE)
 
     def __init__(self, target, weight=0.1, gain=4.0, damping=4.0, threshold=0.5, name=None):
         self._target = vector(target, "PostureTarget.target")
@@ -68,7 +75,7 @@ class PostureTarget(Leaf):
     def gradient(self, x):
         x = np.asarray(x, dtype=float)
         g = np.empty(self.dim)
-        robust_pull(self._checked(x), x, self._target, True, self.weight * self.gain, 0.0, self._theta(), g)
+        robust_pull(self._checked(x), x, self._target, True, self.weight * self.gain, 0.0, self.theta, g)
         return g
 
     def potential(self, x) -> float:
@@ -81,15 +88,15 @@ class PostureTarget(Leaf):
 
     def evaluate(self, x, xd):
         w, f = self.weight, np.empty(self.dim)
-        robust_pull(
-            self._checked(x), xd, self._target, False, w * self.gain, w * self.damping, self._theta(), f
-        )
+        robust_pull(self._checked(x), xd, self._target, False, w * self.gain, w * self.damping, self.theta, f)
         return self._M, f
 
     def evaluate_first_order(self, x):
         return self._M, self.gradient(x)
 
-    def _theta(self) -> float:
+    @property
+    def theta(self) -> float:
+        """θ (rad) as the formula reads it: ``threshold``, ∞ without one (exactly quadratic)."""
         return math.inf if self.threshold is None else self.threshold
 
     def _checked(self, x: np.ndarray) -> np.ndarray:
@@ -134,8 +141,11 @@ class JointLimitAvoidance(Leaf):
     Units: ``length_scale`` ℓ [rad or m] (where the barrier starts to matter; scalar or one per gap),
     ``gain`` κ [1/s²], ``damping`` η [1/s], ``epsilon`` ε [rad²/s²] (the metric at rest), ``weight`` μ and
     ``soften`` δ dimensionless (w(0) = μ/δ⁴ is the metric scale at the wall).
-    Defaults: length_scale 0.1, weight 1, epsilon 0.2, gain 20, damping 0, soften 0.1.
+    Defaults: length_scale 0.1, weight 1, epsilon 0.2, gain 20, damping 0, soften 0.1. Compiled: the barrier
+    (``rmptree.leaves.barrier``) with no cutoff and no brake.
     """
+
+    compiled = Compiled(barrier.BARRIER, cutoff=math.inf, brake=0.0, lookahead=0.0)
 
     def __init__(
         self, length_scale=0.1, weight=1.0, epsilon=0.2, gain=20.0, damping=0.0, soften=0.1, name=None
@@ -237,7 +247,10 @@ class VelocityCap(Leaf):
     Below the onset the leaf is silent (metric and force zero). Units: ``max_velocity`` v_max [rad/s] (scalar
     or per joint; the preset uses the robot's ``velocity_limit``), ``gain`` k [1/s], ``onset`` a fraction in
     (0, 1), ``weight`` μ dimensionless. Defaults: onset 0.7, weight 10, gain 20. Potential: 0 (like Damper).
+    Compiled: :func:`velocity_cap`.
     """
+
+    compiled = Compiled(CAP)
 
     def __init__(self, max_velocity, onset=0.7, weight=10.0, gain=20.0, name=None):
         vmax = floats(max_velocity, "VelocityCap.max_velocity")
@@ -245,7 +258,7 @@ class VelocityCap(Leaf):
             raise ParameterError(
                 f"VelocityCap.max_velocity must be a positive number or vector, got {max_velocity!r}"
             )
-        if vmax.ndim == 1:  # changed by assignment only, so that the cached onset speeds follow
+        if vmax.ndim == 1:  # changed by assignment only, so that the kernel's vector follows
             vmax = vmax.copy()
             vmax.flags.writeable = False
         self.max_velocity = vmax if vmax.ndim == 1 else float(vmax)
@@ -264,24 +277,15 @@ class VelocityCap(Leaf):
 
     def __setattr__(self, name, value):
         object.__setattr__(self, name, value)
-        if name in ("max_velocity", "onset"):
-            object.__setattr__(self, "_cached", {})  # the onset speeds follow
-
-    def speeds(self, n: int) -> np.ndarray:
-        """(v_max, v₀) per joint (2, n), kept between calls (read-only)."""
-        kept = self._cached.get(n)
-        if kept is None:
-            vmax = np.broadcast_to(np.asarray(self.max_velocity, dtype=float), (n,))
-            kept = self._cached[n] = np.stack([vmax, self.onset * vmax])
-            kept.flags.writeable = False
-        return kept
+        if name == "max_velocity":  # the kernel's vector (1,) or (n,) follows
+            object.__setattr__(self, "_vmax", np.atleast_1d(np.asarray(value, dtype=float)))
 
     def evaluate(self, x, xd):
         n = x.shape[0]
         if xd.shape != (n,) or (self.dim is not None and n != self.dim):  # the kernel does not check bounds
             raise ShapeError(f"VelocityCap: expected q̇ of shape ({self.dim or n},), got {xd.shape}")
         m, f = np.empty(n), np.empty(n)
-        if not velocity_cap(xd, self.speeds(n), self.weight, self.gain, m, f):  # every joint below its onset
+        if not velocity_cap(xd, self._vmax, self.onset, self.weight, self.gain, m, f):  # all below the onset
             return silent(n)
         return m, f  # the diagonal
 
@@ -296,20 +300,22 @@ class VelocityCap(Leaf):
         return np.zeros_like(np.asarray(x, dtype=float))
 
 
-@kernel(types.boolean(In1, In2, f8, f8, Out1, Out1))
-def velocity_cap(xd, speeds, mu, k, m, f):
-    """The cap's metric diagonal into ``m`` and force into ``f`` at joint speeds q̇ (n,), ``speeds`` (2, n)
-    = (v_max, v₀) (see the class docstring); returns whether some joint is past its onset (else m and f are
-    left unwritten: the leaf is silent)."""
+@kernel(types.boolean(In1, In1, f8, f8, f8, Out1, Out1))
+def velocity_cap(xd, max_velocity, onset, mu, k, m, f):
+    """The cap's metric diagonal into ``m`` and force into ``f`` at joint speeds q̇ (n,), v_max one (1,) or
+    one per joint (n,), v₀ = onset·v_max (see the class docstring); returns whether some joint is past its
+    onset (else m and f are left unwritten: the leaf is silent)."""
     n = xd.shape[0]
+    per = max_velocity.shape[0] > 1
     past = False
     for i in range(n):
-        if abs(xd[i]) > speeds[1, i]:
+        if abs(xd[i]) > onset * max_velocity[i if per else 0]:
             past = True
     if not past:
         return False
     for i in range(n):
-        speed, vmax, v0 = abs(xd[i]), speeds[0, i], speeds[1, i]
+        vmax = max_velocity[i if per else 0]
+        speed, v0 = abs(xd[i]), onset * vmax
         span = vmax - v0
         sigma = max(speed - v0, 0.0) / span
         s = min(sigma, _CAP_KNEE)
@@ -330,10 +336,11 @@ class AxisTarget(Leaf):
     Only the part of ∇Φ normal to a moves the robot (the map's Jᵀ annihilates a), so the pull is
     w·k·sin∠(a, t); a = −t is an unstable equilibrium. Units: a, t dimensionless; ``gain`` k [1/s²],
     ``damping`` d [1/s], ``weight`` w dimensionless. Defaults: weight 3, gain 40, damping 12.
-    ``target`` (3,) is settable between steps and normalised.
+    ``target`` (3,) is settable between steps and normalised. Compiled: :func:`axis_pull`.
     """
 
     dim = 3
+    compiled = Compiled(AXIS_TARGET)
 
     def __init__(self, target=(0.0, 0.0, 1.0), weight=3.0, gain=40.0, damping=12.0, name=None):
         self.target = target
@@ -368,8 +375,22 @@ class AxisTarget(Leaf):
         return 0.5 * self.weight * self.gain * float(d @ d)
 
     def evaluate(self, x, xd):
-        w = self.weight
-        return self._M, (-w * self.gain) * (x - self._target) - (w * self.damping) * xd
+        if x.shape != (3,) or xd.shape != (3,):  # the kernel does not check bounds
+            raise ShapeError(
+                f"AxisTarget: expected an axis and its rate of shape (3,), got {x.shape}, {xd.shape}"
+            )
+        m, f = np.empty(3), np.empty(3)
+        axis_pull(x, xd, self._target, self.weight, self.gain, self.damping, m, f)
+        return np.diag(m), f  # w·I as a matrix: the dense pullback through the axis map
 
     def evaluate_first_order(self, x):
         return self._M, self.gradient(x)
+
+
+@kernel(i8(In1, In1, In1, f8, f8, f8, Out1, Out1), shared=True)
+def axis_pull(x, xd, target, w, k, d, m, f):
+    """The axis target at a (``x``, unit vector) with rate ȧ (``xd``): the metric's diagonal w into ``m`` and
+    the force f = −w·k·(a − t) − w·d·ȧ into ``f`` (t the target axis, k [1/s²], d [1/s]); returns 3."""
+    for r in range(x.shape[0]):
+        m[r], f[r] = w, -(w * k) * (x[r] - target[r]) - (w * d) * xd[r]
+    return x.shape[0]

@@ -6,6 +6,7 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import ParameterError, ShapeError
+from ..layout import Compiled
 from . import barrier
 from .base import Leaf
 
@@ -57,7 +58,11 @@ class ObstacleAvoidance(Leaf):
     f differs from the GDS force −∇Φ(x) − ½ẋ²u·w'(x̃)(1 − ψ_x) (ψ_x = ∂ψ/∂x = λa⁴/D² ∈ [0, λ]) by
     ¼κℓ²ε(w'(x) − w'(x̃)) + ½ẋ²u·(−w'(x̃))ψ_x, a push outwards (w is convex and decreasing) that acts only
     while closing: a damping Bẋ with B ≥ 0, so undriven E = ½w(x̃)·u·ẋ² + Φ(x) never increases.
+
+    Compiled: the barrier of ``rmptree.leaves.barrier``.
     """
+
+    compiled = Compiled(barrier.BARRIER, brake="braking")
 
     def __init__(
         self,
@@ -136,12 +141,17 @@ class ObstacleAvoidance(Leaf):
             self.epsilon,
             self.gain,
             self.damping,
-            self.brake or 0.0,
+            self.braking,
             self.lookahead,
             m,
             f,
         )
         return m, f  # the diagonal
+
+    @property
+    def braking(self) -> float:
+        """b (m/s²) as the barrier reads it: ``brake``, 0 without one."""
+        return self.brake or 0.0
 
     def evaluate_first_order(self, x):
         w, dw = self._weights(x)

@@ -21,7 +21,15 @@ import math
 from numba import types
 
 from .._jit import In1, Out1, f8, i8, kernel
+from ..layout import Layout, LeafKind
 
+# The barrier's parameters, as :func:`evaluate` takes them (``length_scale``: one, or one per element).
+BARRIER = Layout(
+    LeafKind.BARRIER,
+    floats="soften weight cutoff epsilon gain damping brake lookahead",
+    vectors="length_scale",
+    elementwise=True,
+)
 FLOOR = 1e-200  # the braking distance's floor on λx⁺, so that D = a² + 2bλx⁺ > 0
 
 

@@ -8,6 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import NoPotentialError, ShapeError
+from ..layout import Compiled
 
 
 class Silent(tuple):
@@ -49,11 +50,19 @@ class Leaf(abc.ABC):
     Optional: ``dim`` (the task-space dimension the leaf needs; None: any), ``params()`` (its parameters by
     name, for ``repr``), ``batch_key()`` and ``batched(leaves)`` (isomorphic siblings evaluated as one batch,
     ``rmptree.fusion``). ``metric(x, xd)`` and ``force(x, xd)`` give the terms one at a time.
+
+    ``compiled``: a :class:`~rmptree.layout.Compiled` naming the compiled kernel that is the leaf's formula
+    and where its parameters come from (read at every call, so a gain set between calls takes effect); a tree
+    of such leaves and maps runs as one compiled plan. A subclass inherits it, and keeps it as long as it
+    overrides none of ``FORMULA`` (then it takes the Python passes, and ``Tree.compiled_plan()`` says so).
     """
 
     dim: int | None = None
     name: str | None = None
     has_potential: ClassVar[bool] = True
+    compiled: ClassVar[Compiled | None] = None
+    # The methods a leaf's formula lives in: a subclass overriding one is not its base's compiled term.
+    FORMULA: ClassVar[tuple[str, ...]] = ("evaluate",)
 
     @abc.abstractmethod
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

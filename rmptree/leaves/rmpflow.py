@@ -14,7 +14,12 @@ from numba import types
 from .._jit import In1, In2, Out1, Out2, f8, i8, kernel
 from .._validate import positive
 from ..errors import ShapeError
+from ..layout import Compiled, Layout, LeafKind
 from .base import Leaf
+
+GOAL = Layout(LeafKind.GOAL, floats="w_u w_l sigma alpha eta gain tol")
+COLLISION = Layout(LeafKind.COLLISION, floats="epsilon alpha eta", elementwise=True)
+DAMPER = Layout(LeafKind.DAMPER, floats="w eta", elementwise=True)
 
 # Gauss-Legendre nodes for the goal attractor's potential (an integral with no closed form).
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(48)
@@ -30,8 +35,10 @@ class GoalAttractor(Leaf):
     - damping Bẋ = η·w·ẋ; ∇w = −β(w_u − w_l)x/σ²; ξ = −½(‖ẋ‖²∇w − 2ẋ(ẋᵀ∇w))
     - force f = −∇Φ − Bẋ − ξ
 
-    Units: x in the node's units (m for a position); gain in force per unit of x.
+    Units: x in the node's units (m for a position); gain in force per unit of x. Compiled: :func:`attract`.
     """
+
+    compiled = Compiled(GOAL, formula=("stacked",))
 
     def __init__(self, w_u=10.0, w_l=1.0, sigma=1.0, alpha=1.0, eta=2.0, gain=1.0, tol=0.005, name=None):
         self.w_u, self.w_l = positive(w_u, "GoalAttractor.w_u"), positive(w_l, "GoalAttractor.w_l")
@@ -186,7 +193,11 @@ class CollisionAvoidance(Leaf):
     - metric M = g + ½ẋ·w·∂u/∂ẋ, clipped to [−1e5, 1e5]
     - ∇Φ = α·w·∇w (Φ = ½αw²), ξ = ½ẋ²·u·∇w, Bẋ = η·g·ẋ
     - force f = −∇Φ − ξ − Bẋ, clipped to [−1e10, 1e10]
+
+    Compiled: :func:`collision_avoidance`.
     """
+
+    compiled = Compiled(COLLISION)
 
     def __init__(self, epsilon=0.2, alpha=1e-5, eta=0.0, name=None):
         self.epsilon = positive(epsilon, "CollisionAvoidance.epsilon", allow_zero=True)
@@ -267,34 +278,30 @@ class _CollisionAvoidanceBatch:
 
 
 class Damper(Leaf):
-    """Damps velocity: metric M = w·I, force f = −η·w·ẋ. No potential (∇ψ = 0), so in the first-order solver
-    it only adds w·I to the metric (a regulariser)."""
+    """Damps velocity: metric M = w·I, force f = −η·w·ẋ (compiled, :func:`damper`). No potential (∇ψ = 0), so
+    in the first-order solver it only adds w·I to the metric (a regulariser)."""
 
     has_potential = False  # ψ = 0: beside leaves with a potential it regularises; alone, nothing to descend
+    compiled = Compiled(DAMPER)
 
     def __init__(self, w=1.0, eta=1.0, name=None):
         self.w = positive(w, "Damper.w", allow_zero=True)
         self.eta = positive(eta, "Damper.eta", allow_zero=True)
         self.name = name
-        self._eye: dict[int, np.ndarray] = {}
 
     def params(self):
         return dict(w=self.w, eta=self.eta)
 
-    def _metric(self, n):
-        """w·I as its diagonal (n,), kept per n: the tree adds it on a diagonal, and a diagonal on the root
-        certifies the solve's conditioning (λ_min ≥ w) so it skips LAPACK's estimate."""
-        M = self._eye.get(n)
-        if M is None:
-            M = self._eye[n] = np.full(n, self.w)
-            M.flags.writeable = False
-        return M
-
     def evaluate(self, x, xd):
-        return self._metric(x.shape[0]), (-self.eta * self.w) * xd
+        # The metric as its diagonal: the tree adds it on a diagonal, and a diagonal on the root certifies the
+        # solve's conditioning (λ_min ≥ w) so it skips LAPACK's estimate.
+        m, f = np.empty(xd.shape[0]), np.empty(xd.shape[0])
+        damper(xd, self.w, self.eta, m, f)
+        return m, f
 
     def evaluate_first_order(self, x):
-        return self._metric(x.shape[0]), np.zeros_like(x)
+        x = np.asarray(x, dtype=float)
+        return self.evaluate(x, np.zeros_like(x))[0], np.zeros_like(x)
 
     def potential(self, x) -> float:
         return 0.0
@@ -310,14 +317,24 @@ class Damper(Leaf):
         return _DamperBatch(leaves[0])
 
 
+@kernel(i8(In1, f8, f8, Out1, Out1), shared=True)
+def damper(xd, w, eta, m, f):
+    """The damper elementwise: the metric's diagonal w into ``m`` and the force −η·w·ẋ into ``f``; returns n."""
+    for i in range(xd.shape[0]):
+        m[i], f[i] = w, -(eta * w) * xd[i]
+    return xd.shape[0]
+
+
 class _DamperBatch:
+    """k dampers of equal parameters on stacked states (k, m): the leaf's formula on every row at once."""
+
     def __init__(self, leaf: Damper):
         self.leaf = leaf
 
     def evaluate(self, X, Xd):
-        k, m = X.shape
-        return np.broadcast_to(self.leaf.w * np.eye(m), (k, m, m)), (-self.leaf.eta * self.leaf.w) * Xd
+        m, f = self.leaf.evaluate(X.ravel(), Xd.ravel())
+        return m.reshape(X.shape)[:, :, None] * np.eye(X.shape[1]), f.reshape(X.shape)
 
     def evaluate_first_order(self, X):
-        k, m = X.shape
-        return np.broadcast_to(self.leaf.w * np.eye(m), (k, m, m)), np.zeros_like(X)
+        m = self.leaf.evaluate(X.ravel(), np.zeros(X.size))[0]
+        return m.reshape(X.shape)[:, :, None] * np.eye(X.shape[1]), np.zeros_like(X)

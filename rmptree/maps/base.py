@@ -10,6 +10,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ShapeError
+from ..layout import Compiled
 
 _REGISTRY: list[type[Map]] = []
 VERSION = operator.attrgetter("version")  # a map's count of parameter changes, read by fused batches
@@ -40,6 +41,11 @@ class Map(abc.ABC):
       configuration that reads the robot's :class:`~rmptree.robot.KinematicState`, computed once per
       evaluation for every such map of that robot (see :class:`~rmptree.maps.kinematics.RobotMap`)
     - ``batch_key()`` and ``batched(maps)``: isomorphic siblings evaluated as one batch (``rmptree.fusion``)
+    - ``compiled``: a :class:`~rmptree.layout.Compiled` naming the compiled kernel that is the map's formula
+      and where its parameters come from; a tree of such maps and leaves runs as one compiled plan. The plan
+      reads the parameters once, and again after ``version`` moved. A subclass inherits it, and keeps it as
+      long as it overrides none of ``FORMULA`` (then it takes the Python passes, and ``Tree.compiled_plan()``
+      says so)
 
     ``value(x)``, ``jacobian(x)`` and ``jdot_xdot(x, xd)`` give the three parts one at a time, for users and
     tests. Every map class defined inside rmptree is registered and provides ``example(rng)`` (a random
@@ -52,6 +58,9 @@ class Map(abc.ABC):
     identity_jacobian: bool = False
     signed_rows: tuple[np.ndarray, np.ndarray] | None = None
     reads_kinematics: ClassVar[bool] = False
+    compiled: ClassVar[Compiled | None] = None
+    # The methods a map's formula lives in: a subclass overriding one is not its base's compiled term.
+    FORMULA: ClassVar[tuple[str, ...]] = ("evaluate", "evaluate_with_rate", "evaluate_from")
     name: str | None = None
     # Parameter changes so far (setters count them): a fused batch re-reads its members' parameters only
     # when the sum of their versions moved.

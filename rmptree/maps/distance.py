@@ -9,7 +9,10 @@ import numpy as np
 from .._jit import In1, In2, Out1, Out3, i8, kernel
 from .._validate import positive, vector
 from ..errors import ShapeError
+from ..layout import Compiled, Layout, MapKind
 from .base import VERSION, Map
+
+DISTANCE = Layout(MapKind.DISTANCE, floats="radius", vectors="center")
 
 
 class Distance(Map):
@@ -17,8 +20,11 @@ class Distance(Map):
     inside the ball.
 
     With u = (x − c)/‖x − c‖: J = uᵀ/R (1 × n) and J̇ẋ = (‖ẋ‖² − (uᵀẋ)²) / (R‖x − c‖).
-    At x = c the direction is undefined; J and J̇ẋ are then zero (no push either way).
+    At x = c the direction is undefined; J and J̇ẋ are then zero (no push either way). Compiled:
+    :func:`distances`.
     """
+
+    compiled = Compiled(DISTANCE)
 
     def __init__(self, center, radius: float = 1.0, name: str | None = None):
         self._center = vector(center, "Distance.center")

@@ -6,9 +6,14 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from .._jit import In1, In2, Out1, i8, kernel
 from .._validate import matrix, vector
 from ..errors import ParameterError, ShapeError
+from ..layout import Compiled, Layout, MapKind
 from .base import VERSION, Map
+
+IDENTITY = Layout(MapKind.IDENTITY)
+AFFINE = Layout(MapKind.AFFINE, vectors="A b")
 
 
 class Identity(Map):
@@ -16,6 +21,7 @@ class Identity(Map):
 
     is_linear = True
     identity_jacobian = True
+    compiled = Compiled(IDENTITY)
 
     def __init__(self, dim: int | None = None, name: str | None = None):
         if dim is not None and (isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1):
@@ -53,9 +59,11 @@ class Identity(Map):
 
 
 class Affine(Map):
-    """y = A x + b, with A of shape (m, n) and b of shape (m,) (zero when omitted). J = A, J̇ẋ = 0."""
+    """y = A x + b, with A of shape (m, n) and b of shape (m,) (zero when omitted). J = A, J̇ẋ = 0, ẏ = A ẋ
+    (compiled, :func:`affine`)."""
 
     is_linear = True
+    compiled = Compiled(AFFINE)
 
     def __init__(self, A, b=None, name: str | None = None):
         self._A = matrix(A, "Affine.A")
@@ -87,9 +95,7 @@ class Affine(Map):
         return self.output_dim
 
     def evaluate(self, x, xd):
-        if self.identity_jacobian:
-            return x + self.b, self.A, self._zeros
-        return self.A @ x + self.b, self.A, self._zeros
+        return affine_map(self.A, self.b, x, self._zeros, self)
 
     def __repr__(self) -> str:
         return f"Affine({self.output_dim}x{self.input_dim})"
@@ -104,6 +110,29 @@ class Affine(Map):
     @classmethod
     def example(cls, rng):
         return cls(rng.normal(size=(2, 3)), rng.normal(size=2)), 3
+
+
+def affine_map(A: np.ndarray, b: np.ndarray, x, zeros: np.ndarray, owner) -> tuple:
+    """(y, J = A, J̇ẋ = ``zeros``) of y = A x + b at x (:func:`affine`), its length checked (the kernel does
+    not check bounds; ``owner`` names the map in the error)."""
+    m, n = A.shape
+    if len(x) != n:
+        raise ShapeError(f"{owner!r}: expected x of shape ({n},), got {x.shape}")
+    y = np.empty(m)
+    affine(A, b, x, y)
+    return y, A, zeros
+
+
+@kernel(i8(In2, In1, In1, Out1), shared=True)
+def affine(A, b, x, y):
+    """y = A x + b (A (m, n), b (m,)) into ``y``: the affine map's formula (J = A, J̇ẋ = 0). Returns m."""
+    m, n = A.shape
+    for r in range(m):
+        v = b[r]
+        for c in range(n):
+            v += A[r, c] * x[c]
+        y[r] = v
+    return m
 
 
 class Select(Map):

@@ -12,11 +12,16 @@ import abc
 
 import numpy as np
 
-from .._jit import In2, In3, Ints, Out3, contiguous, i8, kernel
+from .._jit import In1, In2, In3, Ints, Out1, Out2, Out3, contiguous, i8, kernel
 from .._pinocchio import pinocchio
 from .._validate import vector
 from ..errors import ShapeError
+from ..layout import Compiled, Layout, MapKind
 from .base import Map
+from .generic import AFFINE, affine_map
+
+POINTS = Layout(MapKind.POINTS, vectors="anchors masks", ints="joints")
+AXIS = Layout(MapKind.AXIS, vectors="axis[3] mask", ints="joint")
 
 
 def bind_robot(map_: Map, robot) -> None:
@@ -77,18 +82,21 @@ class _Points(RobotMap):
     the point) and J̇q̇ = [B | c] @ [P, 1], all points in one compiled loop (:func:`point_columns`).
     """
 
+    compiled = Compiled(POINTS)
+
     def _set_points(self, joints: np.ndarray, offsets: np.ndarray) -> None:
         self.joints = np.asarray(joints, dtype=np.intp)
         self.offsets = np.asarray(offsets, dtype=float).reshape(-1, 3, 1)
         self.mask = self.robot.support[self.joints][:, None, :]  # (N, 1, dof)
         self.output_dim = 3 * len(self.joints)
-        self._offsets_h = np.hstack([self.offsets[:, :, 0], np.ones((len(self.joints), 1))])  # (N, 4)
-        self._mask_points = np.ascontiguousarray(self.mask[:, 0, :])  # (N, dof)
+        # [P_joint, 1] (N, 4) in each point's joint frame, and the joints moving each point (N, dof)
+        self.anchors = np.hstack([self.offsets[:, :, 0], np.ones((len(self.joints), 1))])
+        self.masks = np.ascontiguousarray(self.mask[:, 0, :])
 
     def table(self) -> tuple[np.ndarray, np.ndarray]:
-        """(offsets (N, 4) = [P_joint, 1] in each point's joint frame, masks (N, dof): the joints moving each
+        """(anchors (N, 4) = [P_joint, 1] in each point's joint frame, masks (N, dof): the joints moving each
         point), with ``joints`` (N,) what :func:`point_columns` reads."""
-        return self._offsets_h, self._mask_points
+        return self.anchors, self.masks
 
     def points(self, state) -> np.ndarray:
         """The points' world positions (N, 3)."""
@@ -115,9 +123,7 @@ class _Points(RobotMap):
         compiled loop (:func:`point_columns`)."""
         dof, n = self.robot.dof, len(self.joints)
         J, Y = np.empty((3, n, dof)), np.empty((3, 3, n))
-        point_columns(
-            st.T, st.K.reshape(4, 3, dof), st.BcV, self._offsets_h, self.joints, self._mask_points, J, Y
-        )
+        point_columns(st.T, st.K.reshape(4, 3, dof), st.BcV, self.anchors, self.joints, self.masks, J, Y)
         return J, Y
 
 
@@ -215,7 +221,10 @@ class LinkSpheres(_Points):
 
 class FrameAxis(RobotMap):
     """A frame's axis in the world, a = R·e (unit vector), for axis-alignment targets: R^dof → R³.
-    ȧ = w × a, so J[:, k] = Ja[:, k] × a (masked) and J̇q̇ = α × a + w × (w × a) = ([α]× + [w]×²) a."""
+    ȧ = w × a, so J[:, k] = Ja[:, k] × a (masked) and J̇q̇ = α × a + w × (w × a) = ([α]× + [w]×²) a
+    (compiled, :func:`frame_axis`)."""
+
+    compiled = Compiled(AXIS, axis="joint_axis")
 
     def __init__(self, robot, frame: str | None = None, axis="z", name: str | None = None):
         super().__init__(robot)
@@ -242,10 +251,12 @@ class FrameAxis(RobotMap):
         return self._e_joint
 
     def evaluate_from(self, st, q, qd):
-        j = self.joint
-        a = st.R[j] @ self._e_joint
-        J = (a @ st.K[:3]).reshape(3, -1) * self.mask  # column k: Ja[:, k] × a
-        return a, J, st.B[j] @ a, J @ qd
+        """(a, J, J̇q̇, ȧ) in one compiled call (:func:`frame_axis`)."""
+        dof = self.robot.dof
+        a, J, curvature, rate = np.empty(3), np.empty((3, dof)), np.empty(3), np.empty(3)
+        K = st.K.reshape(4, 3, dof)
+        frame_axis(st.T, K, st.BcV, self.joint, self._e_joint, self.mask, qd, a, J, curvature, rate)
+        return a, J, curvature, rate
 
     def __repr__(self) -> str:
         return f"FrameAxis('{self.frame}', axis={self.axis.tolist()})"
@@ -255,6 +266,27 @@ class FrameAxis(RobotMap):
         from .._tiny import tiny_robot
 
         return cls(tiny_robot(), "tip", axis=rng.normal(size=3)), 4
+
+
+@kernel(contiguous(i8(In3, In3, In3, i8, In1, In1, In1, Out1, Out2, Out1, Out1)))
+def frame_axis(T, K, BcV, j, e, mask, qd, a, J, curvature, rate):
+    """The frame axis map from the state's joint poses T, Jacobian factor K (4, 3, dof) and [B | c] (``BcV``),
+    for the axis e (3,) in joint j's frame: a = R_j e into ``a``, J[:, k] = (Ja[:, k] × a)·mask_k =
+    (Σ_s a_s K[s, :, k])·mask_k into ``J`` (3, dof), J̇q̇ = B_j a into ``curvature`` and ȧ = J q̇ into
+    ``rate``. The products are BLAS's (``np.dot``), as numpy's are. Returns 3."""
+    dof = K.shape[2]
+    R = np.empty((3, 3))  # R_j, then B_j: contiguous for BLAS
+    R[:, :] = T[j, :3, :3]
+    np.dot(R, e, a)
+    row = np.empty(3 * dof)
+    np.dot(a, K[:3].reshape(3, 3 * dof), row)
+    for r in range(3):
+        for k in range(dof):
+            J[r, k] = row[r * dof + k] * mask[k]
+    R[:, :] = BcV[j, :3, :3]
+    np.dot(R, a, curvature)
+    np.dot(J, qd, rate)
+    return 3
 
 
 class FramePose(RobotMap):
@@ -321,6 +353,7 @@ class JointLimitGaps(Map):
     shifts the limits inwards."""
 
     is_linear = True
+    compiled = Compiled(AFFINE)
 
     def __init__(self, robot, buffer=0.0, name: str | None = None):
         bind_robot(self, robot)
@@ -355,7 +388,7 @@ class JointLimitGaps(Map):
         return self.output_dim
 
     def evaluate(self, x, xd):
-        return self._J @ x + self._b, self._J, self._zeros
+        return affine_map(self._J, self._b, x, self._zeros, self)  # the affine map's formula
 
     def __repr__(self) -> str:
         return f"JointLimitGaps({self.robot.name}, {self.output_dim} gaps)"

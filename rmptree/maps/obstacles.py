@@ -6,8 +6,11 @@ import numpy as np
 
 from .._validate import positive
 from ..errors import ShapeError
+from ..layout import Compiled, Layout, MapKind
 from ..world.pairs import SpherePairQuery
 from .kinematics import LinkSpheres, PairDistances
+
+OBSTACLES = Layout(MapKind.OBSTACLES, floats="influence")
 
 
 class ObstacleDistances(PairDistances):
@@ -26,8 +29,11 @@ class ObstacleDistances(PairDistances):
     its normal, ~1e-8 relative); the obstacle's own acceleration is left out. One pass computes all of it,
     one vectorised kernel for spheres, boxes and capsules together and one per other kind
     (``SpherePairQuery.query``). ``pairs`` holds the last evaluation's (sphere, obstacle) indices, so leaves
-    and recordings can say which pair each coordinate is.
+    and recordings can say which pair each coordinate is. Compiled: the pairs' terms by
+    ``rmptree.world.pairs.near_pairs``, the candidates from ``pair_query``.
     """
+
+    compiled = Compiled(OBSTACLES)
 
     def __init__(self, robot, world, influence: float = 0.3, spheres=None, name: str | None = None):
         from ..world import World
@@ -68,6 +74,7 @@ class ObstacleDistances(PairDistances):
     def influence(self, value) -> None:
         self._influence = positive(value, "ObstacleDistances.influence")
         self._query()
+        self.version += 1
 
     def evaluate_from(self, st, q, qd):
         """(d, J, J̇q̇, ḋ): the map's value, Jacobian, curvature term and velocity ḋ = nᵀ(ċ − v_w), which

@@ -17,7 +17,10 @@ from .._jit import In1, In3, Ints, Out1, Out2, OutInts, contiguous, f8, i8, kern
 from .._pinocchio import pinocchio
 from .._validate import positive
 from ..errors import RobotError
+from ..layout import Compiled, Layout, MapKind
 from .kinematics import LinkSpheres, PairDistances
+
+SELF = Layout(MapKind.SELF, floats="influence", vectors="anchors masks rsum", ints="joints pairs")
 
 # Why a pair of links is not a self-collision candidate (None: it is one).
 SAME_BODY, ADJACENT, SRDF = "same body", "adjacent", "srdf"
@@ -126,9 +129,17 @@ class SelfDistances(PairDistances):
     All pairs in one compiled loop (:func:`sphere_pairs`).
     """
 
+    compiled = Compiled(
+        SELF,
+        anchors="spheres.anchors",
+        masks="spheres.masks",
+        joints="spheres.joints",
+        pairs="candidate_pairs",
+    )
+
     def __init__(self, robot, spheres=None, influence: float = 0.2, srdf=None, name: str | None = None):
         super().__init__(robot)
-        self.influence = positive(influence, "SelfDistances.influence")
+        self.influence = influence
         self.spheres = LinkSpheres(robot, spheres)
         self.radii = self.spheres.radii
         self.links = self.spheres.links
@@ -163,6 +174,16 @@ class SelfDistances(PairDistances):
         ci, cj = self.candidate_pairs
         self.rsum = self.radii[ci] + self.radii[cj]
         self._no_pairs(name)
+
+    @property
+    def influence(self) -> float:
+        """m: the candidate pairs closer than this are the map's coordinates (settable between calls)."""
+        return self._influence
+
+    @influence.setter
+    def influence(self, value) -> None:
+        self._influence = positive(value, "SelfDistances.influence")
+        self.version += 1
 
     def evaluate_from(self, st, x, xd):
         xd = np.ascontiguousarray(xd, dtype=float)
