@@ -123,17 +123,19 @@ def _getter(names: tuple[str, ...]):
 
 
 def python_reason(obj) -> str | None:
-    """Why the compiled plan does not evaluate map or leaf ``obj`` (it takes the Python passes), or None when
-    it does: its class declares no compiled term, or overrides a method its declaring class's formula lives
-    in (``evaluate``, ...)."""
-    cls = type(obj)
+    """Why the compiled plan does not evaluate map or leaf ``obj`` (or that class), so that it takes the
+    Python passes, or None when it does: its class declares no compiled term, or overrides a method its
+    declaring class's formula lives in (``evaluate``, ...)."""
+    cls = obj if isinstance(obj, type) else type(obj)
     term = getattr(cls, "compiled", None)
     if term is None:
         return f"{cls.__name__} has no compiled kernel"
     owner = next(c for c in cls.__mro__ if "compiled" in vars(c))
     for name in cls.FORMULA + term.formula:
-        if getattr(cls, name, None) is not getattr(owner, name, None):
-            return f"{cls.__name__} overrides {name} (its formula is not {owner.__name__}'s compiled one)"
+        method = getattr(owner, name, None)
+        if getattr(cls, name, None) is not method:
+            base = next(c for c in cls.__mro__[1:] if getattr(c, name, None) is method)
+            return f"{cls.__name__} overrides {base.__name__}.{name}, the formula of its compiled kernel"
     return None
 
 
@@ -145,7 +147,7 @@ class Packed:
 
     def __init__(self, term: Compiled, obj, dim: int | None, label: str):
         layout = term.layout
-        self.names = layout.names
+        self.names, self.label = layout.names, label
         self.values, self.constants, self.ints, self.spans = [], [], [], {}
         for name in layout.names:  # floats, vectors, ints: the order of the values read
             if name in term.constants:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import rmptree as rt
-from rmptree import leaves, maps, presets
+from rmptree import layout, leaves, maps, presets
 from rmptree.bench import cases
 from rmptree.compiled import CompiledPlan, NotCompiled, compile_plan
 from rmptree.errors import NonFiniteError
@@ -309,3 +309,174 @@ def test_orientation_targets_resolve_alike_compiled_or_not(panda, orientation):
     same(*both(tree, *states(panda, rng, 1)[0])[:2])
     Q, QD = states_many(panda, rng, 6)
     assert not same_as_one_by_one(tree, Q, QD).python.any()
+
+
+# --- what compiles: the declarations of the maps and leaves ----------------------------------------------------
+
+DECLARED_MAPS = [c for c in maps.registered_maps() if layout.python_reason(c) is None]
+
+
+@pytest.mark.parametrize("cls", DECLARED_MAPS, ids=lambda c: c.__name__)
+def test_every_compiled_map_gives_its_python_terms(cls):
+    """Each built-in map with a compiled kernel, under an elementwise leaf that reads x and ẋ (so its value,
+    J, J̇ẋ and ẏ all enter M and f): the compiled plan's metric and force are the Python passes'."""
+    rng = np.random.default_rng(11)
+    m, n = cls.example(rng)
+    tree = rt.Tree(n)
+    tree.root.add(m).add(leaves.CollisionAvoidance(epsilon=0.3, eta=0.5))
+    tree.root.add(leaves.Damper(w=0.2))
+    assert isinstance(tree.compiled_plan(), CompiledPlan), tree.compiled_plan()
+    robot = getattr(m, "robot", None)
+    for _ in range(4):
+        q = robot.q0 + 0.3 * rng.normal(size=n) if robot is not None else rng.normal(size=n)
+        a, b, was = both(tree, q, rng.normal(size=n))
+        assert was
+        same(a, b)
+
+
+def test_the_declared_maps_cover_every_map_kernel():
+    assert {c.compiled.layout.kind for c in DECLARED_MAPS} == set(layout.MapKind)
+
+
+def _leaf_trees(robot):
+    """A tree per leaf kernel: the leaf on a node of the kind it is made for, a damper on the root."""
+    target = robot.fk(robot.q0)[:3, 3] + 0.05
+    world = World([Sphere([0.35, 0.1, 0.5], 0.06), Box([0.3, -0.2, 0.4], [0.05, 0.1, 0.05])])
+    make = {
+        layout.LeafKind.GOAL: lambda t: (
+            t.root.add(maps.FramePosition(robot))
+            .add(maps.Affine(np.eye(3), -target))
+            .add(leaves.GoalAttractor(gain=3.0))
+        ),
+        layout.LeafKind.POSTURE: lambda t: t.root.add(leaves.PostureTarget(robot.q0, threshold=0.2)),
+        layout.LeafKind.BARRIER: lambda t: (
+            t.root.add(maps.JointLimitGaps(robot)).add(leaves.JointLimitAvoidance(length_scale=0.3)),
+            t.root.add(maps.ObstacleDistances(robot, world, influence=1.0)).add(
+                leaves.ObstacleAvoidance(cutoff=1.0, brake=1.0)
+            ),
+        ),
+        layout.LeafKind.CAP: lambda t: t.root.add(leaves.VelocityCap(robot.velocity_limit * 0.3)),
+        layout.LeafKind.DAMPER: lambda t: t.root.add(maps.LinkSpheres(robot)).add(
+            leaves.Damper(w=0.5, eta=3.0)
+        ),
+        layout.LeafKind.COLLISION: lambda t: t.root.add(maps.Distance(robot.q0, 0.5)).add(
+            leaves.CollisionAvoidance(epsilon=0.1, eta=1.0)
+        ),
+        layout.LeafKind.AXIS_TARGET: lambda t: t.root.add(maps.FrameAxis(robot, axis="x")).add(
+            leaves.AxisTarget([0.0, 0.6, 0.8], weight=2.0)
+        ),
+    }
+    assert set(make) == set(layout.LeafKind)  # a new leaf kernel needs its tree here
+    for kind, build in make.items():
+        tree = rt.Tree(robot.dof)
+        build(tree)
+        tree.root.add(leaves.Damper(w=0.1))
+        yield kind, tree
+
+
+def test_every_compiled_leaf_gives_its_python_terms(panda):
+    rng = np.random.default_rng(12)
+    seen = set()
+    for kind, tree in _leaf_trees(panda):
+        plan = tree.compiled_plan()
+        assert isinstance(plan, CompiledPlan), plan
+        assert kind in plan.leaves[:, 0].tolist()
+        for q, qd in states(panda, rng, 3):
+            a, b, was = both(tree, q, 2.0 * qd)
+            assert was
+            same(a, b)
+        seen.add(kind)
+    assert seen == set(layout.LeafKind)
+
+
+def test_a_users_subclass_that_changes_only_parameters_compiles(panda):
+    """Subclasses keeping their base's formula (other defaults, a parameter computed by a property) take the
+    compiled plan, with the same terms as the Python passes; set between calls, their parameters count."""
+
+    class FirmGoal(leaves.GoalAttractor):
+        def __init__(self):
+            super().__init__(gain=4.0, w_u=20.0, sigma=0.2)
+
+    class ScheduledPosture(leaves.PostureTarget):
+        stage = 0
+
+        @property
+        def theta(self):  # a threshold that widens with the stage
+            return 0.1 * (1 + self.stage)
+
+    tree = rt.Tree(panda.dof)
+    tree.root.add(maps.FramePosition(panda)).add(maps.Affine(np.eye(3), [-0.4, 0.1, -0.5])).add(FirmGoal())
+    posture = tree.root.add(ScheduledPosture(panda.q0, gain=6.0))
+    tree.root.add(leaves.Damper(w=0.1))
+    assert isinstance(tree.compiled_plan(), CompiledPlan)
+    rng = np.random.default_rng(13)
+    for q, qd in states(panda, rng, 3):
+        a, b, was = both(tree, q, qd)
+        assert was
+        same(a, b)
+    before = tree.resolve(panda.q0 + 0.4, np.zeros(panda.dof)).qdd
+    posture.stage = 5
+    a, b, was = both(tree, panda.q0 + 0.4, np.zeros(panda.dof))
+    assert was and not np.allclose(a.qdd, before)  # the property's new value reached the kernel
+    same(a, b)
+
+
+def test_a_subclass_that_overrides_the_formula_takes_the_python_passes_and_says_why(panda):
+    class HalfDamper(leaves.Damper):
+        def evaluate(self, x, xd):
+            m, f = super().evaluate(x, xd)
+            return 0.5 * m, 0.5 * f
+
+    class Shifted(maps.FramePosition):
+        def evaluate_from(self, st, q, qd):
+            y, J, a, yd = super().evaluate_from(st, q, qd)
+            return y + 0.1, J, a, yd
+
+    tree = rt.Tree(panda.dof)
+    tree.root.add(Shifted(panda), name="hand").add(leaves.GoalAttractor())
+    tree.root.add(HalfDamper(), name="half")
+    tree.root.add(leaves.Damper())
+    plan = tree.compiled_plan()
+    assert isinstance(plan, NotCompiled) and not plan
+    reasons = {path: why for path, _, why in plan.reasons}
+    assert reasons == {
+        "root/hand": "Shifted overrides FramePosition.evaluate_from, the formula of its compiled kernel",
+        "root/half": "HalfDamper overrides Damper.evaluate, the formula of its compiled kernel",
+    }
+    assert "root/hand: Shifted overrides FramePosition.evaluate_from" in str(plan)
+    text = str(tree)
+    assert (
+        "hand: FramePosition('panda_hand_tcp') → R^3  [Python passes: Shifted overrides FramePosition" in text
+    )
+    assert "HalfDamper(w=1, eta=1) 'half'  [Python passes: HalfDamper overrides Damper.evaluate" in text
+    assert "Damper(w=1, eta=1)\n" in text + "\n"  # the built-in damper is not marked
+    res = tree.resolve(panda.q0, np.ones(panda.dof))
+    assert isinstance(res.evaluation, Evaluation)
+    reference = rt.Tree(panda.dof)
+    reference.root.add(maps.FramePosition(panda)).add(maps.Affine(np.eye(3), [0.1, 0.1, 0.1])).add(
+        leaves.GoalAttractor()
+    )
+    reference.root.add(leaves.Damper(w=0.5, eta=1.0))
+    reference.root.add(leaves.Damper())
+    np.testing.assert_allclose(res.qdd, reference.resolve(panda.q0, np.ones(panda.dof)).qdd, rtol=1e-10)
+
+
+def test_a_declaration_naming_what_is_not_there_is_refused():
+    with pytest.raises(rt.errors.ParameterError, match=r"no parameters \['stiffness'\]"):
+        layout.Compiled(rt.leaves.rmpflow.GOAL, stiffness=2.0)
+
+    class Leaky(leaves.Damper):
+        compiled = layout.Compiled(rt.leaves.rmpflow.DAMPER, eta="leak")
+
+    tree = rt.Tree(2)
+    tree.root.add(Leaky())
+    with pytest.raises(rt.errors.ParameterError, match=r"Leaky at root/Leaky: .* eta is read from \.leak"):
+        tree.resolve(np.zeros(2), np.zeros(2))
+    tree = rt.Tree(2)
+    leaf = tree.root.add(leaves.Damper())
+    tree.resolve(np.zeros(2), np.zeros(2))
+    leaf.w = "strong"  # set between calls: the next call names it
+    with pytest.raises(
+        rt.errors.ParameterError, match=r"Damper at root/Damper: compiled parameter w .* 'strong'"
+    ):
+        tree.resolve(np.zeros(2), np.zeros(2))

@@ -167,6 +167,7 @@ class CompiledPlan:
             offset += len(packed.values)
             leaves.append([term.layout.kind, i, at])
             self._leaves.append((leaf, term.read, term.vectors, offset - self._fixed_end))
+        self._packs = [(leaf, nodes[i].dim, packed.label) for i, leaf, packed in packs]
         self.fp = np.zeros(offset)
         self.fp[: self._fixed_end] = fixed
         self.ip = np.array(ints, dtype=np.int64)
@@ -250,7 +251,12 @@ class CompiledPlan:
                     values += flat(v)
             if len(values) != end:  # a target or a speed vector of another length
                 return False
-        fp[self._fixed_end :] = values
+        try:
+            fp[self._fixed_end :] = values
+        except (TypeError, ValueError):  # a parameter set to what is not a number: name it
+            for leaf, dim, label in self._packs:
+                Packed(type(leaf).compiled, leaf, dim, label)
+            raise
         return True
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray):
