@@ -208,11 +208,10 @@ class Tree:
 
     def __str__(self) -> str:
         lines = [f"Tree(dim={self.dim})", f"{self.root.name}  R^{self.dim}"]
+        from .compiled import python_parts
+
         # The parts that keep the tree on the Python passes, marked with why.
-        compiled = self.compiled_plan() if self.compiled and self.plan().leaves else None
-        why = {id(part): reason for _, part, reason in getattr(compiled, "reasons", ())}
-        if id(self.root) in why:
-            lines[1] += f"  [Python passes: {why[id(self.root)]}]"
+        why = {id(part): reason for _, part, reason in python_parts(self.plan())} if self.compiled else {}
 
         def walk(node: Node, prefix: str) -> None:
             items = node.declared

@@ -27,8 +27,8 @@ _NO_KINEMATICS = np.zeros((1, 1, 1))
 
 class NotCompiled:
     """Why a tree takes the Python passes: ``reasons``, (path, part, why) of each node's map or leaf that
-    keeps it off the compiled plan (``part`` the node or the leaf). False as a truth value, like a missing
-    plan; printed, it lists the reasons."""
+    keeps it off the compiled plan (``part`` the node or the leaf, or the fused group). False as a truth
+    value, like a missing plan; printed, it lists the reasons."""
 
     def __init__(self, reasons: list[tuple[str, object, str]]):
         self.reasons = tuple(reasons)
@@ -58,9 +58,10 @@ def python_parts(plan) -> list[tuple[str, object, str]]:
     def note(i: int, why: str) -> None:
         out.append((paths[id(nodes[i])], nodes[i], why))
 
-    for p, group in plan.groups:
+    for p, group in plan.groups:  # the tree's choice, not a part: print(tree) leaves it unmarked
         kind = type(group.members[0].map).__name__
-        note(p, f"{len(group.members)} alike {kind} children fused into one batch (fuse=True), not compiled")
+        why = f"{len(group.members)} alike {kind} children fused into one batch (fuse=True), not compiled"
+        out.append((paths[id(nodes[p])], group, why))
     robot, pairs = None, []
     for step in plan.steps:
         m, i = step.map, step.index
