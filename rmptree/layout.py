@@ -7,9 +7,10 @@ declaration may read it from another attribute (``brake="braking"``, dotted name
 (``cutoff=math.inf``).
 
 The plan packs every term's parameters into its float table ``fp`` and int table ``ip`` and records, in the
-int table, where each one starts and ends: the term's directory ``at``. The kernel reads a parameter through
-the layout's field index, a constant numba compiles into the kernel: ``fp[at[GOAL.gain]]`` for a float,
-``fp[at[k] : at[k + 1]]`` for a vector or the ints (:func:`rmptree.compiled.kernel.part`).
+int table from the term's offset ``at``, where each one starts and ends: its directory. The kernel reads a
+parameter through the layout's field index, a constant numba compiles into the kernel: ``fp[ip[at + k]]``
+for a float (``value(fp, ip, at, GOAL.gain)``), ``fp[ip[at + k] : ip[at + k + 1]]`` for a vector, the same in
+``ip`` for ints (``part``, in :mod:`rmptree.compiled.kernel`).
 
 A subclass inherits its base's declaration and compiles as long as it keeps the base's formula: one that
 overrides a method the formula lives in (``evaluate`` and the others its base lists in ``FORMULA``, and
@@ -56,7 +57,7 @@ class Layout:
     """A kernel's parameters by name: ``floats`` (one number each), ``vectors`` (floats, ``name[dim]`` of the
     node's dimension, ``name[3]`` of a fixed length, ``name`` of any) and ``ints`` (int vectors), each a
     space-separated string. ``index`` has each parameter's place in a term's directory: a vector's floats are
-    ``fp[at[i] : at[i + 1]]``. ``elementwise``: the kernel acts on each coordinate alone, so a leaf of it may
+    ``fp[ip[at + i] : ip[at + i + 1]]``. ``elementwise``: the kernel acts on each coordinate alone, so a leaf of it may
     sit on a node whose dimension varies per evaluation (pairs)."""
 
     def __init__(self, kind: int, floats: str = "", vectors: str = "", ints: str = "", elementwise=False):

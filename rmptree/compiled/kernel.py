@@ -209,12 +209,11 @@ def evaluate(
                 ip[ip[at + AX.joint]],
                 part(fp, ip, at, AX.axis),
                 part(fp, ip, at, AX.mask),
-                xd,
                 xs[xo : xo + 3],
                 Js[jo : jo + 3 * pdim].reshape(3, pdim),
                 As[xo : xo + 3],
-                xds[xo : xo + 3],
             )
+            rate(Js, xd, jo, 3, pdim, xds[xo : xo + 3])
         elif kind == MapKind.DISTANCE:
             distances(
                 x.reshape(1, pdim),

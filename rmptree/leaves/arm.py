@@ -88,7 +88,7 @@ class PostureTarget(Leaf):
 
     def evaluate(self, x, xd):
         w, f = self.weight, np.empty(self.dim)
-        robust_pull(self._checked(x), xd, self._target, False, w * self.gain, w * self.damping, self.theta, f)
+        robust_pull(self._checked(x), xd, self.target, False, w * self.gain, w * self.damping, self.theta, f)
         return self._M, f
 
     def evaluate_first_order(self, x):
@@ -145,7 +145,9 @@ class JointLimitAvoidance(Leaf):
     (``rmptree.leaves.barrier``) with no cutoff and no brake.
     """
 
-    compiled = Compiled(barrier.BARRIER, cutoff=math.inf, brake=0.0, lookahead=0.0)
+    compiled = Compiled(
+        barrier.BARRIER, formula=("length_scales",), cutoff=math.inf, brake=0.0, lookahead=0.0
+    )
 
     def __init__(
         self, length_scale=0.1, weight=1.0, epsilon=0.2, gain=20.0, damping=0.0, soften=0.1, name=None
@@ -380,7 +382,7 @@ class AxisTarget(Leaf):
                 f"AxisTarget: expected an axis and its rate of shape (3,), got {x.shape}, {xd.shape}"
             )
         m, f = np.empty(3), np.empty(3)
-        axis_pull(x, xd, self._target, self.weight, self.gain, self.damping, m, f)
+        axis_pull(x, xd, self.target, self.weight, self.gain, self.damping, m, f)
         return np.diag(m), f  # w·I as a matrix: the dense pullback through the axis map
 
     def evaluate_first_order(self, x):

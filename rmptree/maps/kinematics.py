@@ -251,12 +251,13 @@ class FrameAxis(RobotMap):
         return self._e_joint
 
     def evaluate_from(self, st, q, qd):
-        """(a, J, J̇q̇, ȧ) in one compiled call (:func:`frame_axis`)."""
+        """(a, J, J̇q̇) in one compiled call (:func:`frame_axis`), and ȧ = J q̇."""
         dof = self.robot.dof
-        a, J, curvature, rate = np.empty(3), np.empty((3, dof)), np.empty(3), np.empty(3)
-        K = st.K.reshape(4, 3, dof)
-        frame_axis(st.T, K, st.BcV, self.joint, self._e_joint, self.mask, qd, a, J, curvature, rate)
-        return a, J, curvature, rate
+        a, J, curvature = np.empty(3), np.empty((3, dof)), np.empty(3)
+        frame_axis(
+            st.T, st.K.reshape(4, 3, dof), st.BcV, self.joint, self.joint_axis, self.mask, a, J, curvature
+        )
+        return a, J, curvature, J @ qd
 
     def __repr__(self) -> str:
         return f"FrameAxis('{self.frame}', axis={self.axis.tolist()})"
@@ -268,12 +269,12 @@ class FrameAxis(RobotMap):
         return cls(tiny_robot(), "tip", axis=rng.normal(size=3)), 4
 
 
-@kernel(contiguous(i8(In3, In3, In3, i8, In1, In1, In1, Out1, Out2, Out1, Out1)))
-def frame_axis(T, K, BcV, j, e, mask, qd, a, J, curvature, rate):
+@kernel(contiguous(i8(In3, In3, In3, i8, In1, In1, Out1, Out2, Out1)))
+def frame_axis(T, K, BcV, j, e, mask, a, J, curvature):
     """The frame axis map from the state's joint poses T, Jacobian factor K (4, 3, dof) and [B | c] (``BcV``),
     for the axis e (3,) in joint j's frame: a = R_j e into ``a``, J[:, k] = (Ja[:, k] × a)·mask_k =
-    (Σ_s a_s K[s, :, k])·mask_k into ``J`` (3, dof), J̇q̇ = B_j a into ``curvature`` and ȧ = J q̇ into
-    ``rate``. The products are BLAS's (``np.dot``), as numpy's are. Returns 3."""
+    (Σ_s a_s K[s, :, k])·mask_k into ``J`` (3, dof) and J̇q̇ = B_j a into ``curvature``. The products are
+    BLAS's (``np.dot``), as numpy's are. Returns 3."""
     dof = K.shape[2]
     R = np.empty((3, 3))  # R_j, then B_j: contiguous for BLAS
     R[:, :] = T[j, :3, :3]
@@ -285,7 +286,6 @@ def frame_axis(T, K, BcV, j, e, mask, qd, a, J, curvature, rate):
             J[r, k] = row[r * dof + k] * mask[k]
     R[:, :] = BcV[j, :3, :3]
     np.dot(R, a, curvature)
-    np.dot(J, qd, rate)
     return 3
 
 
