@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from .._jit import In1, In2, Out1, i8, kernel
+from .._jit import In1, In2, In3, Out1, Out2, i8, kernel
 from .._validate import matrix, vector
 from ..errors import ParameterError, ShapeError
 from ..layout import Compiled, Layout, MapKind
@@ -376,9 +376,10 @@ class _IdentityBatch:
 
 
 class _AffineBatch:
+    """k affine maps of one shape on stacked inputs (k, n): their formula row by row (:func:`affines`)."""
+
     def __init__(self, maps):
         self.maps = maps
-        self.identity = maps[0].identity_jacobian
         self.A = np.stack([m.A for m in maps])
         self.zeros = np.zeros((len(maps), maps[0].output_dim))
         self.versions = -1
@@ -388,9 +389,18 @@ class _AffineBatch:
         if versions != self.versions:  # an offset moved: re-read them
             self.b = np.stack([m.b for m in self.maps])
             self.versions = versions
-        if self.identity:
-            return X + self.b, self.A, self.zeros
-        return np.matmul(self.A, X[:, :, None])[:, :, 0] + self.b, self.A, self.zeros
+        Y = np.empty(self.zeros.shape)
+        affines(self.A, self.b, np.ascontiguousarray(X, dtype=float), Y)
+        return Y, self.A, self.zeros
+
+
+@kernel(i8(In3, In2, In2, Out2), fast=True)
+def affines(A, b, X, Y):
+    """Y[i] = A[i] X[i] + b[i] for k stacked affine maps (A (k, m, n), b (k, m), X (k, n)): :func:`affine`
+    on each. Returns k."""
+    for i in range(A.shape[0]):
+        affine(A[i], b[i], X[i], Y[i])
+    return A.shape[0]
 
 
 class _SelectBatch:
