@@ -252,9 +252,14 @@ def evaluate(
             )
             m[:] = w[0]
         elif kind == LeafKind.POSTURE:
-            weight, theta = value(fp, ip, at, P.weight), value(fp, ip, at, P.theta)
-            wk, wd = weight * value(fp, ip, at, P.gain), weight * value(fp, ip, at, P.damping)
-            robust_pull(x, xd, part(fp, ip, at, P.target), False, wk, wd, theta, f)
+            weight, gain, damping = (
+                value(fp, ip, at, P.weight),
+                value(fp, ip, at, P.gain),
+                value(fp, ip, at, P.damping),
+            )
+            robust_pull(
+                x, xd, part(fp, ip, at, P.target), False, weight, gain, damping, value(fp, ip, at, P.theta), f
+            )
             m[:] = weight
         elif kind == LeafKind.BARRIER:
             barrier(

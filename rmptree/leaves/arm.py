@@ -75,7 +75,7 @@ class PostureTarget(Leaf):
     def gradient(self, x):
         x = np.asarray(x, dtype=float)
         g = np.empty(self.dim)
-        robust_pull(self._checked(x), x, self._target, True, self.weight * self.gain, 0.0, self.theta, g)
+        robust_pull(self._checked(x), x, self.target, True, self.weight, self.gain, 0.0, self.theta, g)
         return g
 
     def potential(self, x) -> float:
@@ -87,8 +87,10 @@ class PostureTarget(Leaf):
         return self.weight * self.gain * th2 * (math.sqrt(1.0 + r2 / th2) - 1.0)
 
     def evaluate(self, x, xd):
-        w, f = self.weight, np.empty(self.dim)
-        robust_pull(self._checked(x), xd, self.target, False, w * self.gain, w * self.damping, self.theta, f)
+        f = np.empty(self.dim)
+        robust_pull(
+            self._checked(x), xd, self.target, False, self.weight, self.gain, self.damping, self.theta, f
+        )
         return self._M, f
 
     def evaluate_first_order(self, x):
@@ -105,10 +107,12 @@ class PostureTarget(Leaf):
         return x
 
 
-@kernel(i8(In1, In1, In1, types.boolean, f8, f8, f8, Out1))
-def robust_pull(x, xd, target, first, wk, wd, theta, out):
-    """The posture target's force −wk·σ·δ − wd·ẋ into ``out`` (or with ``first`` its gradient wk·σ·δ, ẋ
-    unread), δ = x − x*, σ = 1/√(1 + ‖δ‖²/θ²) (1 for θ = ∞). Returns n."""
+@kernel(i8(In1, In1, In1, types.boolean, f8, f8, f8, f8, Out1))
+def robust_pull(x, xd, target, first, w, k, d, theta, out):
+    """The posture target's force −w·k·σ·δ − w·d·ẋ into ``out`` (or with ``first`` its gradient w·k·σ·δ, ẋ
+    unread), δ = x − x*, σ = 1/√(1 + ‖δ‖²/θ²) (1 for θ = ∞); weight w, gain k [1/s²], damping d [1/s]. Returns
+    n."""
+    wk, wd = w * k, w * d
     n = x.shape[0]
     r2 = 0.0
     for i in range(n):
