@@ -480,3 +480,15 @@ def test_a_declaration_naming_what_is_not_there_is_refused():
         rt.errors.ParameterError, match=r"Damper at root/Damper: compiled parameter w .* 'strong'"
     ):
         tree.resolve(np.zeros(2), np.zeros(2))
+
+
+def test_a_posture_weight_set_between_calls_reaches_both_passes(panda):
+    tree = rt.Tree(panda.dof)
+    posture = tree.root.add(leaves.PostureTarget(panda.q0 + 0.2))
+    tree.root.add(leaves.Damper(w=0.05))
+    q, qd = panda.q0, np.zeros(panda.dof)
+    before = tree.resolve(q, qd).qdd
+    posture.weight = 2.0
+    a, b, was = both(tree, q, qd)
+    assert was and not np.allclose(a.qdd, before)
+    same(a, b)

@@ -91,10 +91,16 @@ class PostureTarget(Leaf):
         robust_pull(
             self._checked(x), xd, self.target, False, self.weight, self.gain, self.damping, self.theta, f
         )
-        return self._M, f
+        return self._metric(), f
 
     def evaluate_first_order(self, x):
-        return self._M, self.gradient(x)
+        return self._metric(), self.gradient(x)
+
+    def _metric(self) -> np.ndarray:
+        """w·I as its diagonal, kept while the weight stays (a weight set between calls takes effect)."""
+        if self._M[0] != self.weight:
+            self._M = np.full(self.dim, self.weight)
+        return self._M
 
     @property
     def theta(self) -> float:
