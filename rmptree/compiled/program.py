@@ -245,9 +245,11 @@ class CompiledPlan:
                 continue
             got = read(leaf)
             values += got[:-vectors]
-            for v in got[-vectors:]:
+            for v in got[-vectors:]:  # the common kinds first: a vector, a number
                 if type(v) is np.ndarray:
                     values += v.tolist() if v.ndim == 1 else v.ravel().tolist()
+                elif type(v) is float:
+                    values.append(v)
                 else:
                     values += flat(v)
             if len(values) != end:  # a target or a speed vector of another length
