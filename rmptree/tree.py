@@ -226,17 +226,22 @@ class Tree(Controller):
 
     def __str__(self) -> str:
         lines = [f"Tree(dim={self.dim})", f"{self.root.name}  R^{self.dim}"]
+        from .compiled import python_parts
+
+        # The parts that keep the tree on the Python passes, marked with why.
+        why = {id(part): reason for _, part, reason in python_parts(self.plan())} if self.compiled else {}
 
         def walk(node: Node, prefix: str) -> None:
             items = node.declared
             for k, item in enumerate(items):
                 last = k == len(items) - 1
                 branch, extend = ("└── ", "    ") if last else ("├── ", "│   ")
+                mark = f"  [Python passes: {why[id(item)]}]" if id(item) in why else ""
                 if isinstance(item, Leaf):
-                    lines.append(f"{prefix}{branch}{item!r}")
+                    lines.append(f"{prefix}{branch}{item!r}{mark}")
                 else:
                     label = f"{item.name}: " if item.name != item.map.label() else ""
-                    lines.append(f"{prefix}{branch}{label}{item.map!r} → {_space(item.dim)}")
+                    lines.append(f"{prefix}{branch}{label}{item.map!r} → {_space(item.dim)}{mark}")
                     walk(item, prefix + extend)
 
         walk(self.root, "")
@@ -300,8 +305,9 @@ class Tree(Controller):
         )
 
     def compiled_plan(self):
-        """The tree's :class:`~rmptree.compiled.CompiledPlan` (made at the first use after a change), or None
-        when some part of it is not a built-in the compiled kernel evaluates."""
+        """The tree's :class:`~rmptree.compiled.CompiledPlan` (made at the first use after a change), or, when
+        some map or leaf has no compiled formula, a :class:`~rmptree.compiled.NotCompiled` (false) naming
+        each such part and why (``print(tree)`` marks them too)."""
         plan = self._plan if self._plan is not None else self.plan()
         kept = self._compiled
         if kept is None or kept[0] is not plan:
@@ -315,7 +321,7 @@ class Tree(Controller):
     def _compiled_terms(self, q: np.ndarray, qd: np.ndarray):
         """(M, f, λ) from the compiled plan, or None when the tree (or this call) needs the Python passes."""
         compiled = self.compiled_plan()
-        return None if compiled is None else compiled.evaluate(q, qd)
+        return compiled.evaluate(q, qd) if compiled else None
 
     def resolve_many(self, Q, QD, *, limits: Limits | bool | None = None, dt: float | None = None):
         """:meth:`resolve` at B states at once: Q, QD (B, n) → :class:`~rmptree.results.ResolvedMany` (the
