@@ -126,7 +126,7 @@ def evaluate(
     node, every node's sum pulled up to the root (its metric at ``acc_M[nodes[0, 2]:]`` (n, n), its force at
     ``acc_f[:n]``). Robot maps read the kinematic state (T, K, BcV) of ``Robot.kinematics``; the obstacle
     node the spheres' columns (Jc, Y) and the candidate pairs (``cand``, ``cols``, ``codes`` their kinds as
-    ``rmptree.world.primitive_pairs`` has them, ``radii``, ``vo``), keeping the pairs within reach in ``keep``.
+    ``rmptree.world.primitives`` has them, ``radii``, ``vo``), keeping the pairs within reach in ``keep``.
     Returns λ, a lower bound of λ_min(M) from the root's own leaves (0 without one); ``dims`` gets each node's
     dimension."""
     n = q.shape[0]

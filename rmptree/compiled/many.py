@@ -105,7 +105,7 @@ def evaluate_many(
     """Every state b in [start, stop) of Q, QD (B, n): its metric and force, M⁺f, and (``box`` (1/h, h)
     non-empty) the feasible acceleration with each joint's bound side, or ``status[b] = PYTHON``. ``numbers``
     = (influence of the obstacle pairs, rcond); the spheres (``offsets``, ``joints``, ``masks``, ``radii``)
-    and the obstacles (``cols`` (16, F) and ``kinds`` (F,) as ``rmptree.world.primitive_pairs`` has them,
+    and the obstacles (``cols`` (16, F) and ``kinds`` (F,) as ``rmptree.world.primitives`` has them,
     bounding ``centres`` (F, 3), ``reach`` (F,)) serve the obstacle node."""
     B, n = Q.shape
     nj, dof = support.shape

@@ -33,7 +33,9 @@ class GuidanceSettings:
       only once it joins a candidate path and spreads its trees over a projection's cells: it finds the
       narrow passages that made the first attempt fail (measured: docs/benchmarks.md, Guidance settings)
     - ``approach`` m: the pre-grasp retreat of the last attempt (0: no such attempt)
-    - ``ik_seeds``: seeds of the IK when no goal configuration is given
+    - ``ik_seeds``: the IK's first seeds when no goal configuration is given (the current q, ``robot.q0``,
+      random ones); ``ik_restarts``: how many random seeds it may draw after them (compiled, in batches of
+      64, until one is accepted: :func:`~rmptree.plan.goal_configurations`)
     - ``replans``: at most this many replans per goal (the next trigger hands over to the reactive tree);
       ``corridor`` rad: the distance from the path that makes one; ``horizon`` rad: how much of the path ahead
       must stay free in a moving world, checked every ``check_every`` s; ``stall`` s: no progress for this
@@ -65,6 +67,7 @@ class GuidanceSettings:
     tight_planner: str | None = "LBKPIECE1"
     approach: float = 0.12
     ik_seeds: int = 8
+    ik_restarts: int = 1024
     replans: int = 3
     corridor: float = 0.5
     horizon: float = 1.0
@@ -121,7 +124,7 @@ class GuidanceSettings:
             )
         if not 0.0 < settings.slowest <= 1.0:  # 0 would stop the arm where the path touches
             raise ParameterError(f"reach plan_options slowest must lie in (0, 1], got {settings.slowest!r}")
-        for name in ("ik_seeds", "replans"):
+        for name in ("ik_seeds", "ik_restarts", "replans"):
             value = getattr(settings, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
                 raise ParameterError(f"reach plan_options {name} must be an integer >= 0, got {value!r}")

@@ -14,9 +14,10 @@ follows a collision-free path planned by OMPL (:mod:`rmptree.plan`):
 ``natural_gradient``), from that q. ``plan=True`` always plans: the planner itself answers with the straight
 segment when that is free (``PlanResult.status`` "direct", found in milliseconds without OMPL), and the tree
 follows that segment like any other path. The goal configuration is ``goal_configuration`` when given (a
-scenario's, e.g. MotionBenchMaker's), else the tree's own collision-free IK (:func:`~rmptree.plan.
-goal_configurations`, the RMPflow reach tree's first-order descent from ``ik_seeds`` seeds: the current q,
-``robot.q0``, random ones). A plan that fails in ``time_limit`` (``first_time_limit`` if set) is tried again
+scenario's, e.g. MotionBenchMaker's), else collision-free IK (:func:`~rmptree.plan.goal_configurations`:
+damped least squares from the current q, ``robot.q0`` and up to ``ik_restarts`` random seeds, compiled,
+judged by the spheres and then the meshes, the RMPflow reach tree's first-order descent polishing the best
+when none is accepted). A plan that fails in ``time_limit`` (``first_time_limit`` if set) is tried again
 at ``tight_margin`` with ``tight_planner`` (LBKPIECE1: narrow passages), then to the pre-grasp ``approach`` m
 back along the frame's axis (:mod:`rmptree.plan.approach`).
 
@@ -203,7 +204,9 @@ class GuidedReachTree(ReachTree):
         try:
             tree = self._ik_tree()
             seeds = seeds_for(self.robot, [q], count=max(1, self.settings.ik_seeds), rng=0)
-            solution = goal_configurations(tree, seeds, self.checker(), count=1)[0]
+            solution = goal_configurations(
+                tree, seeds, self.checker(), count=1, restarts=self.settings.ik_restarts, rng=0
+            )[0]
         finally:
             self.guidance.ik_time += time.perf_counter() - began
         self.guidance.goal_source = "ik"

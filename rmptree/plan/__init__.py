@@ -42,6 +42,7 @@ The tree that plans and follows is :func:`rmptree.presets.reach` with ``plan=Tru
 (:class:`~rmptree.guidance.GuidedReachTree`).
 """
 
+from . import ik_kernels  # noqa: F401  (the compiled solver, for a check of your own)
 from .errors import (
     GoalInCollisionError,
     NoIKSolutionError,

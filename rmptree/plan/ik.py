@@ -1,18 +1,28 @@
-"""Goal configurations for a task-space goal: collision-free inverse kinematics by the tree itself.
+"""Goal configurations for a task-space goal: collision-free inverse kinematics.
 
-The tree is the reach tree the arm will run (:func:`~rmptree.presets.reach`: the pose target, the posture,
-the joint limits and the obstacle avoidance), descended to first order from several seeds (seed Section 5):
-at each q its natural gradient (``tree.natural_gradient(q)``) gives the metric A, the potential's gradient
-g and the direction v = −A⁺g, and the step is
+Two stages, each kept where it is cheap:
+
+1. **Many seeds, compiled** (:mod:`~rmptree.plan.ik_kernels`): damped least squares on the frame's pose from
+   every seed at once, the joint limits kept by clipping. The seeds are the given ones (the start, a
+   configuration to prefer) and then uniform random configurations in batches (random restarts, as TRAC-IK
+   restarts its solver): a 7-joint arm's solutions of one pose form a one-dimensional family, and the
+   restarts spread over it, so a goal whose free solutions are few (a grasp in a cage) is found by drawing
+   enough of them rather than by descending harder from a few.
+2. **The judges**, on the seeds that reached the pose: the collision spheres' clearance orders them
+   (compiled, :class:`~rmptree.plan.StateValidity`), the collision meshes decide (``checker``, a
+   :class:`~rmptree.ContactChecker`) in that order, and the solution nearest the first seed among those a
+   batch accepts is kept.
+
+When no seed is accepted, the best ones that reached the pose but touched are polished by the tree itself:
+the reach tree the arm will run (the pose target, the posture, the joint limits and the obstacle avoidance)
+descended to first order (seed Section 5): at each q its natural gradient (``tree.natural_gradient(q)``)
+gives the direction v = −A⁺g, and the step is
 
     q ← clip(q + λv),  λ = λ₀·2⁻ⁱ for the first i = 0, 1, … with ψ(q + λv) < ψ(q),  λ₀ = min(1, ε/‖v‖)
 
-(a backtracking line search on the tree's potential ψ, since the leaves' gains make the natural gradient's
-length no Newton step; ε = ``step`` rad caps a step). A descent stops when the pose is within a quarter of
-the tolerances, when no step lowers ψ, or after ``max_steps``. A result is kept when its pose error is within
-the tolerances and its collision meshes are clear (``checker``, a :class:`~rmptree.ContactChecker`: the
-contact judge, not the spheres the tree avoids with); the avoidance leaves make the descent keep off the
-obstacles on the way, which the spheres alone could not promise.
+(a backtracking line search on the tree's potential ψ; ε = ``step`` rad caps a step), which keeps off the
+obstacles on the way. A robot whose joints are not all revolute or prismatic takes that descent from every
+seed.
 """
 
 from __future__ import annotations
@@ -74,6 +84,19 @@ def descend(tree, q0, *, step: float = STEP, max_steps: int = 200, stop=None) ->
     return q, k
 
 
+SPREAD = 64  # random seeds per compiled batch
+# The compiled solver's damping λ, step cap [rad], iterations and orientation weight w [m/rad]
+DAMPING, MAX_STEP, ITERATIONS, WEIGHT = 0.05, 0.3, 100, 0.3
+# (m, rad): the compiled solver iterates to this precision (a few more iterations than the tolerances need:
+# the tree then starts at its goal, not a few millimetres off it); a seed counts as reached within the
+# tolerances' TIGHTEN share
+PRECISION = (1e-4, 1e-3)
+# m: a configuration whose spheres overlap an obstacle by more than this is not given to the mesh check (the
+# spheres stand 10-15 mm out of the Panda's meshes)
+SPHERE_SLACK = 0.02
+POLISH = 6  # seeds that reached the pose but touched, polished by the tree's descent when none is accepted
+
+
 def goal_configurations(
     tree,
     seeds,
@@ -85,56 +108,180 @@ def goal_configurations(
     min_clearance: float = 0.0,
     max_steps: int = 200,
     step: float = STEP,
+    restarts: int = 0,
+    rng=None,
 ) -> list[IKSolution]:
     """Collision-free configurations reaching the tree's goal (``tree.errors(q)`` within ``tolerance`` m and
-    ``angle_tolerance`` rad, the meshes' clearance above ``min_clearance`` m), descending from each of
-    ``seeds`` (S, dof) in turn until ``count`` are found; returns them (accepted only, in seed order).
+    ``angle_tolerance`` rad, the meshes' clearance above ``min_clearance`` m), from ``seeds`` (S, dof) and
+    then up to ``restarts`` random seeds (``rng``: a numpy Generator or a seed, default 0), until ``count``
+    are found (module docstring); returns them, the nearest to the first seed first.
 
-    Raises :class:`~rmptree.plan.errors.NoIKSolutionError` when no seed gives one, with the best attempt
-    (the least pose error, then the largest clearance): its configuration, errors and clearance, so a goal out
-    of reach (a large error) and a goal in collision (a negative clearance) say which they are."""
-    found: list[IKSolution] = []
-    attempts: list[IKSolution] = []
-    tight = (TIGHTEN * tolerance, TIGHTEN * angle_tolerance)
+    Raises :class:`~rmptree.plan.errors.NoIKSolutionError` when no seed gives one, with how many seeds were
+    tried, how many reached the pose, and the best attempt (the least pose error, then the largest
+    clearance): its configuration, errors and clearance, so a goal out of reach (a large error) and a goal in
+    collision (a negative clearance) say which they are."""
+    from ..joints import joint_table
 
-    def near(q) -> bool:
-        e, a = tree.errors(q)
-        return e <= tight[0] and (a is None or a <= tight[1])
+    robot = tree.robot
+    seeds = np.atleast_2d(np.asarray(seeds, dtype=float))
+    judge = _Judge(tree, checker, tolerance, angle_tolerance, min_clearance)
+    frames = joint_table(robot)
+    if frames is None:  # joints the compiled solver does not take: the tree's descent from every seed
+        for index, seed in enumerate(seeds):
+            judge.polish(seed, index, step, max_steps)
+            if len(judge.found) >= count:
+                break
+        return judge.result(count, len(seeds), seeds[0])
+    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(0 if rng is None else rng)
+    solver = _Solver(robot, tree, frames, tolerance, angle_tolerance)
+    batches = [seeds] + [_uniform(robot, rng, SPREAD) for _ in range(-(-int(restarts) // SPREAD))]
+    tried, closest = 0, (math.inf, None, -1)  # the seed that came nearest the pose, for a report
+    for batch in batches:
+        Q, errors, reached = solver.solve(batch)
+        judge.judge(Q[reached], tried + np.flatnonzero(reached), seeds[0])
+        k = int(np.argmin(errors))
+        if errors[k] < closest[0]:
+            closest = (float(errors[k]), Q[k], tried + k)
+        tried += len(batch)
+        if len(judge.found) >= count:
+            return judge.result(count, tried, seeds[0])
+    if not judge.attempts:  # no seed reached the pose: the nearest, polished, is the attempt to report
+        judge.polish(closest[1], closest[2], step, max_steps)
+    for q, index in judge.touching(POLISH):
+        judge.polish(q, index, step, max_steps)
+        if len(judge.found) >= count:
+            break
+    return judge.result(count, tried, seeds[0])
 
-    for index, seed in enumerate(np.atleast_2d(np.asarray(seeds, dtype=float))):
-        q, steps = descend(tree, seed, step=step, max_steps=max_steps, stop=near)
-        error, angle = tree.errors(q)
-        report = checker.check(q)
+
+def _uniform(robot, rng, n: int) -> np.ndarray:
+    lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    return rng.uniform(lower, upper, size=(n, robot.dof))
+
+
+class _Solver:
+    """The compiled damped least squares of the tree's frame goal (:func:`~rmptree.plan.ik_kernels.solve`)."""
+
+    def __init__(self, robot, tree, frames, tolerance: float, angle_tolerance: float):
+        from . import ik_kernels
+
+        self.kernels, self.frames, self.robot = ik_kernels, frames, robot
+        joint, R, p = robot.frame_on_joint(tree.frame)
+        self.joint, self.offset = joint, np.ascontiguousarray(np.hstack([R, p[:, None]]))
+        self.goal = np.asarray(tree.target, dtype=float)
+        axes = tree.orientation or {}
+        self.axes = np.array([["xyz".index(k), *t] for k, t in axes.items()], dtype=float).reshape(-1, 4)
+        self.tight = (TIGHTEN * tolerance, TIGHTEN * angle_tolerance)
+        self.params = np.array([*PRECISION, ITERATIONS, DAMPING, MAX_STEP, WEIGHT])
+        self.lower, self.upper = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
+
+    def solve(self, seeds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(the configurations reached (B, dof), their position errors (B,) m, which reached the pose (B,))."""
+        Q = np.ascontiguousarray(seeds, dtype=float)
+        out, errors = np.empty(Q.shape), np.empty((len(Q), 3))
+        self.kernels.solve(
+            Q,
+            self.frames,
+            self.joint,
+            self.offset,
+            self.goal,
+            self.axes,
+            self.lower,
+            self.upper,
+            self.params,
+            out,
+            errors,
+        )
+        return out, errors[:, 0], (errors[:, 0] <= self.tight[0]) & (errors[:, 1] <= self.tight[1])
+
+
+class _Judge:
+    """Judges candidate configurations (the tree's errors, the spheres, the meshes) and keeps the attempts."""
+
+    def __init__(self, tree, checker, tolerance: float, angle_tolerance: float, min_clearance: float):
+        from .validity import StateValidity
+
+        self.tree, self.checker = tree, checker
+        self.tolerance, self.angle_tolerance, self.min_clearance = tolerance, angle_tolerance, min_clearance
+        self.spheres = StateValidity(tree.robot, checker.world, margin=0.0)
+        self.found: list[IKSolution] = []
+        self.attempts: list[IKSolution] = []
+        self.reached = 0
+
+    def check(self, q: np.ndarray, index: int, steps: int) -> IKSolution:
+        error, angle = self.tree.errors(q)
+        report = self.checker.check(q)
         accepted = (
-            error <= tolerance
-            and (angle is None or angle <= angle_tolerance)
-            and report.clearance > min_clearance
+            error <= self.tolerance
+            and (angle is None or angle <= self.angle_tolerance)
+            and report.clearance > self.min_clearance
         )
         solution = IKSolution(
             q, error, angle, report.clearance, report.link, report.obstacle, index, steps, accepted
         )
-        attempts.append(solution)
+        self.attempts.append(solution)
         if accepted:
-            found.append(solution)
-            if len(found) >= count:
-                break
-    if found:
-        return found
-    best = min(attempts, key=lambda s: (round(s.error, 3), -s.clearance))
-    angle = "" if best.angle is None else f", {best.angle:.3f} rad"
-    pair = "" if best.link is None else f" ({best.link} / {best.obstacle})"
-    raise NoIKSolutionError(
-        f"no IK solution: no collision-free configuration within {1000 * tolerance:.0f} mm"
-        f"{'' if best.angle is None else f' and {angle_tolerance:g} rad'} of the goal from {len(attempts)} seeds; "
-        f"the best attempt is {1000 * best.error:.1f} mm{angle} from it with a mesh clearance of "
-        f"{1000 * best.clearance:.1f} mm{pair}",
-        best=best.q,
-        error=best.error,
-        angle=best.angle,
-        clearance=best.clearance,
-        link=best.link,
-        obstacle=best.obstacle,
-    )
+            self.found.append(solution)
+        return solution
+
+    def judge(self, Q: np.ndarray, indices: np.ndarray, first: np.ndarray) -> None:
+        """Mesh-check the configurations Q that reached the pose, in order of their spheres' clearance, until
+        one is accepted; among several with the spheres clear, the nearest to ``first`` goes first."""
+        if not len(Q):
+            return
+        self.reached += len(Q)
+        clear = self.spheres.clearances(Q, reach=0.05)
+        near = np.abs(Q - first).sum(axis=1)
+        order = np.lexsort((near, -np.minimum(clear, 0.0)))  # the spheres clear first, then the nearest
+        for rank, k in enumerate(order):
+            if clear[k] < -SPHERE_SLACK and (rank or self.attempts):
+                return  # the meshes lie within the spheres: these touch too (one is judged, to report it)
+            if self.check(Q[k], int(indices[k]), 0).accepted:
+                return
+
+    def touching(self, n: int) -> list:
+        """The ``n`` attempts within the pose tolerances with the largest mesh clearance (they touched)."""
+        close = [a for a in self.attempts if a.error <= self.tolerance and not a.accepted]
+        close.sort(key=lambda a: -a.clearance)
+        return [(a.q, a.seed) for a in close[:n]]
+
+    def polish(self, q, index: int, step: float, max_steps: int) -> IKSolution:
+        tight = (TIGHTEN * self.tolerance, TIGHTEN * self.angle_tolerance)
+
+        def near(x) -> bool:
+            e, a = self.tree.errors(x)
+            return e <= tight[0] and (a is None or a <= tight[1])
+
+        q, steps = descend(self.tree, q, step=step, max_steps=max_steps, stop=near)
+        return self.check(q, index, steps)
+
+    def result(self, count: int, tried: int, first: np.ndarray) -> list[IKSolution]:
+        if self.found:
+            return sorted(self.found[:count], key=lambda s: float(np.abs(s.q - first).sum()))
+        attempts = self.attempts
+        if not attempts:
+            raise NoIKSolutionError(
+                f"no IK solution: none of {tried} seeds reached the goal within {1000 * self.tolerance:.0f} mm"
+                f"{'' if self.tree.orientation is None else f' and {self.angle_tolerance:g} rad'}",
+                best=None,
+            )
+        best = min(attempts, key=lambda s: (round(s.error, 3), -s.clearance))
+        angle = "" if best.angle is None else f", {best.angle:.3f} rad"
+        pair = "" if best.link is None else f" ({best.link} / {best.obstacle})"
+        why = "its meshes touch" if best.clearance <= self.min_clearance else "it is not at the pose"
+        raise NoIKSolutionError(
+            f"no IK solution: no collision-free configuration within {1000 * self.tolerance:.0f} mm"
+            f"{'' if best.angle is None else f' and {self.angle_tolerance:g} rad'} of the goal from {tried} "
+            f"seeds ({self.reached} reached the pose); the best attempt is {1000 * best.error:.1f} mm{angle} "
+            f"from it with a mesh clearance of {1000 * best.clearance:.1f} mm{pair}: {why}",
+            best=best.q,
+            error=best.error,
+            angle=best.angle,
+            clearance=best.clearance,
+            link=best.link,
+            obstacle=best.obstacle,
+        )
 
 
 def seeds_for(robot, first=(), count: int = 8, rng=None) -> np.ndarray:

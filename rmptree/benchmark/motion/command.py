@@ -5,6 +5,7 @@ its plots and the recordings (``--help`` lists the options). With ``--sim mujoco
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import shlex
 import sys
 import time
@@ -65,6 +66,13 @@ def mbm_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenes", help=f"comma-separated families (default all: {','.join(FAMILIES)})")
     p.add_argument("--per-scene", type=int, help="the first N problems of each family (default all 100)")
     p.add_argument("--keep-target", action="store_true", help="keep the object the goal grasps in the scene")
+    p.add_argument(
+        "--goal",
+        choices=("pose", "configuration"),
+        default="pose",
+        help="what the methods are given: the goal pose alone (default: the guided trees find their goal "
+        "configuration by IK), or also the problem's goal configuration",
+    )
     _common(p, default_methods="rmpflow,lula")
     return p
 
@@ -78,6 +86,8 @@ def mbm_main(argv: list[str] | None = None) -> int:
         if args.fetch:
             mbm.fetch(args.problems)
         items = scenarios(args.problems, args.scenes, args.per_scene, keep_target=args.keep_target)
+        if args.goal == "pose":  # the goal pose alone, as a user whose grasp comes from perception has it
+            items = [dataclasses.replace(sc, goal_configuration=None) for sc in items]
     except BenchmarkError as exc:
         print(f"rmptree bench mbm: {exc}", file=sys.stderr)
         return 2
@@ -85,7 +95,9 @@ def mbm_main(argv: list[str] | None = None) -> int:
     removed = sum(bool(sc.removed) for sc in items)
     print(
         f"rmptree bench mbm: {len(items)} problems, {len(invalid)} invalid (left out of the rates), "
-        f"{removed} with the grasped object removed" + (" (kept: --keep-target)" if args.keep_target else "")
+        f"{removed} with the grasped object removed"
+        + (" (kept: --keep-target)" if args.keep_target else "")
+        + f"; the methods are given the goal {args.goal}"
     )
     return _run("rmptree bench mbm", "mbm", items, args, argv)
 
