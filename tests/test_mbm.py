@@ -206,3 +206,18 @@ def test_the_real_problems_load(panda):
         assert {len(p.scene) for p in mine} == {sizes[family]}
     assert {o.kind for p in problems for o in p.scene} == {"box", "cylinder"}
     assert all(np.isfinite(p.goal_pose).all() and len(p.extra_joints) == 2 for p in problems)
+
+
+def test_the_ik_survey_finds_each_goal_from_its_pose_alone(data, panda, capsys):
+    """``rmptree bench mbm --ik``: every valid problem's goal configuration from its goal pose, by the IK the
+    guided trees use; the table counts them per family."""
+    from rmptree import cli
+    from rmptree.benchmark.motion import ik, mbm_suite
+
+    items = mbm_suite.scenarios(data, families="box,cage", robot=panda)
+    records = ik.survey(items, panda)
+    assert [r.problem for r in records] == [sc.problem for sc in items if not sc.invalid] and records
+    assert all(r.found and r.seconds > 0 for r in records)
+    assert cli.main(["bench", "mbm", "--problems", str(data), "--scenes", "box", "--ik"]) == 0
+    out = capsys.readouterr().out
+    assert "box" in out and "100.0" in out.splitlines()[-1]

@@ -73,6 +73,11 @@ def mbm_parser() -> argparse.ArgumentParser:
         help="what the methods are given: the goal pose alone (default: the guided trees find their goal "
         "configuration by IK), or also the problem's goal configuration",
     )
+    p.add_argument(
+        "--ik",
+        action="store_true",
+        help="time the IK alone (the guided trees' goal configuration from the goal pose) and exit",
+    )
     _common(p, default_methods="rmpflow,lula")
     return p
 
@@ -91,6 +96,12 @@ def mbm_main(argv: list[str] | None = None) -> int:
     except BenchmarkError as exc:
         print(f"rmptree bench mbm: {exc}", file=sys.stderr)
         return 2
+    if args.ik:
+        from . import ik
+        from .suites import robot
+
+        print(ik.table(ik.survey(items, robot("panda"))))
+        return 0
     invalid = [sc for sc in items if sc.invalid]
     removed = sum(bool(sc.removed) for sc in items)
     print(
