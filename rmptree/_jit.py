@@ -50,7 +50,10 @@ def refresh_stale_caches(root: Path = Path(__file__).parent) -> bool:
         sources = sorted(
             p
             for p in root.rglob("*.py")
-            if "@kernel(" in (text := p.read_text()) or "@njit" in text or "Layout(" in text
+            if "@kernel(" in (text := p.read_text())
+            or "@njit" in text
+            or "..layout import" in text  # the layouts' field indices: constants in the kernels
+            or p == root / "layout.py"
         )
         digest = hashlib.sha1()
         for path in sources:

@@ -60,7 +60,9 @@ class Layout:
     ``fp[ip[at + i] : ip[at + i + 1]]``. ``elementwise``: the kernel acts on each coordinate alone, so a leaf of it may
     sit on a node whose dimension varies per evaluation (pairs)."""
 
-    def __init__(self, kind: int, floats: str = "", vectors: str = "", ints: str = "", elementwise=False):
+    def __init__(
+        self, kind: MapKind | LeafKind, floats: str = "", vectors: str = "", ints: str = "", elementwise=False
+    ):
         self.kind, self.elementwise = int(kind), bool(elementwise)
         self.floats = tuple(floats.split())
         self.sizes = {}  # vector name: its length ("dim", a number, or None for any)
