@@ -338,55 +338,52 @@ def test_the_declared_maps_cover_every_map_kernel():
     assert {c.compiled.layout.kind for c in DECLARED_MAPS} == set(layout.MapKind)
 
 
-def _leaf_trees(robot):
-    """A tree per leaf kernel: the leaf on a node of the kind it is made for, a damper on the root."""
-    target = robot.fk(robot.q0)[:3, 3] + 0.05
-    world = World([Sphere([0.35, 0.1, 0.5], 0.06), Box([0.3, -0.2, 0.4], [0.05, 0.1, 0.05])])
-    make = {
-        layout.LeafKind.GOAL: lambda t: (
-            t.root.add(maps.FramePosition(robot))
-            .add(maps.Affine(np.eye(3), -target))
-            .add(leaves.GoalAttractor(gain=3.0))
-        ),
-        layout.LeafKind.POSTURE: lambda t: t.root.add(leaves.PostureTarget(robot.q0, threshold=0.2)),
-        layout.LeafKind.BARRIER: lambda t: (
-            t.root.add(maps.JointLimitGaps(robot)).add(leaves.JointLimitAvoidance(length_scale=0.3)),
-            t.root.add(maps.ObstacleDistances(robot, world, influence=1.0)).add(
-                leaves.ObstacleAvoidance(cutoff=1.0, brake=1.0)
-            ),
-        ),
-        layout.LeafKind.CAP: lambda t: t.root.add(leaves.VelocityCap(robot.velocity_limit * 0.3)),
-        layout.LeafKind.DAMPER: lambda t: t.root.add(maps.LinkSpheres(robot)).add(
-            leaves.Damper(w=0.5, eta=3.0)
-        ),
-        layout.LeafKind.COLLISION: lambda t: t.root.add(maps.Distance(robot.q0, 0.5)).add(
-            leaves.CollisionAvoidance(epsilon=0.1, eta=1.0)
-        ),
-        layout.LeafKind.AXIS_TARGET: lambda t: t.root.add(maps.FrameAxis(robot, axis="x")).add(
-            leaves.AxisTarget([0.0, 0.6, 0.8], weight=2.0)
-        ),
-    }
-    assert set(make) == set(layout.LeafKind)  # a new leaf kernel needs its tree here
-    for kind, build in make.items():
-        tree = rt.Tree(robot.dof)
-        build(tree)
-        tree.root.add(leaves.Damper(w=0.1))
-        yield kind, tree
+def _near(robot):
+    return World([Sphere([0.35, 0.1, 0.5], 0.06), Box([0.3, -0.2, 0.4], [0.05, 0.1, 0.05])])
 
 
-def test_every_compiled_leaf_gives_its_python_terms(panda):
+# A tree per leaf kernel: its leaf on a node of the kind it is made for (the test adds a damper on the root).
+LEAF_TREES = {
+    layout.LeafKind.GOAL: lambda r, t: (
+        t.root.add(maps.FramePosition(r))
+        .add(maps.Affine(np.eye(3), -r.fk(r.q0)[:3, 3] - 0.05))
+        .add(leaves.GoalAttractor(gain=3.0))
+    ),
+    layout.LeafKind.POSTURE: lambda r, t: t.root.add(leaves.PostureTarget(r.q0, threshold=0.2)),
+    layout.LeafKind.BARRIER: lambda r, t: (
+        t.root.add(maps.JointLimitGaps(r)).add(leaves.JointLimitAvoidance(length_scale=0.3)),
+        t.root.add(maps.ObstacleDistances(r, _near(r), influence=1.0)).add(
+            leaves.ObstacleAvoidance(cutoff=1.0, brake=1.0)
+        ),
+    ),
+    layout.LeafKind.CAP: lambda r, t: t.root.add(leaves.VelocityCap(r.velocity_limit * 0.3)),
+    layout.LeafKind.DAMPER: lambda r, t: t.root.add(maps.LinkSpheres(r)).add(leaves.Damper(w=0.5, eta=3.0)),
+    layout.LeafKind.COLLISION: lambda r, t: t.root.add(maps.Distance(r.q0, 0.5)).add(
+        leaves.CollisionAvoidance(epsilon=0.1, eta=1.0)
+    ),
+    layout.LeafKind.AXIS_TARGET: lambda r, t: t.root.add(maps.FrameAxis(r, axis="x")).add(
+        leaves.AxisTarget([0.0, 0.6, 0.8], weight=2.0)
+    ),
+}
+
+
+def test_every_leaf_kernel_has_its_tree():
+    assert set(LEAF_TREES) == set(layout.LeafKind)
+
+
+@pytest.mark.parametrize("kind", list(layout.LeafKind), ids=lambda k: k.name)
+def test_every_compiled_leaf_gives_its_python_terms(panda, kind):
+    tree = rt.Tree(panda.dof)
+    LEAF_TREES[kind](panda, tree)
+    tree.root.add(leaves.Damper(w=0.1))
+    plan = tree.compiled_plan()
+    assert isinstance(plan, CompiledPlan), plan
+    assert kind in plan.leaves[:, 0].tolist()
     rng = np.random.default_rng(12)
-    seen = set()
-    for kind, tree in _leaf_trees(panda):
-        plan = tree.compiled_plan()
-        assert isinstance(plan, CompiledPlan), plan
-        assert kind in plan.leaves[:, 0].tolist()
-        for q, qd in states(panda, rng, 3):
-            a, b, was = both(tree, q, 2.0 * qd)
-            assert was
-            same(a, b)
-        seen.add(kind)
-    assert seen == set(layout.LeafKind)
+    for q, qd in states(panda, rng, 3):
+        a, b, was = both(tree, q, 2.0 * qd)
+        assert was
+        same(a, b)
 
 
 def test_a_users_subclass_that_changes_only_parameters_compiles(panda):
