@@ -59,8 +59,8 @@ class Identity(Map):
 
 
 class Affine(Map):
-    """y = A x + b, with A of shape (m, n) and b of shape (m,) (zero when omitted). J = A, J̇ẋ = 0, ẏ = A ẋ
-    (compiled, :func:`affine`)."""
+    """y = A x + b, with A of shape (m, n) and b of shape (m,) (zero when omitted). J = A, J̇ẋ = 0 (compiled:
+    :func:`affine`)."""
 
     is_linear = True
     compiled = Compiled(AFFINE)
