@@ -16,10 +16,11 @@ Planning (:mod:`.ompl`, :mod:`.validity`, :mod:`.smoothing`, :mod:`.approach`):
 
 Goal configurations (:mod:`.ik`):
 
-- :func:`goal_configurations` ``(tree, seeds, checker, ...)`` → [:class:`IKSolution`]: collision-free IK by
-  the tree itself, its first-order natural gradient descended from several seeds (:func:`seeds_for`), kept
-  when the pose is within tolerance and the collision meshes clear; :class:`NoIKSolutionError` with the best
-  attempt otherwise.
+- :func:`goal_configurations` ``(tree, seeds, checker, ..., restarts=0)`` → [:class:`IKSolution`]:
+  collision-free IK: damped least squares on the pose from the seeds (:func:`seeds_for`) and ``restarts``
+  random ones, compiled (:mod:`.ik_kernels`), judged by the spheres and then the meshes, the tree's own
+  first-order descent polishing the best when none is accepted; :class:`NoIKSolutionError` with the seeds
+  tried and the best attempt otherwise.
 
 Following (:mod:`.path`; the map and leaves are :mod:`rmptree.guidance`'s, importable from here too, at their
 first use: the guidance package imports this one):
