@@ -3,5 +3,6 @@ names, which live in :mod:`rmptree.benchmark.speed`."""
 
 from ..benchmark import speed
 from ..benchmark.speed import *  # noqa: F403
+from ..benchmark.speed import breakdown, cases, command, recording, suites, timing  # noqa: F401  (its parts)
 
 __all__ = list(speed.__all__)
