@@ -1,28 +1,26 @@
 """Goal configurations for a task-space goal: collision-free inverse kinematics.
 
-Two stages, each kept where it is cheap:
+1. **The tree's own descent from the given seeds** (the start, ``robot.q0``, a few random ones): the reach
+   tree the arm will run (the pose target, the posture, the joint limits and the obstacle avoidance)
+   descended to first order (seed Section 5): at each q its natural gradient (``tree.natural_gradient(q)``)
+   gives the direction v = −A⁺g, and the step is
 
-1. **Many seeds, compiled** (:mod:`~rmptree.plan.ik_kernels`): damped least squares on the frame's pose from
-   every seed at once, the joint limits kept by clipping. The seeds are the given ones (the start, a
-   configuration to prefer) and then uniform random configurations in batches (random restarts, as TRAC-IK
-   restarts its solver): a 7-joint arm's solutions of one pose form a one-dimensional family, and the
-   restarts spread over it, so a goal whose free solutions are few (a grasp in a cage) is found by drawing
-   enough of them rather than by descending harder from a few.
-2. **The judges**, on the seeds that reached the pose: the collision spheres' clearance orders them
-   (compiled, :class:`~rmptree.plan.StateValidity`), the collision meshes decide (``checker``, a
-   :class:`~rmptree.ContactChecker`) in that order, and the solution nearest the first seed among those a
-   batch accepts is kept.
+       q ← clip(q + λv),  λ = λ₀·2⁻ⁱ for the first i = 0, 1, … with ψ(q + λv) < ψ(q),  λ₀ = min(1, ε/‖v‖)
 
-When no seed is accepted, the best ones that reached the pose but touched are polished by the tree itself:
-the reach tree the arm will run (the pose target, the posture, the joint limits and the obstacle avoidance)
-descended to first order (seed Section 5): at each q its natural gradient (``tree.natural_gradient(q)``)
-gives the direction v = −A⁺g, and the step is
+   (a backtracking line search on the tree's potential ψ; ε = ``step`` rad caps a step), until the pose is
+   reached with the collision spheres clear. The posture and the avoidance make its answer one the tree
+   follows well: near the posture, off the obstacles.
+2. **Many seeds, compiled** (:mod:`~rmptree.plan.ik_kernels`), when no given seed is accepted: damped least
+   squares on the frame's pose from ``restarts`` uniform random seeds, in batches, the joint limits kept by
+   clipping (random restarts, as TRAC-IK restarts its solver). A 7-joint arm's solutions of one pose form a
+   one-dimensional family; the restarts spread over it, so a goal whose free solutions are few (a grasp in a
+   cage) is found by drawing enough of them rather than by descending harder from a few. The seeds that
+   reach the pose are ordered by their collision spheres' clearance (compiled,
+   :class:`~rmptree.plan.StateValidity`), then those away from the joint limits, then the nearest to the
+   first seed, and the meshes decide in that order (``checker``, a :class:`~rmptree.ContactChecker`).
+3. When none is accepted, the best that reached the pose but touched are polished by the descent of 1.
 
-    q ← clip(q + λv),  λ = λ₀·2⁻ⁱ for the first i = 0, 1, … with ψ(q + λv) < ψ(q),  λ₀ = min(1, ε/‖v‖)
-
-(a backtracking line search on the tree's potential ψ; ε = ``step`` rad caps a step), which keeps off the
-obstacles on the way. A robot whose joints are not all revolute or prismatic takes that descent from every
-seed.
+A robot whose joints are not all revolute or prismatic takes 1 alone.
 """
 
 from __future__ import annotations
@@ -91,6 +89,9 @@ DAMPING, MAX_STEP, ITERATIONS, WEIGHT = 0.05, 0.3, 100, 0.3
 # the tree then starts at its goal, not a few millimetres off it); a seed counts as reached within the
 # tolerances' TIGHTEN share
 PRECISION = (1e-4, 1e-3)
+# rad (m for a prismatic joint): a solution with a joint closer than this to a limit is taken only when no
+# other is found within EXTRA_BATCHES more batches (the tree's joint-limit leaf would push it off the pose)
+LIMIT_MARGIN, EXTRA_BATCHES = 0.05, 2
 # m: a configuration whose spheres overlap an obstacle by more than this is not given to the mesh check (the
 # spheres stand 10-15 mm out of the Panda's meshes)
 SPHERE_SLACK = 0.02
@@ -126,26 +127,28 @@ def goal_configurations(
     seeds = np.atleast_2d(np.asarray(seeds, dtype=float))
     judge = _Judge(tree, checker, tolerance, angle_tolerance, min_clearance)
     frames = joint_table(robot)
-    if frames is None:  # joints the compiled solver does not take: the tree's descent from every seed
-        for index, seed in enumerate(seeds):
-            judge.polish(seed, index, step, max_steps)
-            if len(judge.found) >= count:
-                break
+    for index, seed in enumerate(seeds):  # first the tree's own descent from the given seeds
+        judge.polish(seed, index, step, max_steps)
+        if len(judge.found) >= count:
+            return judge.result(count, len(seeds), seeds[0])
+    if frames is None:  # joints the compiled solver does not take: the given seeds are all
         return judge.result(count, len(seeds), seeds[0])
     rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(0 if rng is None else rng)
     solver = _Solver(robot, tree, frames, tolerance, angle_tolerance)
-    batches = [seeds] + [_uniform(robot, rng, SPREAD) for _ in range(-(-int(restarts) // SPREAD))]
-    tried, closest = 0, (math.inf, None, -1)  # the seed that came nearest the pose, for a report
-    for batch in batches:
+    batches = [_uniform(robot, rng, SPREAD) for _ in range(-(-int(restarts) // SPREAD))]
+    tried, closest = len(seeds), (math.inf, None, -1)  # the seed that came nearest the pose, for a report
+    for b, batch in enumerate(batches):  # then random restarts, compiled, in batches
+        judge.batch = b
         Q, errors, reached = solver.solve(batch)
         judge.judge(Q[reached], tried + np.flatnonzero(reached), seeds[0])
         k = int(np.argmin(errors))
         if errors[k] < closest[0]:
             closest = (float(errors[k]), Q[k], tried + k)
         tried += len(batch)
-        if len(judge.found) >= count:
+        roomy = sum(judge.roomy(s.q) for s in judge.found)
+        if roomy >= count or (len(judge.found) >= count and b >= judge.first_found + EXTRA_BATCHES):
             return judge.result(count, tried, seeds[0])
-    if not judge.attempts:  # no seed reached the pose: the nearest, polished, is the attempt to report
+    if not judge.attempts and closest[1] is not None:  # none reached the pose: polish the nearest, to report
         judge.polish(closest[1], closest[2], step, max_steps)
     for q, index in judge.touching(POLISH):
         judge.polish(q, index, step, max_steps)
@@ -208,6 +211,14 @@ class _Judge:
         self.found: list[IKSolution] = []
         self.attempts: list[IKSolution] = []
         self.reached = 0
+        self.first_found = 1 << 30  # the batch of the first accepted solution
+        self.batch = 0
+        robot = tree.robot
+        self.lower, self.upper = np.asarray(robot.lower), np.asarray(robot.upper)
+
+    def roomy(self, q: np.ndarray) -> bool:
+        """Whether every joint of q is at least LIMIT_MARGIN inside its limits."""
+        return bool((np.minimum(q - self.lower, self.upper - q) >= LIMIT_MARGIN).all())
 
     def check(self, q: np.ndarray, index: int, steps: int) -> IKSolution:
         error, angle = self.tree.errors(q)
@@ -223,6 +234,7 @@ class _Judge:
         self.attempts.append(solution)
         if accepted:
             self.found.append(solution)
+            self.first_found = min(self.first_found, self.batch)
         return solution
 
     def judge(self, Q: np.ndarray, indices: np.ndarray, first: np.ndarray) -> None:
@@ -233,9 +245,11 @@ class _Judge:
         self.reached += len(Q)
         clear = self.spheres.clearances(Q, reach=0.05)
         near = np.abs(Q - first).sum(axis=1)
-        order = np.lexsort((near, -np.minimum(clear, 0.0)))  # the spheres clear first, then the nearest
+        cramped = np.array([not self.roomy(q) for q in Q])
+        # the spheres clear first, then those away from the limits, then the nearest
+        order = np.lexsort((near, cramped, -np.minimum(clear, 0.0)))
         for rank, k in enumerate(order):
-            if clear[k] < -SPHERE_SLACK and (rank or self.attempts):
+            if clear[k] < -SPHERE_SLACK and (rank or any(a.error <= self.tolerance for a in self.attempts)):
                 return  # the meshes lie within the spheres: these touch too (one is judged, to report it)
             if self.check(Q[k], int(indices[k]), 0).accepted:
                 return
@@ -249,16 +263,19 @@ class _Judge:
     def polish(self, q, index: int, step: float, max_steps: int) -> IKSolution:
         tight = (TIGHTEN * self.tolerance, TIGHTEN * self.angle_tolerance)
 
-        def near(x) -> bool:
+        def near(x) -> bool:  # at the pose with the spheres clear (a seed at the pose but touching goes on)
             e, a = self.tree.errors(x)
-            return e <= tight[0] and (a is None or a <= tight[1])
+            if not (e <= tight[0] and (a is None or a <= tight[1])):
+                return False
+            return bool(self.spheres.clearances(x[None], reach=0.05)[0] > 0.0)
 
         q, steps = descend(self.tree, q, step=step, max_steps=max_steps, stop=near)
         return self.check(q, index, steps)
 
     def result(self, count: int, tried: int, first: np.ndarray) -> list[IKSolution]:
         if self.found:
-            return sorted(self.found[:count], key=lambda s: float(np.abs(s.q - first).sum()))
+            ranked = sorted(self.found, key=lambda s: (not self.roomy(s.q), float(np.abs(s.q - first).sum())))
+            return ranked[:count]
         attempts = self.attempts
         if not attempts:
             raise NoIKSolutionError(
