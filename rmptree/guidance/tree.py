@@ -15,11 +15,11 @@ follows a collision-free path planned by OMPL (:mod:`rmptree.plan`):
 segment when that is free (``PlanResult.status`` "direct", found in milliseconds without OMPL), and the tree
 follows that segment like any other path. The goal configuration is ``goal_configuration`` when given (a
 scenario's, e.g. MotionBenchMaker's), else collision-free IK (:func:`~rmptree.plan.goal_configurations`:
-damped least squares from the current q, ``robot.q0`` and up to ``ik_restarts`` random seeds, compiled,
-judged by the spheres and then the meshes, the RMPflow reach tree's first-order descent polishing the best
-when none is accepted). A plan that fails in ``time_limit`` (``first_time_limit`` if set) is tried again
-at ``tight_margin`` with ``tight_planner`` (LBKPIECE1: narrow passages), then to the pre-grasp ``approach`` m
-back along the frame's axis (:mod:`rmptree.plan.approach`).
+the RMPflow reach tree's first-order descent from ``ik_seeds`` seeds, the current q, ``robot.q0`` and random
+ones; when none is accepted, up to ``ik_restarts`` random seeds through a compiled damped least squares,
+judged by the spheres and then the meshes). A plan that fails in ``time_limit`` (``first_time_limit`` if
+set) is tried again at ``tight_margin`` with ``tight_planner`` (LBKPIECE1: narrow passages), then to the
+pre-grasp ``approach`` m back along the frame's axis (:mod:`rmptree.plan.approach`).
 
 **Following.** Before each resolve the progress s moves to q's projection on the path (never back,
 :meth:`~rmptree.guidance.PathError.advance`; only once q has moved ``MOVE`` since the last time), the gate of the

@@ -17,9 +17,9 @@ Planning (:mod:`.ompl`, :mod:`.validity`, :mod:`.smoothing`, :mod:`.approach`):
 Goal configurations (:mod:`.ik`):
 
 - :func:`goal_configurations` ``(tree, seeds, checker, ..., restarts=0)`` → [:class:`IKSolution`]:
-  collision-free IK: damped least squares on the pose from the seeds (:func:`seeds_for`) and ``restarts``
-  random ones, compiled (:mod:`.ik_kernels`), judged by the spheres and then the meshes, the tree's own
-  first-order descent polishing the best when none is accepted; :class:`NoIKSolutionError` with the seeds
+  collision-free IK: the tree's own first-order descent from the seeds (:func:`seeds_for`), then
+  ``restarts`` random seeds through a compiled damped least squares on the pose (:mod:`.ik_kernels`), judged
+  by the spheres and then the meshes; :class:`NoIKSolutionError` with the seeds
   tried and the best attempt otherwise.
 
 Following (:mod:`.path`; the map and leaves are :mod:`rmptree.guidance`'s, importable from here too, at their
