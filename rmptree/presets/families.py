@@ -48,16 +48,12 @@ RMPFLOW_DEFAULTS = {
     "damping": dict(w=0.05, eta=2.0),
     # The barrier on sphere-to-obstacle distances, silent beyond the influence. A heavy weight with a small
     # metric at rest (weight·epsilon = 0.21): an obstacle at rest nearby barely weighs on the goal, one closing
-    # in fast is braked from ~20 cm (panda-dodge: balls at 1.5 m/s at the held hand, mesh clearance >= 3 cm;
-    # with weight 1, epsilon 0.2 it grazes); the gentle gain lets the hand reach goals 1-3 cm from an
-    # obstacle. The length scale trades local minima against early braking: on the benchmark's first 200
-    # scenes, 0.07 / 0.085 / 0.1 m reach reach-3 in 99.5 / 99 / 98.5 %, reach-10 in 94 / 95 / 96 %.
-    # With the joint limits, a pair closing fast gets less than the barrier asks, and a sphere near the base
-    # can barely be moved (0.1-1 m/s² within the Panda's acceleration limits): the barrier reads the distance
-    # left after braking at brake = 1 m/s² (at most 40 % of it, the leaf's lookahead; ObstacleAvoidance). On
-    # the moving suite's first 200 scenes it takes the contacts from 3 to 0 (balls at 0.35-0.4 m/s meeting
-    # the upper arm) and the rest as they were; reach-3 loses 2 of 200 to local minima (54, 92: 99.5 ->
-    # 98.5 %), reach-10 none (95.5 %).
+    # in fast is braked from ~20 cm; the gentle gain lets the hand reach goals 1-3 cm from an obstacle. The
+    # length scale trades local minima against early braking. With the joint limits, a pair closing fast gets
+    # less than the barrier asks, and a sphere near the base can barely be moved (0.1-1 m/s² within the
+    # Panda's acceleration limits): the barrier reads the distance left after braking at brake = 1 m/s² (at
+    # most 40 % of it, the leaf's lookahead; ObstacleAvoidance). The values are the measured choice
+    # (docs/benchmarks.md: the braking barrier, the avoidance's length scale).
     "obstacles": dict(
         length_scale=0.085, weight=300.0, epsilon=7e-4, gain=5.0, damping=0.0, soften=0.1, brake=1.0
     ),
