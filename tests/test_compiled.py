@@ -247,7 +247,8 @@ def test_resolve_many_refuses_bad_input_naming_it(panda):
 def test_the_kernels_kinematic_state_is_pinocchios(name):
     """rmptree.compiled.kinematics (joint poses, J, J̇ and the stacked terms) against Robot.kinematics, on the
     catalogue and on a URDF of example-robot-data without collision spheres."""
-    from rmptree.compiled.kinematics import joint_table, robot_state
+    from rmptree.compiled.kinematics import robot_state
+    from rmptree.joints import joint_table
     from rmptree.packages import share_dirs
 
     if name.endswith(".urdf"):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import In1, In2, Out2, Out3, i8, kernel
-from ..joints import joint_frames, joint_table  # noqa: F401  (joint_table: the table robot_state reads)
+from ..joints import joint_frames
 from ..robot import state_terms
 
 

@@ -324,7 +324,7 @@ _NONE2, _NONE1, _NO_INTS = np.zeros((0, 0)), np.zeros(0), np.zeros(0, dtype=np.i
 def _kernel_arguments(tree, limits, dt):
     """The batch kernel's arguments but the states and outputs, or None when the tree (or its world) is not
     one it takes: then every state goes through ``Tree.resolve``."""
-    from .kinematics import joint_table
+    from ..joints import joint_table
 
     if tree.max_acceleration is not None:
         return None

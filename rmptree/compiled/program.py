@@ -185,8 +185,9 @@ class CompiledPlan:
         """The robot's kinematic state at (q, q̇): from the compiled kinematics (``rmptree.compiled.kinematics``,
         pinocchio's to 1e-14) into buffers kept by this plan, or ``Robot.kinematics`` for a robot of other
         joints."""
+        from ..joints import joint_table
         from ..robot import KinematicState
-        from .kinematics import joint_table, robot_state
+        from .kinematics import robot_state
 
         frames = self.joint_frames(joint_table)
         if frames is None:
